@@ -35,6 +35,76 @@ def test_ex03_stribeck():
     assert ex.share[0] > 0.8 and ex.share[-1] < 1e-10
 
 
+def test_ex04_short_bearing():
+    ex = load("ex04_short_bearing")
+    # Ocvirk's attitude angle at eps = 0.3: atan(pi sqrt(1 - 0.09) / 1.2) = 68.178 deg
+    assert ex.ocvirk_attitude_deg == pytest.approx(68.178, abs=1e-3)
+    # the short-bearing theory's error is O((L/D)^2); measured slope 1.95
+    assert abs(ex.rate - 2.0) < 0.1
+    assert np.all(np.diff(ex.attitude_error_deg) < 0)
+    # narrowest bearing: Ocvirk to 1 % (theory term ~1e-3 + mesh error ~2e-3)
+    assert ex.load_ratio[-1] == pytest.approx(1.0, abs=0.01)
+    assert ex.p_max_ratio[-1] == pytest.approx(1.0, abs=0.01)
+
+
+def test_ex05_greenwood_tripp():
+    ex = load("ex05_greenwood_tripp")
+    # against the defining integral (quadrature ~1e-13)
+    assert ex.F52_error < 1e-9 and ex.F2_error < 1e-9
+    # closed form F_5/2(0) = 2^(3/4) Gamma(7/4) / sqrt(2 pi) = 0.6166342...
+    assert ex.F52[0] == pytest.approx(0.61663422, rel=1e-8)
+    assert ex.F2[0] == pytest.approx(0.5, rel=1e-14)
+    # hand calculation for the rig's surfaces at gap = sigma: 3.48 MPa
+    assert ex.p_c[2] == pytest.approx(ex.p_c_at_sigma_hand, rel=1e-12)
+    assert ex.p_c[2] == pytest.approx(3.483e6, rel=1e-3)
+    assert 0.10 < ex.fit_shortfall_0 < 0.12 and 0.73 < ex.fit_shortfall_3 < 0.75
+
+
+def test_ex06_timoshenko_shaft():
+    ex = load("ex06_timoshenko_shaft")
+    # the IIE element is exact at the nodes: closed forms to round-off
+    assert ex.centre == pytest.approx(ex.centre_bending + ex.centre_shear, rel=1e-10)
+    assert ex.bow == pytest.approx(ex.bow_bending + ex.bow_shear, rel=1e-10)
+    # L/D ~ 1: shear is 67 % of the centre deflection and 73 % of the bow
+    assert 0.6 < ex.shear_share_centre < 0.75 and 0.65 < ex.shear_share_bow < 0.8
+
+
+def test_ex07_rotating_load():
+    ex = load("ex07_rotating_load")
+    # synchronous load = static bearing, to discretisation error (measured 2.3e-3)
+    assert ex.synchronous_eccentricity_ratio == pytest.approx(ex.static_eccentricity_ratio, abs=5e-3)
+    # half-speed load: not carried, the journal sinks like a non-rotating one
+    assert np.all(np.diff(ex.half_speed_eccentricity_ratio) > 0)
+    assert ex.squeeze_difference[1] < 0.02
+    assert ex.squeeze_difference[1] < ex.squeeze_difference[0] / 2.5  # measured 3.9x
+
+
+def test_ex08_load_cycle_mass():
+    ex = load("ex08_load_cycle_mass")
+    assert abs(ex.jfo_mass_balance) < 1e-6  # Newton tolerance (measured 9e-13)
+    assert abs(ex.jfo_flow_imbalance) < 1e-4  # periodicity tolerance (measured 2e-8)
+    assert abs(ex.reynolds_flow_imbalance) > 0.5  # Swift-Stieber makes oil (measured -1.46)
+    assert ex.step_of_peak_load < ex.step_of_min_gap
+
+
+def test_ex09_running_in():
+    ex = load("ex09_running_in")
+    assert np.all(np.diff(ex.peak_asperity_pressure) < 0)  # monotone fall
+    assert ex.peak_asperity_pressure[-1] < ex.peak_asperity_pressure[0] / 3
+    assert ex.edge_plus == pytest.approx(ex.edge_minus, rel=0.01)  # symmetric bearing
+    assert ex.mid_plane < 0.05 * ex.edge_plus  # edges, not the mid-plane (measured 3 %)
+    assert np.all(np.diff(ex.operating_time) > 0)
+
+
+def test_ex10_vtu_paraview(tmp_path, monkeypatch):
+    monkeypatch.setenv("EHDFEM_EXAMPLES_OUT", str(tmp_path))
+    ex = load("ex10_vtu_paraview")
+    assert ex.plane.parent == tmp_path / "ex10_output" and ex.cylinder.exists()
+    # binary VTU keeps float64: exact round trip
+    assert max(ex.field_errors.values()) < 1e-12
+    assert ex.n_points == ex.mesh.mesh.p.shape[1]
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}
