@@ -2,23 +2,24 @@
 
 The modules, in the order the data flows through them:
 
-==================  ==========================================================
-module              responsibility
-==================  ==========================================================
-``geometry``        bearing dimensions, supply holes and grooves, shell profile
-``lubricant``       viscosity and density laws (pure functions)
-``mesh``            periodic unwrapped film mesh, plain rectangles, supply regions
-``film``            the gap: clearance, profile, wear, journal position
-``reynolds``        weak forms, assembly and the low-level ``solve_reynolds``
-``cavitation``      JFO / Swift-Stieber complementarity by semismooth Newton
-``results``         frozen result objects (``FilmSolution``)
-``contact``         Greenwood-Tripp asperity contact (pure functions)
-``ehd``             the bearing at one instant: ``solve_film``, ``static_equilibrium``
-``nondim``          Sommerfeld number and the other dimensionless groups
-``analytic``        closed-form reference solutions used for validation
-``config``, ``cli`` TOML case files and the ``ehdfem`` command
-``plot``, ``io``    PNG maps (matplotlib) and VTU fields (meshio), imported lazily
-==================  ==========================================================
+====================  ==========================================================
+module                responsibility
+====================  ==========================================================
+``geometry``          bearing dimensions, supply holes and grooves, shell profile
+``lubricant``         viscosity and density laws (pure functions)
+``mesh``              periodic unwrapped film mesh, plain rectangles, supply regions
+``film``              the gap: clearance, profile, wear, journal position
+``reynolds``          weak forms, assembly and the low-level ``solve_reynolds``
+``cavitation``        JFO / Swift-Stieber complementarity by semismooth Newton
+``results``           frozen result objects (``FilmSolution``)
+``contact``           Greenwood-Tripp asperity contact (pure functions)
+``ehd``               the bearing at one instant: ``solve_film``, ``static_equilibrium``
+``nondim``            Sommerfeld number and the other dimensionless groups
+``analytic``          closed-form reference solutions used for validation
+``config``, ``cli``   TOML case files and the ``ehdfem`` command
+``sweep``             parameter studies of a case file on dask.distributed
+``plot``, ``io``      PNG maps (matplotlib) and VTU fields (meshio), imported lazily
+====================  ==========================================================
 """
 
 from . import nondim
@@ -56,6 +57,6 @@ def __getattr__(name):
     # submodules with optional or heavier dependencies load on first use
     import importlib
 
-    if name in ("contact", "analytic", "plot", "io", "config", "cli", "lubricant"):
+    if name in ("contact", "analytic", "plot", "io", "config", "cli", "lubricant", "sweep"):
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -5,20 +5,20 @@ against (``docs/validation_references.md`` derives each one and names the
 sources). All functions are pure, take SI inputs and return frozen result
 objects whose methods evaluate the fields.
 
-=============================  ===============================================
-function                       reference
-=============================  ===============================================
-``sommerfeld_long_bearing``    infinitely long journal bearing, full film
-                               (full Sommerfeld, negative pressures allowed)
-``swift_stieber_long_bearing`` infinitely long journal bearing, supply line at
-                               the largest gap, Swift-Stieber rupture; the
-                               mass-conserving (JFO) cavity and its fill
-                               fraction; supply pressure above ambient
-``ocvirk_short_bearing``       short journal bearing (Ocvirk), half-Sommerfeld
-                               (pi) film, side leakage
-``pocketed_slider_jfo``        1-D parallel slider with a pocket, JFO
-                               cavitation with rupture and reformation
-=============================  ===============================================
+==============================  ===============================================
+function                        reference
+==============================  ===============================================
+``sommerfeld_long_bearing``     infinitely long journal bearing, full film
+                                (full Sommerfeld, negative pressures allowed)
+``swift_stieber_long_bearing``  infinitely long journal bearing, supply line at
+                                the largest gap, Swift-Stieber rupture; the
+                                mass-conserving (JFO) cavity and its fill
+                                fraction; supply pressure above ambient
+``ocvirk_short_bearing``        short journal bearing (Ocvirk), half-Sommerfeld
+                                (pi) film, side leakage
+``pocketed_slider_jfo``         1-D parallel slider with a pocket, JFO
+                                cavitation with rupture and reformation
+==============================  ===============================================
 
 Angle convention of the journal-bearing references
 --------------------------------------------------

@@ -2,6 +2,7 @@
 
     ehdfem run CASE.toml [--out DIR] [--quiet] [--verbose]
     ehdfem check CASE.toml          # validate; print the resolved case as JSON
+    ehdfem sweep CASE.toml --param speed=1000:7000:7 [--param ...]   # docs/sweep.md
 
 ``run`` writes ``DIR/summary.json`` (the resolved case and the scalar results,
 docs/output.md), PNG maps and a VTU file of the film fields (for a load cycle:
@@ -1152,7 +1153,7 @@ def run_running_in_case(
     return results, files
 
 
-#: kind -> runner(case, out_dir, *, progress=False) -> (results, files).
+#: kind -> ``runner(case, out_dir, *, progress=False)`` -> ``(results, files)``.
 RUNNERS: dict[str, Callable[..., tuple[dict, dict]]] = {
     "static": run_static,
     "load_cycle": run_load_cycle_case,
@@ -1347,7 +1348,52 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("-v", "--verbose", action="store_true", help="log solver progress to stderr")
     check = sub.add_parser("check", help="validate a case file and print the resolved case as JSON")
     check.add_argument("case", type=Path, metavar="CASE.toml")
+    sw = sub.add_parser(
+        "sweep",
+        help="run a parameter study of a case file (docs/sweep.md)",
+        description="Run a case file at many parameter values on dask.distributed; write one "
+        "folder per case and the table DIR/sweep.csv (docs/sweep.md).",
+    )
+    sw.add_argument("case", type=Path, metavar="CASE.toml")
+    sw.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        required=True,
+        metavar="NAME=VALUES",
+        help="NAME=START:STOP:COUNT, NAME=V1,V2,... or NAME=VALUE; NAME a dotted key of the "
+        "case file or an alias (speed, temperature, load, roughness, ...); repeat for more",
+    )
+    sw.add_argument("--zip", action="store_true", help="pair the i-th values (default: all combinations)")
+    sw.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS|serial",
+        help="a dask scheduler address, or 'serial' (in this process); default: a LocalCluster",
+    )
+    sw.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="LocalCluster worker processes (default: min(cores, cases))",
+    )
+    sw.add_argument(
+        "--out", type=Path, default=None, metavar="DIR", help="output folder (default: out/<stem>_sweep)"
+    )
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("-v", "--verbose", action="store_true", help="log every finished case to stderr")
     return p
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return n
 
 
 def _one_line(text, limit: int = 600) -> str:
@@ -1377,6 +1423,19 @@ def main(argv=None) -> int:
             from .io import to_json_compatible
 
             print(json.dumps(to_json_compatible(case.to_dict()), indent=2, ensure_ascii=False))
+            return 0
+        if args.command == "sweep":
+            from .sweep import sweep
+
+            out_dir = args.out if args.out is not None else Path("out") / f"{args.case.stem}_sweep"
+            result = sweep(case, args.param, out_dir=out_dir, scheduler=args.scheduler,
+                           n_workers=args.workers, progress=not args.no_progress,
+                           mode="zip" if args.zip else "product")
+            print(result.summary_line())
+            if result.failed:
+                print(f"ehdfem: error: {args.case}: {len(result.failed)} of {len(result.rows)} "
+                      f"sweep cases failed (status and error in {result.table})", file=sys.stderr)
+                return 1
             return 0
         out_dir = args.out if args.out is not None else Path("out") / args.case.stem
         summary = run_case(case, out_dir, progress=not args.quiet)

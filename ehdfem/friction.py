@@ -34,7 +34,7 @@ def boundary_shear(contact_pressure, boundary_friction: float, sliding_speed: fl
 
 
 def friction_coefficient(friction_force: float, load: float) -> float:
-    """|F_friction| / |W|."""
+    """``|F_friction| / |W|``."""
     return abs(float(friction_force)) / positive("load", abs(load))
 
 

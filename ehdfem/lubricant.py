@@ -386,7 +386,7 @@ def roelands_z_from_alpha(eta0: float, alpha: float, p_r: float = ROELANDS_P_R) 
 
 
 def cross(eta0, eta_inf, K: float, m: float, shear_rate) -> np.ndarray | np.float64:
-    """Cross law eta = eta_inf + (eta0 - eta_inf) / (1 + (K |gdot|)^m).
+    """Cross law ``eta = eta_inf + (eta0 - eta_inf) / (1 + (K |gdot|)^m)``.
 
     Parameters
     ----------
@@ -651,8 +651,9 @@ class Lubricant:
         temperature : float
             Reference (effective) temperature, degC; ``eta0`` is the Vogel
             viscosity there.
-        density, pressure_law, alpha, roelands_z, roelands_p_r, cross_eta_inf_ratio,
-        cross_K, cross_m, density_law
+        cross_eta_inf_ratio, cross_K, cross_m, density, density_law
+            As in the class.
+        pressure_law, alpha, roelands_z, roelands_p_r
             As in the class. With ``pressure_law="roelands"`` and ``alpha``
             given instead of ``roelands_z``, Z is chosen so that the Roelands
             slope at p = 0 and the reference temperature equals alpha.
@@ -799,7 +800,7 @@ class Lubricant:
         Returns
         -------
         ndarray or numpy.float64
-            eta0(T) f(p, T) [r + (1 - r) / (1 + (K |gdot|)^m)], Pa s; a numpy
+            ``eta0(T) f(p, T) [r + (1 - r) / (1 + (K |gdot|)^m)]``, Pa s; a numpy
             scalar when all arguments are scalars.
         """
         eta_t, f, _, thin = self._parts(temperature, pressure, shear_rate)

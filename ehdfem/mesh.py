@@ -134,7 +134,7 @@ class P1Operators:
     phi_q : ndarray, shape (3, n_quad)
         Shape-function values at the quadrature points.
     dx : ndarray, shape (n_elements, n_quad)
-        Quadrature weights times |det J|, m^2.
+        Quadrature weights times ``|det J|``, m^2.
     """
 
     def __init__(self, fm: FilmMesh):

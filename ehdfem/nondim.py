@@ -31,7 +31,7 @@ def sommerfeld_number(geom: BearingGeometry, oil, speed: float, load: float, tem
 
 
 def eccentricity_ratio(geom: BearingGeometry, eccentricity) -> float:
-    """|e| / c."""
+    """``|e| / c``."""
     return float(np.hypot(*np.asarray(eccentricity, dtype=float)) / geom.radial_clearance)
 
 

@@ -43,7 +43,7 @@ class FilmSolution:
     asperity_load : float
         int p_c dA, N.
     asperity_load_share : float
-        The asperities' share of the total force: F_c . F / |F|^2.
+        The asperities' share of the total force: ``F_c . F / |F|^2``.
     moment : ndarray, shape (2,)
         -int p z (cos phi, sin phi) dA about the mid-plane, N m (the moments conjugate
         to the tilt (tX, tY) of the journal axis).

@@ -161,7 +161,7 @@ class CycleResult:
     newton_iterations : ndarray of int
         Per step (summed over sub-steps).
     periodicity_residuals : tuple of float
-        Per cycle: max(|e_end - e_start| / c, max |content change| / max content).
+        Per cycle: ``max(|e_end - e_start| / c, max |content change| / max content)``.
     mass_balance : float
         Over the last cycle: the time integral of (net inflow - d content/dt) relative
         to the time integral of the gross flow through the film's boundaries.
@@ -173,7 +173,7 @@ class CycleResult:
     peak_asperity_pressure, asperity_load_share, asperity_load : ndarray
         Per step (Pa, -, N).
     asperity_sliding_integral : ndarray, shape (n_elements, n_quad), or None
-        int over the cycle of p_c |U_slide| dt at the quadrature points, Pa m (the
+        int over the cycle of ``p_c |U_slide| dt`` at the quadrature points, Pa m (the
         Archard wear depth over one cycle is k_w times this).
     """
 

@@ -1,6 +1,6 @@
 """Archard wear at the quadrature points and its projection onto the shell profile.
 
-Archard: the wear depth rate of the shell is k_w p_c |U_slide| (m/s), with the
+Archard: the wear depth rate of the shell is ``k_w p_c |U_slide|`` (m/s), with the
 dimensional wear coefficient k_w = k / H in m^2/N (k dimensionless, H the
 hardness of the shell lining, Pa) (DESIGN.md section 6). The rate is integrated
 over a periodic load cycle at the film's quadrature points, scaled by the
@@ -20,7 +20,7 @@ from ._validation import finite_array, positive
 
 
 def archard_rate(contact_pressure, sliding_speed, k_w: float):
-    """Wear depth rate k_w p_c |U|, m/s.
+    """Wear depth rate ``k_w p_c |U|``, m/s.
 
     Parameters
     ----------
@@ -88,12 +88,12 @@ def worn_volume(mesh, depth_nodal: np.ndarray) -> float:
 
 
 def cycle_wear_rate(mesh, sliding_integral_q: np.ndarray, period: float, model: WearModel) -> np.ndarray:
-    """Cycle-mean nodal wear depth rate, m/s, from int p_c |U| dt over one cycle.
+    """Cycle-mean nodal wear depth rate, m/s, from ``int p_c |U| dt`` over one cycle.
 
     Parameters
     ----------
     sliding_integral_q : ndarray, shape (n_elements, n_quad)
-        int_cycle p_c |U_slide| dt at the quadrature points, Pa m.
+        ``int_cycle p_c |U_slide| dt`` at the quadrature points, Pa m.
     period : float
         Cycle length, s.
     """

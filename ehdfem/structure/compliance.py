@@ -17,14 +17,14 @@ side is smaller: the film dofs (C = B (S B^T)) or the bore nodes
 
 The models here, all with ``apply(f)`` and ``matrix``:
 
-=========================  ==================================================
-:class:`Compliance`        dense C of a 3-D housing, checked and cached
-:class:`LowRankCompliance` C ~ V diag(lam) V^T, from the eigen-decomposition or
-                           a randomised Nystrom range finder (few solves)
-:class:`CirculantCompliance` block-circulant C of an axisymmetric housing,
-                           applied by FFT
-:class:`DiagonalCompliance` thin-liner Winkler model, u = k p
-=========================  ==================================================
+============================  ==================================================
+:class:`Compliance`           dense C of a 3-D housing, checked and cached
+:class:`LowRankCompliance`    C ~ V diag(lam) V^T, from the eigen-decomposition or
+                              a randomised Nystrom range finder (few solves)
+:class:`CirculantCompliance`  block-circulant C of an axisymmetric housing,
+                              applied by FFT
+:class:`DiagonalCompliance`   thin-liner Winkler model, u = k p
+============================  ==================================================
 """
 
 from __future__ import annotations
