@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -166,6 +166,9 @@ class CycleResult:
         Over the last cycle: the time integral of (net inflow - d content/dt) relative
         to the time integral of the gross flow through the film's boundaries.
     cycles : int
+    periodic : bool
+        False when the run stopped at ``max_cycles`` without reaching the periodic
+        state (only with ``require_periodic=False``).
     final : FilmSolution
         The film at the end of the cycle (warm start for the next run).
     snapshots : dict
@@ -199,6 +202,7 @@ class CycleResult:
     asperity_load_share: np.ndarray | None = None
     asperity_load: np.ndarray | None = None
     asperity_sliding_integral: np.ndarray | None = None
+    periodic: bool = True
 
     def summary(self) -> dict:
         """Cycle scalars and histories for summary.json."""
@@ -223,6 +227,7 @@ class CycleResult:
             "supply_flow": mean(self.supply_flow),
             "side_flow": mean(self.side_flow),
             "cycles": self.cycles,
+            "periodic": self.periodic,
             "periodicity_residuals": list(self.periodicity_residuals),
             "mass_balance": self.mass_balance,
             "newton_iterations_per_step": float(np.mean(self.newton_iterations[1:])),
@@ -234,7 +239,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                    periodic_tol: float = 1e-4, initial=None, mass: float | None = None,
                    cavitation: str = "jfo", snapshot_times=(), progress: bool = False,
                    max_halvings: int = 6, tol: float = 1e-9, scheme: str = "bdf2",
-                   elastic=None, **film_kwargs) -> CycleResult:
+                   elastic=None, require_periodic: bool = True, **film_kwargs) -> CycleResult:
     """Run load cycles until the orbit and the film content repeat.
 
     Parameters
@@ -262,6 +267,11 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     elastic : ElasticModel, optional
         Shaft and housing compliances: every step is then the coupled EHD solve
         (:func:`ehdfem.ehd.ehd_equilibrium`).
+    require_periodic : bool
+        True (default): a run that is not periodic after ``max_cycles`` raises
+        ConvergenceError with the residual per cycle. False: it returns the last
+        cycle run, with ``periodic=False`` and a logged warning: the transient
+        itself is the result (a load the bearing cannot carry, a start-up).
     film_kwargs
         temperature, ambient_pressure, profile, tilt, ... passed to the film solve.
 
@@ -271,6 +281,10 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     """
     if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 4:
         raise ValueError(f"n_steps must be an integer >= 4, got {n_steps!r}")
+    if isinstance(max_cycles, bool) or not isinstance(max_cycles, int | np.integer) or max_cycles < 1:
+        raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
+    if not isinstance(require_periodic, bool):
+        raise ValueError(f"require_periodic must be True or False, got {require_periodic!r}")
     positive("periodic_tol", periodic_tol)
     if mass is not None:
         positive("mass", mass)
@@ -335,6 +349,12 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 return rec.result(tuple(residuals), k + 1, state, snaps, start)
     finally:
         bar.close()
+    if not require_periodic:
+        logger.warning("load cycle not periodic after max_cycles=%d (residuals per cycle %s, "
+                       "periodic_tol=%g): returning the last cycle run", max_cycles,
+                       ", ".join(f"{r:.2e}" for r in residuals), periodic_tol)
+        out = rec.result(tuple(residuals), max_cycles, state, snaps, start)
+        return replace(out, periodic=False)
     raise ConvergenceError(
         f"load cycle not periodic after max_cycles={max_cycles}: residuals per cycle "
         f"{', '.join(f'{r:.2e}' for r in residuals)} (periodic_tol={periodic_tol:g})",

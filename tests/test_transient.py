@@ -129,3 +129,23 @@ def test_table_cycle_interpolates_periodically():
     assert cyc.load(0.125)[1] == pytest.approx(5.0)
     assert cyc.load(0.125 + 0.75)[1] == pytest.approx(5.0)
     assert cyc.load(0.625)[1] == pytest.approx(0.0)
+
+
+def test_require_periodic_false_returns_the_transient_flagged():
+    """max_cycles reached: ConvergenceError by default, the last cycle (periodic=False) on request."""
+    from ehdfem._validation import ConvergenceError
+
+    geom = ef.BearingGeometry(diameter=40e-3, width=20e-3, radial_clearance=40e-6)
+    oil = ef.Lubricant.newtonian(viscosity=0.02)
+    mesh = ef.film_mesh(geom, 24, 6)
+    cycle = LoadCycle.pulsating(6e3, 2e3, frequency=100.0, speed=200.0)
+    with pytest.raises(ConvergenceError) as err:
+        run_load_cycle(mesh, geom, oil, cycle, n_steps=8, max_cycles=1, periodic_tol=1e-12)
+    assert len(err.value.history) == 1
+    res = run_load_cycle(mesh, geom, oil, cycle, n_steps=8, max_cycles=1, periodic_tol=1e-12,
+                            require_periodic=False)
+    assert res.periodic is False and res.cycles == 1
+    assert res.periodicity_residuals[0] > 1e-12  # the residual that was not reached
+    assert res.summary()["periodic"] is False
+    with pytest.raises(ValueError, match="max_cycles"):
+        run_load_cycle(mesh, geom, oil, cycle, n_steps=8, max_cycles=0)

@@ -55,11 +55,11 @@ for n in ((24, 6), (48, 12)):
     start = ef.static_equilibrium(mesh, geom, oil, load=(0.0, -W), speed=OMEGA, ambient_pressure=PA)
     half = LoadCycle.rotating(W, speed=OMEGA, load_speed=OMEGA / 2, phase=-np.pi / 2)
     still = LoadCycle(period=half.period, load=(0.0, -W), speed=0.0)
-    # one load period from the static position: periodic_tol is set out of reach on
-    # purpose, since the journal is not meant to settle and we want the transient itself
-    whirl = run_load_cycle(mesh, geom, oil, half, n_steps=48, max_cycles=1, periodic_tol=1e9,
+    # one load period from the static position: the journal is not meant to settle, the
+    # transient itself is the result (require_periodic=False returns it, flagged periodic=False)
+    whirl = run_load_cycle(mesh, geom, oil, half, n_steps=48, max_cycles=1, require_periodic=False,
                            initial=start.solution, ambient_pressure=PA)
-    squeeze = run_load_cycle(mesh, geom, oil, still, n_steps=48, max_cycles=1, periodic_tol=1e9,
+    squeeze = run_load_cycle(mesh, geom, oil, still, n_steps=48, max_cycles=1, require_periodic=False,
                              initial=start.solution, ambient_pressure=PA)
     squeeze_difference.append(float(np.abs(whirl.eccentricity_ratio - squeeze.eccentricity_ratio).max()))
 half_speed_eccentricity_ratio = whirl.eccentricity_ratio  # at 48 x 12, per step
@@ -69,6 +69,7 @@ squeeze_eccentricity_ratio = squeeze.eccentricity_ratio
 assert abs(synchronous_eccentricity_ratio - static_eccentricity_ratio) < 5e-3
 assert np.ptp(synchronous.eccentricity_ratio) < 3e-3  # a circular orbit (cell-sweep ripple)
 # half-speed load: not carried, the journal sinks at every step...
+assert not whirl.periodic
 assert np.all(np.diff(half_speed_eccentricity_ratio) > 0)
 assert half_speed_eccentricity_ratio[-1] > half_speed_eccentricity_ratio[0] + 0.15
 # ...as a non-rotating journal does, to discretisation error that falls with the mesh
