@@ -189,5 +189,41 @@ def main(argv=None):
     print(f"\nwrote {out}")
 
 
+# --------------------------------------------------------------------------------------
+# the run_all.py protocol (harness.py)
+# --------------------------------------------------------------------------------------
+
+
+def _build_case(case, mesh, n_film):
+    def setup():
+        return ef.film_mesh(GEOM, *n_film)
+
+    def run(film):
+        h = housing_of(case, mesh)
+        C = compliance_matrix(h, film, use_cache=False)
+        return {"housing_dofs": int(h.n_dofs), "film_dofs": int(film.n_dofs),
+                "route": C.info.route, "n_solves": int(C.info.n_solves),
+                "factorize_s": float(C.info.factorize_time), "solve_all_s": float(C.info.solve_time),
+                "max_eigenvalue_m_per_N": float(C.max_eigenvalue)}
+
+    return setup, run
+
+
+def benchmarks(quick: bool):
+    """The housing compliance build from the mesh file, no disk cache (harness.py)."""
+    from harness import Benchmark
+
+    n_film = (60, 16) if quick else (120, 30)
+    cases = [("ring", "ring_coarse")] if quick else [("ring", "ring_coarse"), ("rod", "rod_coarse")]
+    out = []
+    for case, mesh in cases:
+        setup, run = _build_case(case, mesh, n_film)
+        out.append(Benchmark(
+            "compliance_build", f"{mesh} P2, film {n_film[0]}x{n_film[1]}", run, setup=setup,
+            repeats=3, show=("housing_dofs", "n_solves", "factorize_s"),
+            note="load_housing (mesh read, assembly) + compliance_matrix(use_cache=False)"))
+    return out
+
+
 if __name__ == "__main__":
     main()

@@ -91,5 +91,80 @@ def main(argv=None):
                                                    indent=2))
 
 
+# --------------------------------------------------------------------------------------
+# the run_all.py protocol (harness.py)
+# --------------------------------------------------------------------------------------
+
+OMEGA_EHD, LOAD_EHD = 3000 * np.pi / 30, np.array([0.0, 40e3])
+
+
+def _rod_compliance(mesh):
+    from ehdfem.structure.compliance import compliance_matrix
+    from ehdfem.structure.housing import ElasticMaterial, Support, load_housing
+
+    steel = ElasticMaterial(210e9, 0.3)
+    h = load_housing(Path(__file__).resolve().parents[2] / "meshes" / "rod_coarse.msh",
+                     {"rod": steel, "back": steel, "lining": ElasticMaterial(70e9, 0.33)},
+                     supports=(Support("shank_end"),))
+    return compliance_matrix(h, mesh)  # disk cache: built once, then read
+
+
+def _ehd_case(n, structure):
+    def setup():
+        geom, oil, mesh, shaft, contact = rig(n)
+        if structure == "rigid":
+            eq = ef.static_equilibrium(mesh, geom, oil, load=0.95 * LOAD_EHD, speed=OMEGA_EHD,
+                                       contact=contact)
+            return mesh, geom, oil, contact, None, eq
+        housing = None if structure == "shaft" else _rod_compliance(mesh).low_rank(20)
+        el = shaft_elastic(mesh, shaft, housing=housing)
+        r0 = ehd_equilibrium(mesh, geom, oil, 0.95 * LOAD_EHD, OMEGA_EHD, el, contact=contact)
+        return mesh, geom, oil, contact, el, r0
+
+    def run(state):
+        mesh, geom, oil, contact, el, start = state
+        if el is None:
+            sol, _ = solve_instant(mesh, geom, oil, LOAD_EHD, OMEGA_EHD, eccentricity0=start.eccentricity,
+                                   initial=start.solution, contact=contact)
+            unknowns = 2
+        else:
+            r = ehd_equilibrium(mesh, geom, oil, LOAD_EHD, OMEGA_EHD, el, contact=contact, initial=start)
+            sol, unknowns = r.solution, 2 + r.structural_unknowns.size
+        return {"dofs": int(mesh.n_dofs), "global_unknowns": int(unknowns),
+                "newton_its": int(sol.history.iterations), "p_max_Pa": float(sol.p_max),
+                "gap_min_m": float(sol.gap_min)}
+
+    return setup, run
+
+
+def benchmarks(quick: bool):
+    """One coupled EHD solve (and the rigid instant it extends), warm-started (harness.py)."""
+    from harness import Benchmark
+
+    n = (32, 8) if quick else (48, 12)
+    cases = [("ehd_rigid_instant", "rigid"), ("ehd_coupled", "shaft")]
+    if not quick:
+        cases.append(("ehd_coupled", "shaft + rod (20 modes)"))
+    out = []
+    for name, structure in cases:
+        setup, run = _ehd_case(n, structure)
+        out.append(Benchmark(
+            name, f"testrig {n[0]}x{n[1]} {structure}", run, setup=setup, repeats=5,
+            show=("global_unknowns", "newton_its"),
+            note="40 kN, 3000 rpm, contact; warm start from the converged state at 38 kN (setup)"))
+    return out
+
+
+def finalize(results):
+    """Coupled time over the rigid instant's."""
+    rigid = [r for r in results if r.name == "ehd_rigid_instant" and r.status == "ok"]
+    for r in results:
+        if r.name == "ehd_coupled" and r.status == "ok" and rigid:
+            r.metrics["over_rigid_wall"] = r.wall_median / rigid[0].wall_median
+            r.metrics["over_rigid_cpu"] = r.cpu_median / rigid[0].cpu_median
+            r.show = (*r.show, "over_rigid_cpu")
+    return []
+
+
 if __name__ == "__main__":
     main()

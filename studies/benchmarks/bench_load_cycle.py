@@ -339,5 +339,55 @@ def _run(args):
     return result
 
 
+# --------------------------------------------------------------------------------------
+# the run_all.py protocol (harness.py)
+# --------------------------------------------------------------------------------------
+
+
+def _cycle_run(n, n_steps):
+    def setup():
+        geom, oil = testrig_bearing()
+        return ef.film_mesh(geom, *n), geom, oil
+
+    def run(state):
+        mesh, geom, oil = state
+        res = run_load_cycle(mesh, geom, oil, load_cycle(), n_steps=n_steps, max_cycles=10,
+                             periodic_tol=1e-4)
+        its = np.asarray(res.newton_iterations)
+        return {"dofs": int(mesh.n_dofs), "steps_per_cycle": n_steps, "cycles": int(res.cycles),
+                "newton_its_per_step": float(its.mean()),
+                "max_eccentricity_ratio": float(np.max(res.eccentricity_ratio)),
+                "mass_balance": float(res.mass_balance)}
+
+    return setup, run
+
+
+def benchmarks(quick: bool):
+    """One periodic load cycle of the rigid test-rig bearing, from the static start (harness.py)."""
+    from harness import Benchmark
+
+    n, steps = ((60, 16), 90) if quick else ((120, 30), 180)
+    setup, run = _cycle_run(n, steps)
+    wsetup, wrun = _cycle_run((60, 16), 90)
+    note = (f"run_load_cycle: {MINIMUM / 1e3:g}-{PEAK / 1e3:g} kN at {FREQUENCY:g} Hz, 3000 rpm, "
+            "static start + cycles until periodic to 1e-4 (all timed)")
+    if not quick:
+        note += "; warm-up: the 60x16, 90-step cycle"
+    return [Benchmark("load_cycle", f"testrig {n[0]}x{n[1]}, {steps} steps", run, setup=setup,
+                      warmup=None if quick else (lambda _state: wrun(wsetup())), repeats=3,
+                      show=("cycles", "newton_its_per_step"), note=note)]
+
+
+def finalize(results):
+    """Time per cycle and per step (the timed run includes the static start)."""
+    for r in results:
+        if r.name == "load_cycle" and r.status == "ok":
+            steps = r.metrics["cycles"] * r.metrics["steps_per_cycle"]
+            r.metrics["cpu_per_step_s"] = r.cpu_median / steps
+            r.metrics["wall_per_step_s"] = r.wall_median / steps
+            r.show = (*r.show, "cpu_per_step_s")
+    return []
+
+
 if __name__ == "__main__":
     main()

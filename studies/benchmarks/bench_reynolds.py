@@ -987,5 +987,86 @@ def _run(args):
     return result
 
 
+# --------------------------------------------------------------------------------------
+# the run_all.py protocol (harness.py)
+# --------------------------------------------------------------------------------------
+
+#: meshes of the suite (run_all.py): a subset of FULL_SIZES, about 1e3 to 1e5 dofs
+SUITE_SIZES = {
+    "testrig": [(60, 16), (120, 30), (240, 60), (480, 110), (720, 160)],
+    "ld1_groove": [(60, 20), (120, 40), (240, 80), (480, 160)],
+}
+SUITE_SIZES_QUICK = {"testrig": [(60, 16), (120, 30)], "ld1_groove": [(60, 20)]}
+
+
+def _steady_case(bearing, n, cavitation):
+    def setup():
+        geom, oil = BEARINGS[bearing]()
+        mesh = ef.film_mesh(geom, *n)
+        _ = mesh.ops
+        mesh.quadrature_points()
+        return mesh, geom, oil
+
+    def run(state):
+        mesh, geom, oil = state
+        sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.0, ECC_RATIO * geom.radial_clearance),
+                            speed=OMEGA, cavitation=cavitation)
+        return {"bearing": bearing, "mesh": f"{n[0]}x{n[1]}", "dofs": int(mesh.n_dofs),
+                "newton_its": int(sol.history.iterations),
+                "load_N": float(np.linalg.norm(sol.force)), "p_max_Pa": float(sol.p_max)}
+
+    return setup, run
+
+
+def benchmarks(quick: bool):
+    """Steady JFO and linear (``cavitation="none"``) solves against mesh size (harness.py)."""
+    from harness import Benchmark
+
+    out = []
+    sizes = SUITE_SIZES_QUICK if quick else SUITE_SIZES
+    for bearing, ns in sizes.items():
+        for n in ns:
+            big = n[0] * (n[1] + 1) > LARGE
+            for name, cav in (("steady_jfo", "jfo"), ("steady_linear", "none")):
+                setup, run = _steady_case(bearing, n, cav)
+                out.append(Benchmark(
+                    name, f"{bearing} {n[0]}x{n[1]}", run, setup=setup,
+                    repeats=3 if (quick or big) else 5,
+                    show=("dofs", "newton_its") if cav == "jfo" else ("dofs",),
+                    note=f"solve_film at eccentricity ratio {ECC_RATIO} towards +Y, {RPM:g} rpm, "
+                         f"{VISCOSITY * 1e3:g} mPa s, tol 1e-10; mesh built in setup"))
+    return out
+
+
+def finalize(results):
+    """JFO / linear time ratios per mesh, and Newton iterations against mesh size."""
+    from harness import Result
+
+    by = {(r.name, r.case): r for r in results if r.status == "ok"}
+    derived = []
+    per_bearing = {}
+    for (name, case), r in by.items():
+        if name != "steady_jfo" or ("steady_linear", case) not in by:
+            continue
+        lin = by[("steady_linear", case)]
+        r.metrics["jfo_over_linear_wall"] = r.wall_median / lin.wall_median
+        r.metrics["jfo_over_linear_cpu"] = r.cpu_median / lin.cpu_median
+        r.show = (*r.show, "jfo_over_linear_cpu")
+        per_bearing.setdefault(r.metrics["bearing"], []).append(r)
+    for bearing, rows in per_bearing.items():
+        rows.sort(key=lambda r: r.metrics["dofs"])
+        dofs = [r.metrics["dofs"] for r in rows]
+        its = [r.metrics["newton_its"] for r in rows]
+        m = {"dofs": "/".join(map(str, dofs)), "newton_its": "/".join(map(str, its)),
+             "jfo_over_linear_cpu_max": max(r.metrics["jfo_over_linear_cpu"] for r in rows),
+             "jfo_over_linear_wall_max": max(r.metrics["jfo_over_linear_wall"] for r in rows)}
+        if len(rows) > 1:
+            m["newton_its_per_doubling"] = float(np.polyfit(np.log2(dofs), its, 1)[0])
+            m["jfo_cpu_exponent"] = loglog_fit(dofs, [r.cpu_median for r in rows])
+        derived.append(Result.derived("steady_summary", bearing, m, note="from the steady_jfo and "
+                                      "steady_linear rows: medians' ratios, log2-fit of iterations"))
+    return derived
+
+
 if __name__ == "__main__":
     main()

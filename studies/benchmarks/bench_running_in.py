@@ -1,0 +1,110 @@
+"""Benchmark of running-in: one step of ``ehdfem.running_in``, and the default study.
+
+* ``running_in_step``: the first step of :func:`ehdfem.running_in.running_in` on the
+  coarse test-rig case ``studies/testrig/running_in.toml`` (48 x 12 film, elastic
+  shaft, rigid housing, Greenwood-Tripp contact, Archard wear, 24 steps per load
+  cycle): the load cycle from the static start to its periodic state on the new
+  shell, then the wear increment. The case is built from the file exactly as
+  ``ehdfem run`` builds it (the CLI's own helpers), in the setup.
+* ``running_in_study`` (full suite only): the whole default study,
+  ``ehdfem run studies/testrig/running_in.toml --out <fresh temporary folder>``,
+  in a subprocess (its CPU time is the child's), once and without warm-up: a
+  repeat on the same folder would resume from the checkpoint.
+
+Part of ``run_all.py`` (protocol in ``harness.py``); on its own::
+
+    python studies/benchmarks/bench_running_in.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+CASE = REPO / "studies" / "testrig" / "running_in.toml"
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))
+
+
+def _step_setup():
+    from ehdfem import cli
+    from ehdfem.config import load_case
+
+    case = load_case(CASE)
+    geom, oil, mesh = cli._bearing(case)
+    op, ri = case.operating, case.running_in
+    elastic, _info = cli._elastic(case, mesh)
+    return {
+        "mesh": mesh, "geom": geom, "oil": oil,
+        "points": case.programme.build(op.temperature_C), "wear": case.wear.build(),
+        "contact": cli._contact(case), "elastic": elastic, "n_steps": ri.n_steps,
+        "criteria": case.criteria.build(),
+        "cycle_options": {"max_cycles": ri.max_cycles, "periodic_tol": ri.periodic_tol,
+                          "scheme": ri.scheme, "cavitation": op.cavitation},
+        "film": {"temperature": op.temperature_C, "ambient_pressure": op.ambient_pressure},
+    }
+
+
+def _step_run(s):
+    from ehdfem.running_in import running_in
+
+    gen = running_in(s["mesh"], s["geom"], s["oil"], s["points"], s["wear"], contact=s["contact"],
+                     elastic=s["elastic"], n_steps=s["n_steps"], criteria=s["criteria"],
+                     checkpoint=None, max_steps=1, cycle_options=s["cycle_options"], **s["film"])
+    rec = next(gen)
+    gen.close()
+    return {"dofs": int(s["mesh"].n_dofs), "cycles": int(rec.cycles),
+            "peak_asperity_pressure_Pa": float(rec.peak_asperity_pressure),
+            "max_wear_depth_m": float(rec.max_wear_depth), "p_max_Pa": float(rec.p_max)}
+
+
+def _study_run(_state):
+    with tempfile.TemporaryDirectory(prefix="ehdfem_bench_ri_") as tmp:
+        proc = subprocess.run([sys.executable, "-m", "ehdfem", "run", str(CASE), "--out", tmp],
+                              cwd=REPO, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"ehdfem run failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        summary = json.loads((Path(tmp) / "summary.json").read_text())
+    res = summary.get("results", summary)
+    hist = res.get("history") or {}
+    n_steps = len(next(iter(hist.values()))) if isinstance(hist, dict) and hist else None
+    return {"steps": n_steps, "max_wear_depth_m": res.get("max_wear_depth"),
+            "peak_asperity_pressure_Pa": res.get("peak_asperity_pressure")}
+
+
+def benchmarks(quick: bool):
+    """One running-in step; in the full suite also the default study (harness.py)."""
+    from harness import Benchmark
+
+    out = [Benchmark("running_in_step", "testrig running_in.toml 48x12, step 1", _step_run,
+                     setup=_step_setup, repeats=2 if quick else 3,
+                     show=("cycles", "peak_asperity_pressure_Pa", "max_wear_depth_m"),
+                     note="first step of ehdfem.running_in.running_in (cold: static start, "
+                          "cycles to periodic, wear); case built in setup")]
+    if not quick:
+        out.append(Benchmark("running_in_study", "ehdfem run studies/testrig/running_in.toml",
+                             _study_run, warmup=False, repeats=1,
+                             show=("steps", "max_wear_depth_m"),
+                             note="whole default study in a subprocess (CPU = child), fresh output "
+                                  "folder, no warm-up (a repeat would resume the checkpoint)"))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="the running-in step only")
+    args = ap.parse_args(argv)
+    import run_all
+
+    return run_all.main([*(["--quick"] if args.quick else []), "--only", "running_in",
+                         "--csv", str(HERE / "output" / "bench_running_in.csv")])
+
+
+if __name__ == "__main__":
+    main()
