@@ -1,0 +1,554 @@
+"""The running-in study of the test-rig bearing (Sander et al. 2016), end to end.
+
+Stage 1 runs the test-rig bearing in (``studies/testrig/running_in.toml``, or
+``running_in_housing.toml`` with the elastic connecting rod) through
+:func:`ehdfem.cli.run_case`, the command line's code path, with its checkpoint: a
+killed run resumes after its last finished running-in step.
+
+Stage 2 takes the new (cylindrical) shell and the worn shell of stage 1 and runs
+one periodic load cycle (:func:`ehdfem.transient.run_load_cycle`, elastic shaft,
+Greenwood-Tripp contact) for each value of the shaft speed, the oil temperature
+(the ``sae_0w20`` oil's Vogel law) and the roughness (both sigmas scaled, the
+dimensionless roughness groups eta beta sigma and sigma / beta kept), the other
+two at the baseline of stage 1. Each finished case is kept as a JSON file and
+reused by a later run with the same inputs.
+
+Everything is SI inside; the tables and figures show MPa, um, W, um/h.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import tomllib
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+TESTRIG = ROOT / "studies" / "testrig"
+
+logger = logging.getLogger("testrig_running_in")
+
+#: the stage-1 figures of ``run_case`` copied into the results folder
+STAGE1_FIGURES = ("wear.png", "wear_axial_profile.png", "wear_circumferential_profile.png",
+                  "history.png", "final_asperity_pressure.png")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a run of the study computes.
+
+    Parameters
+    ----------
+    housing : bool
+        The elastic connecting rod (``meshes/rod_coarse.msh``, full compliance) in
+        both stages; False: rigid housing (about 13 times faster).
+    n_circumferential, n_axial : int
+        Film mesh intervals (the base case's axial grading is kept).
+    n_steps : int
+        Time steps per load cycle.
+    max_steps : int
+        Most running-in steps of stage 1.
+    baseline : tuple
+        (speed rpm, temperature degC, roughness factor) of stage 1 and of the
+        parameters not varied in a stage-2 series.
+    speeds_rpm, temperatures_C, roughness_factors : tuple of float
+        The stage-2 series.
+    label : str
+        Names the work folders (a different label never meets another's checkpoint).
+    """
+
+    housing: bool = False
+    n_circumferential: int = 48
+    n_axial: int = 12
+    n_steps: int = 24
+    max_steps: int = 12
+    baseline: tuple = (3000.0, 100.0, 1.0)
+    speeds_rpm: tuple = (1000.0, 2000.0, 3000.0, 5000.0, 7000.0)
+    temperatures_C: tuple = (60.0, 80.0, 100.0, 120.0, 140.0)
+    roughness_factors: tuple = (0.5, 1.0, 2.0)
+    label: str = "default"
+
+
+#: the default run (rigid housing, coarse: about 10 min on 2 shared cores)
+DEFAULT = Settings()
+#: ``--fine``: the elastic rod in both stages and 36 steps per cycle (hours)
+FINE = Settings(housing=True, n_steps=36, label="fine")
+
+#: stage-2 parameters: name -> (Settings field, heading, unit)
+PARAMETERS = {
+    "speed": ("speeds_rpm", "shaft speed", "rpm"),
+    "temperature": ("temperatures_C", "oil temperature", "degC"),
+    "roughness": ("roughness_factors", "roughness factor on sigma", "-"),
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# stage 1: running-in
+
+
+def stage1_data(settings: Settings) -> tuple[dict, Path]:
+    """The stage-1 case as a TOML-like dict, and the case file it comes from."""
+    src = TESTRIG / ("running_in_housing.toml" if settings.housing else "running_in.toml")
+    with src.open("rb") as f:
+        data = tomllib.load(f)
+    speed, temperature, roughness = settings.baseline
+    data["case"]["name"] = f"testrig_running_in_study_{settings.label}"
+    data["mesh"].update(n_circumferential=settings.n_circumferential, n_axial=settings.n_axial)
+    data["running_in"].update(n_steps=settings.n_steps, max_steps=settings.max_steps,
+                              checkpoint=True)
+    data["programme"]["speed_rpm"] = float(speed)
+    data["operating"]["temperature_C"] = float(temperature)
+    for k in ("sigma_journal", "sigma_shell"):
+        data["contact"][k] = data["contact"][k] * float(roughness)
+    data["assumptions"]["resolution"] = (
+        f"{settings.n_circumferential} x {settings.n_axial} film mesh (axial grading "
+        f"{data['mesh'].get('axial_grading', 0.0)}), {settings.n_steps} steps per load cycle")
+    return data, src
+
+
+def stage1_case(settings: Settings):
+    """The validated stage-1 case (:class:`ehdfem.config.Case`, kind running_in)."""
+    from ehdfem.config import parse_case
+
+    data, src = stage1_data(settings)
+    return parse_case(data, source=str(src))
+
+
+def run_stage1(settings: Settings, work: Path, *, progress: bool = False) -> dict:
+    """Run (or resume) the running-in; returns its summary.json document."""
+    from ehdfem.cli import run_case
+
+    case = stage1_case(settings)
+    return run_case(case, work / f"stage1_{settings.label}", progress=progress)
+
+
+# ---------------------------------------------------------------------------------------------
+# stage 2: one periodic load cycle per parameter value
+
+
+def sensitivity_cases(settings: Settings) -> list[dict]:
+    """The distinct stage-2 operating points, each with the series it belongs to."""
+    speed0, temp0, rough0 = settings.baseline
+    out = {}
+    for name, values in (("speed", settings.speeds_rpm), ("temperature", settings.temperatures_C),
+                         ("roughness", settings.roughness_factors)):
+        for v in values:
+            point = {"speed": speed0, "temperature": temp0, "roughness": rough0, name: float(v)}
+            key = (point["speed"], point["temperature"], point["roughness"])
+            entry = out.setdefault(key, {"speed_rpm": key[0], "temperature_C": key[1],
+                                         "roughness_factor": key[2], "series": []})
+            entry["series"].append(name)
+    return list(out.values())
+
+
+def case_label(point: dict) -> str:
+    return (f"n{point['speed_rpm']:g}_T{point['temperature_C']:g}_"
+            f"r{point['roughness_factor']:g}").replace(".", "p")
+
+
+def _digest(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            h.update(np.ascontiguousarray(p, dtype=float).tobytes())
+        else:
+            h.update(json.dumps(p, sort_keys=True, default=str).encode())
+    return h.hexdigest()[:16]
+
+
+class Bearing:
+    """The stage-1 case's bearing, mesh and elastic model, built once for all stage-2 cycles."""
+
+    def __init__(self, case):
+        from ehdfem.cli import _bearing, _elastic
+
+        self.case = case
+        self.geom, _, self.mesh = _bearing(case)
+        self.elastic, self.elastic_info = _elastic(case, self.mesh)
+        d = case.to_dict()
+        for k in ("case", "assumptions", "running_in"):
+            d.pop(k, None)
+        self.fingerprint = _digest(d)
+
+
+def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
+    """One periodic load cycle at ``point`` on ``profile``; the study's outputs, SI.
+
+    Parameters
+    ----------
+    bearing : Bearing
+    profile : ndarray, shape (n_dofs,) or None
+        Shell profile deviation, m (None: the new, cylindrical shell).
+    point : dict
+        ``speed_rpm``, ``temperature_C``, ``roughness_factor``.
+    n_steps : int
+        Time steps per cycle.
+
+    Returns
+    -------
+    dict
+        ``converged`` and, if so, the cycle's peak asperity pressure (Pa), asperity
+        load share (cycle max and mean), gap_min (m), p_max (Pa), mean friction power
+        (W) and torque (N m), mean friction coefficient, the Archard wear rate at the
+        deepest point (m/h) with its place (deg, m) and at the edge and mid-plane
+        stations (m/h), the cycles to periodicity, the wall time (s) and the histories
+        over the cycle.
+    """
+    from ehdfem._validation import ConvergenceError
+    from ehdfem.elastic import axial_stations
+    from ehdfem.transient import LoadCycle, run_load_cycle
+    from ehdfem.wear import cycle_wear_rate
+
+    case, mesh, geom = bearing.case, bearing.mesh, bearing.geom
+    T = float(point["temperature_C"])
+    f = float(point["roughness_factor"])
+    oil = case.lubricant.build(T)
+    contact = dataclasses.replace(case.contact, sigma_journal=case.contact.sigma_journal * f,
+                                  sigma_shell=case.contact.sigma_shell * f).build()
+    prog = case.programme
+    omega = float(point["speed_rpm"]) * math.pi / 30.0
+    cycle = LoadCycle.pulsating(prog.peak_N, prog.minimum_N, prog.frequency_Hz, omega,
+                                direction=math.radians(prog.direction_deg))
+    ri, op = case.running_in, case.operating
+    film = {"contact": contact, "temperature": T, "ambient_pressure": op.ambient_pressure}
+    if profile is not None:
+        film["profile"] = profile
+    t0 = time.perf_counter()
+    try:
+        res = run_load_cycle(mesh, geom, oil, cycle, n_steps, max_cycles=max(ri.max_cycles, 12),
+                             periodic_tol=ri.periodic_tol, scheme=ri.scheme,
+                             cavitation=op.cavitation, elastic=bearing.elastic, **film)
+    except (ConvergenceError, ValueError) as err:
+        logger.warning("load cycle %s did not converge: %s", case_label(point), err)
+        return {"converged": False, "error": str(err)[:300], "wall_time": time.perf_counter() - t0}
+    wall = time.perf_counter() - t0
+    t = np.asarray(res.time)
+    span = t[-1] - t[0]
+
+    def mean(a):
+        a = np.asarray(a, dtype=float)
+        return float(np.sum(0.5 * (a[1:] + a[:-1]) * np.diff(t)) / span)
+
+    W = np.linalg.norm(np.asarray(res.load), axis=1)
+    sliding = res.asperity_sliding_integral
+    rate = (np.zeros(mesh.n_dofs) if sliding is None
+            else cycle_wear_rate(mesh, sliding, cycle.period, case.wear.build())) * 3600.0
+    zs, station = axial_stations(mesh)
+    edge = (station == 0) | (station == zs.size - 1)
+    mid = station == int(np.argmin(np.abs(zs)))
+    j = int(np.argmax(rate))
+    return {
+        "converged": True,
+        "cycles": int(res.cycles),
+        "wall_time": wall,
+        "peak_asperity_pressure": float(np.max(res.peak_asperity_pressure)),
+        "asperity_load_share_max": float(np.max(res.asperity_load_share)),
+        "asperity_load_share_mean": mean(res.asperity_load_share),
+        "gap_min": float(np.min(res.gap_min)),
+        "p_max": float(np.max(res.p_max)),
+        "friction_power": mean(res.friction_power),
+        "friction_torque": mean(res.friction_torque),
+        # the cycle-mean friction force over the cycle-mean load
+        "friction_coefficient": mean(np.asarray(res.friction_torque) / geom.radius) / mean(W),
+        "wear_rate_max": float(rate[j]),
+        "wear_rate_max_phi_deg": float(np.degrees(np.mod(mesh.phi[j], 2 * np.pi))),
+        "wear_rate_max_z": float(mesh.z[j]),
+        "wear_rate_edge": float(rate[edge].max()),
+        "wear_rate_mid_plane": float(rate[mid].max()),
+        "viscosity": float(oil.viscosity(temperature=T)),
+        "history": {
+            "time": t.tolist(),
+            "load": W.tolist(),
+            "peak_asperity_pressure": np.asarray(res.peak_asperity_pressure).tolist(),
+            "asperity_load_share": np.asarray(res.asperity_load_share).tolist(),
+            "gap_min": np.asarray(res.gap_min).tolist(),
+        },
+    }
+
+
+def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path) -> dict:
+    """All stage-2 cycles: {profile name: {case label: point dict with its results}}.
+
+    A case whose JSON file in ``work/cases_<label>`` was written for the same inputs
+    (bearing, profile, point, steps) is read back instead of recomputed.
+    """
+    folder = work / f"cases_{settings.label}"
+    folder.mkdir(parents=True, exist_ok=True)
+    out = {}
+    points = sensitivity_cases(settings)
+    for pname, profile in profiles.items():
+        out[pname] = {}
+        for i, point in enumerate(points):
+            label = case_label(point)
+            key = _digest(bearing.fingerprint, None if profile is None else profile,
+                          [point["speed_rpm"], point["temperature_C"], point["roughness_factor"]],
+                          settings.n_steps)
+            path = folder / f"{pname}_{label}.json"
+            entry = None
+            if path.is_file():
+                try:
+                    old = json.loads(path.read_text(encoding="utf-8"))
+                    entry = old if old.get("key") == key else None
+                except ValueError:
+                    entry = None
+            if entry is not None:
+                entry["reused"] = True
+                print(f"  [{pname} {i + 1}/{len(points)}] {label}: reused", flush=True)
+            else:
+                res = cycle_case(bearing, profile, point, settings.n_steps)
+                entry = {**point, "key": key, "profile": pname, **res}
+                tmp = path.with_suffix(".tmp")
+                tmp.write_text(json.dumps(entry), encoding="utf-8")
+                os.replace(tmp, path)
+                entry["reused"] = False
+                summary = (f"p_c {entry['peak_asperity_pressure'] * 1e-6:.3g} MPa, "
+                           f"gap_min {entry['gap_min'] * 1e6:.3g} um"
+                           if entry["converged"] else "did not converge")
+                print(f"  [{pname} {i + 1}/{len(points)}] {label}: {summary} "
+                      f"({entry['wall_time']:.0f} s)", flush=True)
+            entry["series"] = point["series"]
+            out[pname][label] = entry
+    return out
+
+
+def series(stage2: dict, profile: str, name: str, settings: Settings) -> list[dict]:
+    """The cases of one parameter's series on one profile, in the order of its values."""
+    field = {"speed": "speed_rpm", "temperature": "temperature_C",
+             "roughness": "roughness_factor"}[name]
+    rows = [e for e in stage2[profile].values() if name in e["series"]]
+    return sorted(rows, key=lambda e: e[field])
+
+
+# ---------------------------------------------------------------------------------------------
+# figures
+
+
+def plot_sensitivity(stage2: dict, settings: Settings, path: Path) -> Path:
+    """Trends of the stage-2 outputs against each parameter, new and worn shell."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    quantities = [
+        ("peak_asperity_pressure", 1e-6, "peak asperity\npressure (MPa)", True),
+        ("asperity_load_share_max", 100.0, "asperity share of\nload, cycle max (%)", True),
+        ("gap_min", 1e6, "min nominal gap\n(um)", False),
+        ("friction_power", 1.0, "mean friction\npower (W)", False),
+        ("wear_rate_max", 1e6, "Archard wear rate,\ndeepest (um/h)", True),
+    ]
+    fields = {"speed": "speed_rpm", "temperature": "temperature_C",
+              "roughness": "roughness_factor"}
+    styles = {"new": dict(color="tab:red", marker="o", ls="-"),
+              "worn": dict(color="tab:blue", marker="s", ls="--")}
+    fig, axes = plt.subplots(len(quantities), 3, figsize=(11.0, 12.0), sharex="col")
+    for col, name in enumerate(PARAMETERS):
+        for row, (q, scale, ylabel, log) in enumerate(quantities):
+            ax = axes[row, col]
+            for pname in stage2:
+                rows = [e for e in series(stage2, pname, name, settings) if e["converged"]]
+                x = np.array([e[fields[name]] for e in rows])
+                y = np.array([e[q] * scale for e in rows])
+                if log:  # zeros cannot show on a log axis: they are left out (see the table)
+                    keep = y > 0
+                    x, y = x[keep], y[keep]
+                ax.plot(x, y, label=f"{pname} shell", **styles.get(pname, {}))
+            if log:
+                ax.set_yscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(ylabel)
+            if row == len(quantities) - 1:
+                ax.set_xlabel(f"{PARAMETERS[name][1]} ({PARAMETERS[name][2]})")
+    axes[0, 0].legend(fontsize=8)
+    s0, t0, r0 = settings.baseline
+    fig.suptitle(f"One load cycle (4-80 kN, 80 Hz) on the new and the worn shell; baseline "
+                 f"{s0:g} rpm, {t0:g} degC, roughness x{r0:g}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=85)
+    plt.close(fig)
+    return path
+
+
+def plot_baseline_cycle(stage2: dict, settings: Settings, path: Path) -> Path | None:
+    """The asperity share of the load and the minimum gap over the baseline cycle."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    label = case_label(dict(zip(("speed_rpm", "temperature_C", "roughness_factor"),
+                                settings.baseline, strict=True)))
+    entries = {p: stage2[p].get(label) for p in stage2}
+    entries = {p: e for p, e in entries.items() if e is not None and e["converged"]}
+    if not entries:
+        return None
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.4))
+    for pname, e in entries.items():
+        h = e["history"]
+        t = 1e3 * np.asarray(h["time"])
+        kw = {"label": f"{pname} shell", "ls": "-" if pname == "new" else "--"}
+        axes[0].plot(t, 1e-3 * np.asarray(h["load"]), color="k", lw=0.8)
+        axes[1].plot(t, 100 * np.asarray(h["asperity_load_share"]), **kw)
+        axes[2].plot(t, 1e6 * np.asarray(h["gap_min"]), **kw)
+    axes[0].set_ylabel("load (kN)")
+    axes[1].set_ylabel("asperity share of load (%)")
+    axes[2].set_ylabel("min nominal gap (um)")
+    for ax in axes:
+        ax.set_xlabel("t (ms)")
+        ax.grid(True, alpha=0.3)
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"Baseline load cycle ({settings.baseline[0]:g} rpm, "
+                 f"{settings.baseline[1]:g} degC)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=85)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# the whole study
+
+
+def _trend(values) -> str:
+    """'falls', 'rises' or 'mixed' for a sequence (non-strict, zeros allowed)."""
+    v = np.asarray(values, dtype=float)
+    if v.size < 2:
+        return "single value"
+    d = np.diff(v)
+    tol = 1e-12 * max(np.abs(v).max(), 1e-300)
+    if np.all(d <= tol) and v[-1] < v[0]:
+        return "falls"
+    if np.all(d >= -tol) and v[-1] > v[0]:
+        return "rises"
+    if np.all(np.abs(d) <= tol):
+        return "constant"
+    return "mixed"
+
+
+def trends(stage2: dict, settings: Settings) -> dict:
+    """For every profile, parameter and output: how it changes as the parameter grows."""
+    out = {}
+    for pname in stage2:
+        for name in PARAMETERS:
+            rows = [e for e in series(stage2, pname, name, settings) if e["converged"]]
+            for q in ("peak_asperity_pressure", "asperity_load_share_max",
+                      "asperity_load_share_mean", "gap_min", "friction_power",
+                      "friction_coefficient", "wear_rate_max"):
+                out[(pname, name, q)] = _trend([e[q] for e in rows])
+    return out
+
+
+def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None = None, *,
+        progress: bool = False) -> dict:
+    """Run the study (resuming what a killed run finished) and write its results.
+
+    Parameters
+    ----------
+    settings : Settings
+    out : path
+        Results folder: report.md, results.json and the PNGs (default
+        ``studies/testrig_running_in/results``).
+    work : path
+        Folder of the bulky files: stage 1's outputs and checkpoint, the stage-2
+        case files (default ``studies/testrig_running_in/output`` for the default
+        results folder, else ``<out>/work``).
+
+    Returns
+    -------
+    dict
+        The contents of results.json.
+    """
+    from ehdfem.running_in import load_profile
+
+    out = HERE / "results" if out is None else Path(out)
+    if work is None:
+        work = HERE / "output" if out.resolve() == (HERE / "results").resolve() else out / "work"
+    work = Path(work)
+    out.mkdir(parents=True, exist_ok=True)
+    work.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+
+    print(f"stage 1: running-in ({'elastic rod' if settings.housing else 'rigid housing'}, "
+          f"{settings.n_circumferential} x {settings.n_axial} film, {settings.n_steps} steps per "
+          "cycle)", flush=True)
+    t0 = time.perf_counter()
+    s1 = run_stage1(settings, work, progress=progress)
+    t_stage1 = time.perf_counter() - t0
+    stage1_dir = work / f"stage1_{settings.label}"
+    # the time the running-in steps took when they were computed (kept across resumed runs)
+    timing_file = stage1_dir / "study_timing.json"
+    compute1 = 0.0
+    if s1["steps_resumed"] > 0 and timing_file.is_file():
+        compute1 = float(json.loads(timing_file.read_text(encoding="utf-8"))["compute_time"])
+    if s1["steps_resumed"] < s1["steps"] or not timing_file.is_file():
+        compute1 += t_stage1
+        timing_file.write_text(json.dumps({"compute_time": compute1}), encoding="utf-8")
+    print(f"  {s1['steps']} steps ({s1['steps_resumed']} resumed), run in: {s1['run_in']}, "
+          f"deepest wear {s1['max_wear_depth'] * 1e6:.3g} um ({t_stage1:.0f} s)", flush=True)
+
+    case = stage1_case(settings)
+    bearing = Bearing(case)
+    worn = load_profile(stage1_dir / "worn_profile.npz", bearing.mesh)
+    print(f"stage 2: {len(sensitivity_cases(settings))} operating points x 2 shells", flush=True)
+    t0 = time.perf_counter()
+    stage2 = run_stage2(bearing, {"new": None, "worn": worn}, settings, work)
+    t_stage2 = time.perf_counter() - t0
+
+    figures = {}
+    for name in STAGE1_FIGURES:
+        src = stage1_dir / name
+        if src.is_file():
+            shutil.copyfile(src, out / f"stage1_{name}")
+            figures[f"stage1_{Path(name).stem}"] = f"stage1_{name}"
+    figures["sensitivity"] = plot_sensitivity(stage2, settings, out / "sensitivity.png").name
+    p = plot_baseline_cycle(stage2, settings, out / "baseline_cycle.png")
+    if p is not None:
+        figures["baseline_cycle"] = p.name
+
+    computed = sum(not e["reused"] for cases in stage2.values() for e in cases.values())
+    wall = time.perf_counter() - t_start
+    stage1_keys = ("steps", "steps_resumed", "run_in", "stopped_by", "operating_time",
+                   "max_wear_depth", "max_wear_location", "max_wear_depth_mid_plane",
+                   "worn_zone_axial_extent", "worn_zone_axial_extent_per_edge",
+                   "worn_zone_circumferential_extent", "worn_area", "worn_volume",
+                   "peak_asperity_pressure", "peak_asperity_pressure_first",
+                   "asperity_load_share", "asperity_load_share_first", "gap_min",
+                   "gap_min_first", "p_max", "p_max_first", "friction_power",
+                   "friction_power_first", "final_peak_load", "history", "housing_modes")
+    results = {
+        "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                     for k, v in dataclasses.asdict(settings).items()},
+        "case": case.to_dict(),
+        "stage1": {k: s1[k] for k in stage1_keys if k in s1},
+        "stage2": {p: {lab: {k: v for k, v in e.items() if k != "history"}
+                       for lab, e in cases.items()} for p, cases in stage2.items()},
+        "trends": {"/".join(k): v for k, v in trends(stage2, settings).items()},
+        "timing": {"wall_time": wall, "stage1": t_stage1, "stage2": t_stage2,
+                   "stage1_compute": compute1,
+                   "stage2_compute": sum(e["wall_time"] for c in stage2.values()
+                                         for e in c.values()),
+                   "stage2_computed": computed,
+                   "stage2_reused": sum(len(c) for c in stage2.values()) - computed},
+        "figures": figures,
+    }
+    from ehdfem.io import write_json
+
+    write_json(out / "results.json", results)
+    from running_in_report import write_report  # the report module beside this one
+
+    write_report(out / "report.md", results, stage2, settings)
+    print(f"wrote {out / 'report.md'} ({wall:.0f} s wall clock; stage 1 {t_stage1:.0f} s, "
+          f"stage 2 {t_stage2:.0f} s, {computed} cycles computed)", flush=True)
+    return copy.deepcopy(results)

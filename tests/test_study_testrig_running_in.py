@@ -1,0 +1,111 @@
+"""The test-rig running-in study (studies/testrig_running_in/) through its own code path, reduced.
+
+A 32 x 8 film, 8 steps per load cycle, 2 running-in steps and two shaft speeds on the new
+and the worn shell: the same functions as the full study (``study.run``), small enough for
+the default test run. The facts checked are the study's physics (contact falls with running-in
+and with speed, wear at the edges) and its bookkeeping (the report holds the run's numbers, a
+second run resumes everything).
+"""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+STUDY = Path(__file__).resolve().parents[1] / "studies" / "testrig_running_in"
+
+
+@pytest.fixture(scope="module")
+def study_module():
+    sys.path.insert(0, str(STUDY))
+    try:
+        import running_in_study as study
+
+        yield study
+    finally:
+        sys.path.remove(str(STUDY))
+
+
+@pytest.fixture(scope="module")
+def tiny(study_module):
+    return study_module.Settings(n_circumferential=32, n_axial=8, n_steps=8, max_steps=2,
+                                 baseline=(2000.0, 100.0, 1.0), speeds_rpm=(2000.0, 6000.0),
+                                 temperatures_C=(100.0,), roughness_factors=(1.0,), label="tiny")
+
+
+@pytest.fixture(scope="module")
+def run(study_module, tiny, tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    results = study_module.run(tiny, out)
+    return out, results
+
+
+def test_sensitivity_cases_share_the_baseline(study_module):
+    s = study_module.Settings(baseline=(3000.0, 100.0, 1.0), speeds_rpm=(1000.0, 3000.0),
+                              temperatures_C=(60.0, 100.0), roughness_factors=(1.0, 2.0))
+    cases = study_module.sensitivity_cases(s)
+    # the baseline point belongs to all three series and is computed once
+    assert len(cases) == 4
+    base = [c for c in cases if (c["speed_rpm"], c["temperature_C"], c["roughness_factor"])
+            == (3000.0, 100.0, 1.0)]
+    assert len(base) == 1 and sorted(base[0]["series"]) == ["roughness", "speed", "temperature"]
+
+
+def test_running_in_lowers_the_contact_and_wears_the_edges(run):
+    _, res = run
+    s1 = res["stage1"]
+    p = s1["history"]["peak_asperity_pressure"]
+    assert s1["steps"] == 2
+    assert p[-1] < p[0]
+    assert s1["asperity_load_share"] < s1["asperity_load_share_first"]
+    # edge loading by the bending shaft: the deepest wear on an axial edge, well above the
+    # mid-plane's (factor 2 is far below what the model gives, about 40 on this mesh)
+    half = 0.5 * res["case"]["geometry"]["width"]
+    assert abs(s1["max_wear_location"][1]) == pytest.approx(half, rel=1e-9)
+    assert s1["max_wear_depth"] > 2 * s1["max_wear_depth_mid_plane"]
+
+
+def test_higher_speed_less_contact_and_worn_shell_less_than_new(run):
+    _, res = run
+    for shell in ("new", "worn"):
+        slow, fast = (res["stage2"][shell][f"n{n}_T100_r1"] for n in (2000, 6000))
+        assert slow["converged"] and fast["converged"]
+        assert fast["peak_asperity_pressure"] < slow["peak_asperity_pressure"]
+        assert fast["asperity_load_share_mean"] < slow["asperity_load_share_mean"]
+        assert fast["gap_min"] > slow["gap_min"]
+        # (the wear rate per hour, k_w p_c U, need not fall: the sliding speed U triples)
+    new, worn = (res["stage2"][s]["n2000_T100_r1"] for s in ("new", "worn"))
+    assert worn["peak_asperity_pressure"] < new["peak_asperity_pressure"]
+    assert worn["wear_rate_max"] < new["wear_rate_max"]
+    assert res["trends"]["worn/speed/peak_asperity_pressure"] == "falls"
+
+
+def test_report_and_figures_hold_the_runs_numbers(run):
+    out, res = run
+    report = (out / "report.md").read_text(encoding="utf-8")
+    s1 = res["stage1"]
+    for v in (s1["peak_asperity_pressure_first"], s1["peak_asperity_pressure"]):
+        assert f"{v * 1e-6:.3g} MPa" in report
+    assert f"{s1['max_wear_depth'] * 1e6:.3g} um" in report
+    fast = res["stage2"]["worn"]["n6000_T100_r1"]
+    assert f"| 6000 | worn | {fast['peak_asperity_pressure'] * 1e-6:.3g} |" in report
+    for name in res["figures"].values():
+        assert name in report
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert {"sensitivity", "stage1_wear", "stage1_history", "stage1_wear_axial_profile"} <= set(
+        res["figures"])
+    on_disk = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert math.isclose(on_disk["stage1"]["max_wear_depth"], s1["max_wear_depth"], rel_tol=1e-12)
+
+
+def test_a_second_run_resumes_everything(run, study_module, tiny):
+    out, first = run
+    again = study_module.run(tiny, out)
+    assert again["stage1"]["steps_resumed"] == first["stage1"]["steps"]
+    assert again["timing"]["stage2_computed"] == 0
+    assert again["timing"]["stage2_reused"] == 4
+    assert again["stage2"]["worn"]["n6000_T100_r1"]["peak_asperity_pressure"] == \
+        first["stage2"]["worn"]["n6000_T100_r1"]["peak_asperity_pressure"]
