@@ -40,10 +40,13 @@ import difflib
 import math
 import re
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager, suppress
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, ClassVar
+
+import numpy as np
 
 from .lubricant import DENSITY_LAWS, PRESSURE_LAWS
 
@@ -104,12 +107,21 @@ _NO_VALUE = object()
 class CaseError(ValueError):
     """An invalid case file: the message names the dotted key and the offending value.
 
+    The only exception :func:`load_case` and :func:`parse_case` raise for bad input (a
+    ValueError; the CLI turns it into exit status 2). The message is
+    ``"<key>: <problem>, got <value repr>"`` (the repr shortened beyond 200 characters),
+    or for file-level problems a sentence naming the file (and the line, for text that
+    is not TOML or not UTF-8).
+
     Attributes
     ----------
     key : str or None
-        Full dotted key (``"geometry.radial_clearance"``), None for file-level problems.
+        Full dotted key (``"geometry.supply[0].diameter"``), a section name when a check of
+        the whole section fails, None for file-level problems.
+    problem : str
+        The message without the key and the value.
     value : object
-        The offending value (absent for missing keys).
+        The offending value (None for a missing key).
     """
 
     def __init__(self, key: str | None, problem: str, value: Any = _NO_VALUE):
@@ -118,16 +130,56 @@ class CaseError(ValueError):
         self.value = None if value is _NO_VALUE else value
         text = problem if key is None else f"{key}: {problem}"
         if value is not _NO_VALUE:
-            text += f", got {value!r}"
+            text += f", got {_shown(value)}"
         super().__init__(text)
+
+
+def _shown(value, limit: int = 200) -> str:
+    """repr of an offending value for a message, shortened beyond ``limit`` characters."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
+        if isinstance(value, int):
+            text = f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+        else:
+            text = f"<a {type(value).__name__} holding an integer of too many digits to print>"
+    if len(text) > limit:
+        text = f"{text[: limit - 20]} ... {text[-12:]} ({len(text)} characters)"
+    return text
 
 
 # ---------------------------------------------------------------------------------------------
 # value types
 
 
+@contextmanager
+def _rejected_as(k: str, where: Callable[[str], str] | None = None, also: tuple = ()):
+    """What a builder rejects among values the schema lets through -> :class:`CaseError` at ``k``.
+
+    The builders' TypeError and ValueError, and arithmetic out of the floating-point range
+    (Python's OverflowError, numpy's overflow and invalid operations, raised here instead
+    of leaving an inf or NaN in the built object). ``where(message)`` may name a more
+    precise key; ``also`` adds exception types.
+    """
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise"):
+            yield
+    except CaseError:
+        raise
+    except (TypeError, ValueError, ArithmeticError, *also) as err:
+        if isinstance(err, ArithmeticError):
+            detail = err.args[-1] if err.args else ""
+            message = f"values out of the floating-point range ({type(err).__name__}: {detail})"
+        else:
+            message = str(err)
+        raise CaseError(where(message) if where else k, message) from None
+
+
 def _is_number(v) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
+    # a bool is an int in Python (TOML true is not a number); numpy scalars come from sweeps
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(
+        v, bool | np.bool_
+    )
 
 
 @dataclass(frozen=True)
@@ -143,7 +195,10 @@ class Real:
     def parse(self, v, k: str) -> float:
         if not _is_number(v):
             raise CaseError(k, f"must be a number{self._range()}", v)
-        x = float(v)
+        try:
+            x = float(v)
+        except OverflowError:  # an integer beyond the floating-point range
+            raise CaseError(k, "must be finite (beyond the floating-point range)", v) from None
         if not math.isfinite(x):
             raise CaseError(k, "must be finite", v)
         if self.min is not None and (x < self.min or (x == self.min and not self.min_inclusive)):
@@ -170,21 +225,22 @@ class Real:
 
 @dataclass(frozen=True)
 class Integer:
-    """A TOML integer >= ``min``."""
+    """A TOML integer in [``min``, ``max``] (a float, even 30.0, and a boolean are not integers)."""
 
     min: int | None = None
+    max: int | None = None
 
     def parse(self, v, k: str) -> int:
-        if not isinstance(v, int) or isinstance(v, bool):
-            raise CaseError(
-                k, "must be an integer" + (f" >= {self.min}" if self.min is not None else ""), v
-            )
-        if self.min is not None and v < self.min:
-            raise CaseError(k, f"out of range: must be an integer >= {self.min}", v)
+        if not isinstance(v, int | np.integer) or isinstance(v, bool):
+            raise CaseError(k, f"must be an {self.describe()}", v)
+        if (self.min is not None and v < self.min) or (self.max is not None and v > self.max):
+            raise CaseError(k, f"out of range: must be an {self.describe()}", v)
         return int(v)
 
     def describe(self) -> str:
-        return "integer" + (f" >= {self.min}" if self.min is not None else "")
+        parts = [f">= {self.min}"] if self.min is not None else []
+        parts += [f"<= {self.max:_}".replace("_", " ")] if self.max is not None else []
+        return "integer" + (" " + " and ".join(parts) if parts else "")
 
 
 @dataclass(frozen=True)
@@ -371,7 +427,8 @@ def _schema_fields(cls):
     return [f for f in fields(cls) if f.metadata.get("type") is not None]
 
 
-def _unknown(k: str, name: str, known) -> CaseError:
+def _unknown(k: str, name, known) -> CaseError:
+    name = str(name)  # a dict given to parse_case may have keys of any type
     close = difflib.get_close_matches(name, list(known), n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     return CaseError(
@@ -568,10 +625,8 @@ class GeometrySection:
                 "must name an .npz file written by ehdfem.running_in.save_profile",
                 self.profile_file,
             )
-        try:
+        with _rejected_as(k):  # anything BearingGeometry knows and we do not
             self.build()
-        except (TypeError, ValueError) as err:  # anything BearingGeometry knows and we do not
-            raise CaseError(k, str(err)) from None
 
     def build(self):
         """The :class:`ehdfem.BearingGeometry` (SI, angles in rad; ``profile_file`` is read
@@ -781,12 +836,19 @@ LUBRICANT_MODELS: dict[str, type] = {
 }
 
 
+#: the largest film mesh a case may ask for, nodes (``n_circumferential x (n_axial + 1)``);
+#: the finest benchmarked film, 720 x 160, has 115 920 (docs/performance.md)
+MAX_FILM_NODES = 2_000_000
+
+
 @dataclass(frozen=True)
 class MeshSection:
     """``[mesh]``: the film mesh; the defaults suit the test-rig bearing."""
 
-    n_circumferential: int = key(120, Integer(min=3), "-", "intervals around the circumference")
-    n_axial: int = key(30, Integer(min=1), "-", "intervals across the width")
+    n_circumferential: int = key(
+        120, Integer(min=3, max=1_000_000), "-", "intervals around the circumference"
+    )
+    n_axial: int = key(30, Integer(min=1, max=100_000), "-", "intervals across the width")
     axial_grading: float = key(
         0.0,
         Real(min=0.0, max=1.0, max_inclusive=False),
@@ -794,13 +856,31 @@ class MeshSection:
         "0 uniform; towards 1 clusters the axial spacing at both edges",
     )
 
+    def validate(self, k: str) -> None:
+        nodes = self.n_circumferential * (self.n_axial + 1)
+        if nodes > MAX_FILM_NODES:
+            raise CaseError(
+                k,
+                f"n_circumferential x (n_axial + 1) = {nodes} film nodes, more than "
+                f"{MAX_FILM_NODES} (beyond the memory and run time of the film solvers)",
+                [self.n_circumferential, self.n_axial],
+            )
+
     def build(self, geom):
-        """The :class:`ehdfem.FilmMesh` for ``geom``."""
+        """The :class:`ehdfem.FilmMesh` for ``geom``.
+
+        Raises
+        ------
+        CaseError
+            At ``mesh`` when the mesh cannot be made for this geometry (a supply feature it
+            does not resolve): known only when it is built, so not by :func:`parse_case`.
+        """
         from .mesh import film_mesh
 
-        return film_mesh(
-            geom, self.n_circumferential, self.n_axial, axial_grading=self.axial_grading
-        )
+        with _rejected_as("mesh", also=(RuntimeError,)):  # RuntimeError: snapping inverted cells
+            return film_mesh(
+                geom, self.n_circumferential, self.n_axial, axial_grading=self.axial_grading
+            )
 
 
 def _speed_key():
@@ -980,10 +1060,8 @@ class ContactSection:
     )
 
     def validate(self, k: str) -> None:
-        try:
+        with _rejected_as(k):  # what ContactModel checks beyond the schema
             self.build()
-        except (TypeError, ValueError) as err:  # what ContactModel checks beyond the schema
-            raise CaseError(k, str(err)) from None
 
     def build(self):
         """The :class:`ehdfem.contact.ContactModel`."""
@@ -1007,8 +1085,14 @@ class ContactSection:
 # the load over a cycle
 
 
-def _n_steps_key():
-    return key(180, Integer(min=4), "-", "time steps per load cycle")
+#: the most time steps per load cycle a case may ask for (each step is a film solve)
+MAX_STEPS_PER_CYCLE = 1_000_000
+
+
+def _n_steps_key(default: int = 180):
+    return key(
+        default, Integer(min=4, max=MAX_STEPS_PER_CYCLE), "-", "time steps per load cycle"
+    )
 
 
 def _max_cycles_key():
@@ -1336,16 +1420,14 @@ class ShaftCaseSection:
                 f"must have one entry per support ({len(self.supports)})",
                 list(self.support_stiffness),
             )
-        try:
+        def where(message: str) -> str:  # Shaft's messages start with what they are about
+            first = message.split(" ", 1)[0]
+            if first.startswith("section"):
+                return f"{k}.sections"
+            return f"{k}.supports" if first.startswith("support") else k
+
+        with _rejected_as(k, where):  # what Shaft checks beyond the schema
             self.build()
-        except (TypeError, ValueError) as err:  # what Shaft checks beyond the schema
-            first = str(err).split(" ", 1)[0]
-            where = (
-                f"{k}.sections"
-                if first.startswith("section")
-                else (f"{k}.supports" if first.startswith("support") else k)
-            )
-            raise CaseError(where, str(err)) from None
 
     @property
     def span(self) -> tuple:
@@ -1621,7 +1703,7 @@ class CriteriaSection:
 class RunningInSection:
     """``[running_in]``: the running-in loop: its load cycles' time stepping, its limits, the checkpoint."""
 
-    n_steps: int = key(60, Integer(min=4), "-", "time steps per load cycle")
+    n_steps: int = _n_steps_key(60)
     max_steps: int = key(
         100,
         Integer(min=1),
@@ -1656,7 +1738,9 @@ def case_path(case, value) -> Path:
 
     A case without a source file (built from a dict) resolves them from the current folder.
     """
-    p = Path(value).expanduser()
+    p = Path(value)
+    with suppress(RuntimeError):  # "~user/..." of an unknown user: kept as given (not found)
+        p = p.expanduser()
     if not p.is_absolute() and getattr(case, "source", None):
         p = Path(case.source).parent / p
     return p
@@ -1667,7 +1751,11 @@ def _check_file(case, k: str, value) -> None:
     if value is None or not case.source:
         return
     p = case_path(case, value)
-    if not p.is_file():
+    try:
+        found = p.is_file()
+    except (OSError, ValueError) as err:  # a name too long, a NUL character, ...
+        raise CaseError(k, f"cannot be used as a file name ({err})", value) from None
+    if not found:
         raise CaseError(k, f"file not found (looked for {str(p)!r})", value)
 
 
@@ -1788,10 +1876,8 @@ def _check_oil(case: Case) -> None:
             "operating.temperature_C",
             f"is required by the temperature-dependent lubricant model {case.lubricant.TAG[1]!r}",
         )
-    try:
+    with _rejected_as("lubricant"):  # what Lubricant checks beyond the schema
         case.lubricant.build(case.operating.temperature_C)
-    except (TypeError, ValueError) as err:  # what Lubricant checks beyond the schema
-        raise CaseError("lubricant", str(err)) from None
 
 
 def _check_static(case: Case) -> None:
@@ -1802,10 +1888,8 @@ def _check_static(case: Case) -> None:
 def _check_load_cycle(case: Case) -> None:
     _check_oil(case)
     _check_file(case, "geometry.profile_file", case.geometry.profile_file)
-    try:
+    with _rejected_as("load_cycle"):  # what LoadCycle checks beyond the schema
         case.load_cycle.build(case.operating)
-    except (TypeError, ValueError) as err:  # what LoadCycle checks beyond the schema
-        raise CaseError("load_cycle", str(err)) from None
 
 
 @dataclass(frozen=True)
@@ -1876,10 +1960,8 @@ def _check_ehd(case: Case) -> None:
 def _check_running_in(case: Case) -> None:
     _check_oil(case)
     _check_structure(case)
-    try:
+    with _rejected_as("programme"):  # what LoadCycle and OperatingPoint check
         case.programme.build(case.operating.temperature_C)
-    except (TypeError, ValueError) as err:  # what LoadCycle and OperatingPoint check
-        raise CaseError("programme", str(err)) from None
 
 
 register_case_kind(
@@ -1988,6 +2070,7 @@ def parse_case(data: Mapping, *, name: str | None = None, source: str | None = N
     known = ("case", *kind.sections, "assumptions")
     for sec in data:
         if sec not in known:
+            sec = str(sec)  # a dict given to parse_case may have keys of any type
             close = difflib.get_close_matches(sec, known, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise CaseError(
@@ -2006,7 +2089,8 @@ def parse_case(data: Mapping, *, name: str | None = None, source: str | None = N
                 )
             table = {}
         sections[sec_name] = spec.parse(table, sec_name)
-    assumptions = StringTable().parse(data.get("assumptions") or {}, "assumptions")
+    assumptions = data.get("assumptions")
+    assumptions = StringTable().parse({} if assumptions is None else assumptions, "assumptions")
     case = Case(
         kind=header.kind,
         name=header.name or name or "case",
@@ -2030,18 +2114,73 @@ def load_case(path) -> Case:
     """
     path = Path(path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        raw = path.read_bytes()
     except OSError as err:
         raise CaseError(
             None, f"cannot read case file {str(path)!r}: {err.strerror or err}"
         ) from None
-    except UnicodeDecodeError:
-        raise CaseError(None, f"case file {str(path)!r} is not UTF-8 text") from None
+    try:
+        text = raw.decode("utf-8-sig")  # a leading byte-order mark (Windows editors) is dropped
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise CaseError(
+            None,
+            f"case file {str(path)!r} is not UTF-8 text: byte {raw[err.start]:#04x} at line "
+            f"{line}",
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise CaseError(None, f"invalid TOML in {str(path)!r}: {err}") from None
+        # tomllib names the line and column, except for problems it meets at the very end
+        where = f"at end of document, line {text.count(chr(10)) + 1}"
+        msg = str(err).replace("at end of document", where)
+        raise CaseError(None, f"invalid TOML in {str(path)!r}: {msg}") from None
+    except ValueError as err:  # tomllib lets int()'s digit limit through as a plain ValueError
+        raise CaseError(
+            None, f"invalid TOML in {str(path)!r}: {err} (at line {_longest_number_line(text)})"
+        ) from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise CaseError(
+            None,
+            f"invalid TOML in {str(path)!r}: arrays or inline tables nested too deeply "
+            f"(at line {_deepest_line(text)})",
+        ) from None
+    if not data:
+        raise CaseError(None, f"case file {str(path)!r} is empty: no [case] table")
     return parse_case(data, name=path.stem, source=str(path))
+
+
+def _longest_number_line(text: str) -> int:
+    """The line of the longest run of digits."""
+    runs = [(len(m.group()), m.start()) for m in re.finditer(r"\d+", text)]
+    return text.count("\n", 0, max(runs)[1]) + 1 if runs else 1
+
+
+def _deepest_line(text: str) -> int:
+    """The line on which brackets (outside strings and comments, roughly) nest deepest."""
+    depth = best = 0
+    where = line = 1
+    quote = None
+    comment = False
+    for ch in text:
+        if ch == "\n":
+            line += 1
+            comment = False
+        elif comment:
+            continue
+        elif quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            if depth > best:
+                best, where = depth, line
+        elif ch in "]}":
+            depth -= 1
+    return where
 
 
 def schema_reference(kind: str = "static") -> str:
