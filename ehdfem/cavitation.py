@@ -10,7 +10,7 @@ Newton step eliminates one of (p_i, s_i) at every node from its FB row (the
 one with the larger FB derivative, so the elimination is always well defined:
 the two derivatives add up to at least 2 - sqrt 2), leaving an N x N sparse system
 (DESIGN.md section 12: 5x faster than the 2N x 2N system). A backtracking
-line search on the merit 0.5 |F|^2 globalises it.
+line search on the merit ``0.5 |F|^2`` globalises it.
 
 "reynolds" (Swift-Stieber): ``phi_FB(p_i / P, R_i / D_i) = 0`` with s = 0.
 "none": the linear Reynolds equation, negative pressures allowed.
@@ -41,11 +41,23 @@ class NewtonHistory:
     steps : tuple of float
         Line-search step lengths.
     converged : bool
+    linear_solver : {"direct", "amg"}
+        The linear solver the Newton steps used (after resolving "auto").
+    krylov_iterations : tuple of int
+        With "amg": the Krylov iterations of every Newton step (all right-hand
+        sides of the step together); empty with "direct".
+    hierarchy_builds, hierarchy_reuses : int
+        With "amg": AMG hierarchies built, and Newton steps that reused the
+        previous step's hierarchy.
     """
 
     residuals: tuple
     steps: tuple
     converged: bool
+    linear_solver: str = "direct"
+    krylov_iterations: tuple = ()
+    hierarchy_builds: int = 0
+    hierarchy_reuses: int = 0
 
     @property
     def iterations(self) -> int:
@@ -76,8 +88,242 @@ def min_function(a, b):
     return np.where(left, a, b), left.astype(float), (~left).astype(float)
 
 
+LINEAR_SOLVERS = ("direct", "amg", "auto")
+#: "auto" takes the AMG path from this many free dofs up (measured crossover of the
+#: steady JFO solve, docs/linear_solvers.md)
+AMG_MIN_DOFS = 30_000
+#: Krylov iterations allowed per right-hand side
+KRYLOV_MAXITER = 200
+#: Eisenstat-Walker forcing terms (choice 2): ``eta = GAMMA (|F_k| / |F_k-1|)^2``, at most ETA_MAX
+EW_GAMMA = 0.9
+ETA_MAX = 1e-2
+#: a hierarchy is reused while at most this fraction of the nodes changed their
+#: eliminated unknown (p or s) since it was built (negative: never); the reused solve
+#: may take at most REUSE_SLACK times the iterations of the fresh solve before the
+#: hierarchy is rebuilt. 0 (reuse only an unchanged active set) by measurement: on the
+#: test rig a hierarchy reused after 2 to 50 of 5e4 nodes changed failed every time
+#: (10 -> 39+ iterations), so a tolerance only added wasted iterations (-25 % time)
+REUSE_FRACTION = 0.0
+REUSE_SLACK = 2.0
+#: ... and while the matrix differs from the one the hierarchy was built on by at most
+#: this fraction of its largest entry (max norm)
+REUSE_CHANGE = 1e-2
+
+
+@dataclass(frozen=True)
+class KrylovHistory:
+    """Residual history of a failed Krylov solve (the ``history`` of its ConvergenceError).
+
+    Attributes
+    ----------
+    residuals : tuple of float
+        Relative residual norms ``|b - A x| / |b|`` of the iterations (preconditioned BiCGStab's
+        recursive residual), the true one last.
+    rtol : float
+        The relative tolerance asked for.
+    reused : bool
+        Whether the hierarchy came from an earlier Newton step.
+    """
+
+    residuals: tuple
+    rtol: float
+    reused: bool
+
+    @property
+    def iterations(self) -> int:
+        return max(len(self.residuals) - 2, 0)
+
+
 def _factorize(A: sp.spmatrix):
     return spla.splu(A.tocsc())
+
+
+def _amg_hierarchy(A: sp.csr_matrix):
+    """A Ruge-Stuben (classical) AMG hierarchy of A.
+
+    Chosen by measurement on the film's Newton matrices (docs/linear_solvers.md):
+    smoothed aggregation, also in its nonsymmetric variant, and AIR need more time
+    or fail on the rows of the cavity, whose only coupling is the upwinded transport.
+    A strength threshold of 0.5 (instead of 0.25) cut the BiCGStab iterations on the
+    Newton matrices at 4.6e5 dofs from 34-200 to 29-32.
+    """
+    import pyamg
+
+    ml = pyamg.ruge_stuben_solver(A, strength=("classical", {"theta": 0.5}), max_coarse=500)
+    if all(np.all(np.isfinite(lev.P.data)) for lev in ml.levels[:-1]):
+        return ml
+    # classical direct interpolation divides by the diagonal plus the weak connections,
+    # which vanish on some Swift-Stieber rows (da e_i + db dR_i/dp): aggregation has no
+    # such division
+    logger.debug("Ruge-Stuben interpolation not finite; smoothed aggregation instead")
+    return pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+
+
+def _bicgstab(A, b, M, rtol, maxiter):
+    """Right-preconditioned BiCGStab; returns (x, relative residual history, converged).
+
+    Convergence is judged on the true residual |b - A x| <= rtol |b|, which is
+    appended to the history; a recursive residual that drifted below it gets one
+    restart from the iterate.
+    """
+    import pyamg
+
+    nb = float(np.linalg.norm(b))
+    hist = []
+    x = None
+    left = maxiter
+    true = np.inf
+    for _ in range(2):
+        res = []
+        try:
+            with np.errstate(all="ignore"):
+                x_new, _info = pyamg.krylov.bicgstab(A, b, x0=x, tol=rtol, maxiter=max(left, 1), M=M,
+                                                     residuals=res)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):  # a breakdown: NaN reached
+            x_new = None                                              # the coarse-grid pinv
+        hist += [r / nb for r in res[1:]] if hist else [r / nb for r in res]
+        left -= max(len(res) - 1, 0)
+        if x_new is None or not np.all(np.isfinite(x_new)):
+            true = np.inf
+            break
+        x = x_new
+        true = float(np.linalg.norm(b - A @ x)) / nb
+        if true <= rtol or left <= 0:
+            break
+    hist.append(true)
+    if x is None:
+        x = np.zeros_like(b)
+    return x, hist, bool(true <= rtol)
+
+
+class LinearSolver:
+    """The sparse linear solves of one film solve: SuperLU, or AMG-preconditioned BiCGStab.
+
+    Parameters
+    ----------
+    kind : {"direct", "amg", "auto"}
+        "auto" is "amg" from :data:`AMG_MIN_DOFS` free dofs up, else "direct".
+    n : int
+        Number of free dofs.
+    maxiter : int
+        Krylov iterations per right-hand side.
+    reuse : bool
+        Reuse the AMG hierarchy across Newton steps (see :meth:`solve`).
+
+    Notes
+    -----
+    A Krylov solve that does not reach its tolerance with a fresh hierarchy raises
+    :class:`~ehdfem._validation.ConvergenceError` whose ``history`` is a
+    :class:`KrylovHistory` when ``linear_solver="amg"`` was asked for; under
+    ``"auto"`` it logs a warning and solves that system with SuperLU instead.
+    """
+
+    def __init__(self, kind: str, n: int, *, maxiter: int = KRYLOV_MAXITER, reuse: bool = True):
+        if kind not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {kind!r}")
+        self.requested = kind
+        self.kind = kind if kind != "auto" else ("amg" if n >= AMG_MIN_DOFS else "direct")
+        self.maxiter = int(maxiter)
+        self.reuse = reuse
+        self.ml = None
+        self.ml_pattern = None
+        self.ml_matrix = None
+        self.ml_its = 0
+        self.ml_rtol = 0.5
+        self.builds = 0
+        self.reuses = 0
+        self.fallbacks = 0
+
+    @property
+    def iterative(self) -> bool:
+        return self.kind == "amg"
+
+    def solve(self, A: sp.spmatrix, b: np.ndarray, *, rtol: float = 1e-12, pattern=None,
+              keep: bool = True) -> tuple[np.ndarray, int]:
+        """Solve A x = b for one or several right-hand sides (columns of b).
+
+        Parameters
+        ----------
+        A : sparse (n, n)
+        b : ndarray, shape (n,) or (n, k)
+        rtol : float
+            Relative residual ``|b - A x| / |b|`` of every column (AMG only; SuperLU is
+            exact to round-off).
+        pattern : ndarray of bool, optional
+            Which unknown each node kept in the Newton elimination. The hierarchy of an
+            earlier call is reused when this changed at no more than
+            :data:`REUSE_FRACTION` of the nodes (the matrix then changed little); if the
+            reused solve needs more than :data:`REUSE_SLACK` times the iterations of the
+            solve that built it, or fails, the hierarchy is rebuilt.
+        keep : bool
+            Store the hierarchy for later calls (False: a one-off system).
+
+        Returns
+        -------
+        x : ndarray, shape of b
+        krylov_iterations : int
+            Summed over the columns (0 with SuperLU).
+        """
+        if A.shape[0] == 0:
+            return np.zeros_like(b, dtype=float), 0
+        if not self.iterative:
+            return _factorize(A).solve(np.asarray(b, dtype=float)), 0
+        # the cavity's columns (s kept) have a negative diagonal and positive
+        # off-diagonals: flipping their sign, y = sign * y', gives classical AMG the
+        # M-matrix-like operator its strength measure expects
+        sign = np.where(A.diagonal() < 0.0, -1.0, 1.0)
+        A = (A @ sp.diags(sign)).tocsr() if np.any(sign < 0) else A.tocsr()
+        B = np.asarray(b, dtype=float).reshape(A.shape[0], -1)
+        X = np.zeros_like(B)
+        ml, reused = None, False
+        if keep and self.reuse and self.ml is not None and pattern is not None \
+                and self.ml_pattern is not None and self.ml_pattern.shape == pattern.shape \
+                and np.count_nonzero(self.ml_pattern != pattern) <= REUSE_FRACTION * pattern.size:
+            dA = abs(A - self.ml_matrix).max() if self.ml_matrix.shape == A.shape else np.inf
+            if dA <= REUSE_CHANGE * abs(A).max():
+                ml, reused = self.ml, True
+        its = 0
+        for k in range(B.shape[1]):
+            if not np.any(B[:, k]):
+                continue
+            while True:
+                if ml is None:
+                    ml, reused = _amg_hierarchy(A), False
+                    self.builds += 1
+                limit = self.maxiter
+                if reused:  # iterations grow like log(rtol): scale the fresh solve's count
+                    ratio = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5)))
+                    limit = min(self.maxiter, max(int(REUSE_SLACK * ratio * self.ml_its), 4))
+                x, hist, ok = _bicgstab(A, B[:, k], ml.aspreconditioner(cycle="V"), rtol, limit)
+                its += len(hist) - 2 if len(hist) > 1 else 0
+                if ok:
+                    X[:, k] = x
+                    break
+                if reused:  # the old hierarchy no longer fits: rebuild and retry
+                    logger.debug("reused AMG hierarchy failed (residual %.1e after %d its); rebuilding",
+                                 hist[-1], len(hist) - 2)
+                    ml = None
+                    continue
+                history = KrylovHistory(residuals=tuple(hist), rtol=float(rtol), reused=False)
+                msg = (f"AMG-preconditioned BiCGStab did not reach rtol={rtol:.1e} in {self.maxiter} "
+                       f"iterations on a {A.shape[0]}-dof film system: relative residuals "
+                       f"{', '.join(f'{r:.2e}' for r in hist[-6:])} (last 6)")
+                if self.requested == "amg":
+                    raise ConvergenceError(msg + "; use linear_solver='direct' or 'auto'", history=history)
+                logger.warning("%s; solving this system with SuperLU instead", msg)
+                self.fallbacks += 1
+                X[:, k] = _factorize(A).solve(B[:, k])
+                break
+            if not reused and k == 0:
+                self.ml_its, self.ml_rtol = max(len(hist) - 2, 1), float(rtol)
+            if reused and k == 0:
+                self.reuses += 1
+        if keep and ml is not None:
+            self.ml = ml
+            if not reused:
+                self.ml_pattern = None if pattern is None else np.array(pattern, copy=True)
+                self.ml_matrix = A
+        return (sign[:, None] * X).reshape(np.shape(b)), its
 
 
 def _linear_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
@@ -90,20 +336,24 @@ def _split(prob, n):
     return np.flatnonzero(~fixed)
 
 
-def _linear(prob, free):
+def _linear(prob, free, solver=None, rtol=1e-12):
     n = prob.K.shape[0]
     p = np.zeros(n)
     p[prob.dirichlet] = prob.p_dirichlet
     rhs = -(prob.residual(p, np.zeros(n)))[free]
     Kff = prob.K[free][:, free]
     if free.size:
-        p[free] = _linear_solve(Kff, rhs)
+        if solver is None or not solver.iterative:
+            p[free] = _linear_solve(Kff, rhs)
+        else:
+            p[free] = solver.solve(Kff, rhs, rtol=rtol, keep=False)[0]
     return p
 
 
 def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: float = 1e-10,
                        max_iter: int = 100, pressure_scale: float | None = None,
-                       n_active_set: int = 30, coupling=None):
+                       n_active_set: int = 30, coupling=None, linear_solver: str = "direct",
+                       krylov_maxiter: int = KRYLOV_MAXITER):
     """Solve an assembled :class:`~ehdfem.reynolds.FilmProblem`.
 
     Parameters
@@ -123,6 +373,15 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         ``residual(prob, p, s, q)`` (its m scaled global residuals) and
         ``jacobians(prob, p, s, q)`` returning ``(dR_dq (n, m), dQ_dp (m, n),
         dQ_ds (m, n), dQ_dq (m, m))``. Then ``prob`` may be None.
+    linear_solver : {"direct", "amg", "auto"}
+        The Newton systems' solver: SuperLU; Ruge-Stuben AMG preconditioning
+        BiCGStab, with Eisenstat-Walker (inexact Newton) tolerances and the hierarchy
+        reused across steps while the matrix changes little; or "amg" from
+        :data:`AMG_MIN_DOFS` free dofs up and "direct" below (docs/linear_solvers.md).
+        With global unknowns the Schur complement costs m + 1 Krylov solves per
+        Newton step, on one hierarchy.
+    krylov_maxiter : int
+        Krylov iterations per right-hand side (AMG only).
 
     Returns
     -------
@@ -138,8 +397,13 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     ------
     ConvergenceError
         When Newton does not reach ``tol`` in ``max_iter`` iterations; its
-        ``history`` holds the residuals.
+        ``history`` holds the residuals. With ``linear_solver="amg"`` also when a
+        Krylov solve does not converge (``history`` a :class:`KrylovHistory`).
     """
+    if linear_solver not in LINEAR_SOLVERS:
+        raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {linear_solver!r}")
+    if int(krylov_maxiter) < 1:
+        raise ValueError(f"krylov_maxiter must be a positive integer, got {krylov_maxiter!r}")
     q = None
     if coupling is not None:
         q = np.array(coupling.q0, dtype=float)
@@ -147,12 +411,15 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     n = prob.K.shape[0]
     free = _split(prob, n)
     s = np.zeros(n)
+    solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter)
     if cavitation == "none" and coupling is None:
-        p = _linear(prob, free)
+        # the linear solve to a relative residual of tol (AMG)
+        p = _linear(prob, free, solver, rtol=min(tol, 1e-6))
         res = np.abs(prob.residual(p, s)[free])
         scale = np.abs(prob.K.diagonal()[free]) * max(np.abs(p).max(), 1e-300)
         r = float(np.max(res / scale)) if free.size else 0.0
-        return p, s, NewtonHistory(residuals=(r,), steps=(), converged=True)
+        return p, s, NewtonHistory(residuals=(r,), steps=(), converged=True, linear_solver=solver.kind,
+                                   hierarchy_builds=solver.builds)
 
     warm = None
     if initial is not None:
@@ -168,15 +435,19 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         # solution the Swift-Stieber active set moves one node per iteration.
         try:
             out = solve_film_problem(prob, "jfo", tol=tol, max_iter=max_iter,
-                                     pressure_scale=pressure_scale, coupling=coupling)
+                                     pressure_scale=pressure_scale, coupling=coupling,
+                                     linear_solver=linear_solver, krylov_maxiter=krylov_maxiter)
             p, warm = out[0], out[2]
             if coupling is not None:
                 q = out[3]
                 prob = coupling.problem(q, p)
         except ConvergenceError as err:
-            p, warm = np.maximum(_linear(prob, free), 0.0), err.history
+            if not isinstance(err.history, NewtonHistory):
+                raise
+            p, warm = np.maximum(_linear(prob, free, solver, rtol=1e-6), 0.0), err.history
     else:
-        p_lin = _linear(prob, free)
+        # the start needs only its sign pattern and rough values: rtol 1e-6
+        p_lin = _linear(prob, free, solver, rtol=1e-6)
         p = np.maximum(p_lin, 0.0) if cavitation != "none" else p_lin
         if cavitation == "jfo":
             s = np.where(p_lin > 0, 0.0, 0.5)
@@ -223,8 +494,10 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                 v += self.R @ self.R
             return 0.5 * v
 
-    def newton_direction(st):
-        """(dp / P on free dofs, ds on free dofs, dq)."""
+    kry = []  # Krylov iterations of every Newton step (AMG)
+
+    def newton_direction(st, eta=0.0):
+        """(dp / P on free dofs, ds on free dofs, dq); eta: the inexact-Newton forcing term."""
         K = st.prob.K
         if coupling is not None:
             Kp = coupling.pressure_jacobian(st.prob, st.p, st.s)
@@ -242,16 +515,26 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             Jsd = (Dinv @ st.prob.jacobian_s()[free][:, free]).tocsr()
             A = Ja @ sp.diags(Da) + Jsd @ sp.diags(Ds)
             rhs = -st.R - Ja @ ca - Jsd @ cs
+            pattern = keep_a
         elif linear:
             Da, ca, Ds, cs = np.ones(nf), np.zeros(nf), np.zeros(nf), np.zeros(nf)
             A, rhs = Ja, -st.R
+            pattern = np.zeros(nf, dtype=bool)
         else:
             # FB(a, R(a, q)): rows da + db dR/da, and db dR/dq for the border
             Da, ca, Ds, cs = np.ones(nf), np.zeros(nf), np.zeros(nf), np.zeros(nf)
             A = sp.diags(st.da) + sp.diags(st.db) @ Ja
             rhs = -st.fb
+            pattern = st.db > st.da
+        # Krylov tolerance: the forcing term, but no tighter than needed for a linear
+        # residual of tol / 10 (the max norm is below the 2-norm)
+        rtol = min(ETA_MAX, max(eta, 0.1 * tol / max(float(np.linalg.norm(rhs)), 1e-300), 1e-12))
         if not m:
-            y = _linear_solve(A, rhs)
+            if solver.iterative:
+                y, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
+                kry.append(its)
+            else:
+                y = _linear_solve(A, rhs)
             return Da * y + ca, Ds * y + cs, None
         dRdq, dQdp, dQds, dQdq = coupling.jacobians(st.prob, st.p, st.s, st.q)
         B = (dRdq[free] / D[free, None])
@@ -263,8 +546,18 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         # block elimination of the border: one factorisation of A, m + 1 solves,
         # and the m x m Schur complement (cheaper than factorising the bordered
         # matrix, whose dense columns spoil the fill-reducing ordering)
-        lu = _factorize(A)
-        Y = lu.solve(np.column_stack([rhs, B]))
+        # With AMG: m + 1 Krylov solves on one hierarchy; the border's columns to a
+        # fixed 1e-8 (measured: at the forcing term's 1e-2 the Schur complement is too
+        # inexact and Newton stalls at a residual of 0.6 on the test rig)
+        if solver.iterative:
+            Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
+            YB, its_b = solver.solve(A, B, rtol=min(rtol, 1e-8), pattern=pattern)
+            Y = np.column_stack([Y0, YB])
+            its += its_b
+        else:
+            Y, its = solver.solve(A, np.column_stack([rhs, B]))
+        if solver.iterative:
+            kry.append(its)
         y0, YB = Y[:, 0], Y[:, 1:]
         S = dQdq - Cq @ YB
         dq = np.linalg.solve(S, rq - Cq @ y0)
@@ -290,19 +583,41 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         res_hist = list(warm.residuals[:-1]) + res_hist
         steps = list(warm.steps)
     converged = res_hist[-1] < tol
+    n_start = len(res_hist)
+    etas = []
+
+    def forcing():
+        """Eisenstat-Walker choice 2 with its safeguard (1 for the direct solver)."""
+        if len(res_hist) <= n_start or not etas:
+            eta = ETA_MAX
+        else:
+            eta = EW_GAMMA * (res_hist[-1] / max(res_hist[-2], 1e-300)) ** 2
+            guard = EW_GAMMA * etas[-1] ** 2
+            if guard > 0.1:
+                eta = max(eta, guard)
+        eta = min(eta, ETA_MAX)
+        etas.append(eta)
+        return eta
+
     # Phase 1: full semismooth Newton steps on the min-function (a primal-dual
     # active-set iteration) while the active set changes; it moves the
     # cavitation boundary many nodes per step where the FB line search creeps.
+    # With inexact (Krylov) steps an unchanged active set gets up to 3 more steps:
+    # the linear model is then exact and each step cuts the residual by the
+    # forcing term.
     active = None
+    repeats = 0
     for _ in range(0 if linear else min(max_iter, n_active_set)):  # noqa: B007
         if converged:
             break
         stm = State(st.prob, st.p, st.s, st.q, ncp=min_function)
         new_active = stm.da > 0.5
         if active is not None and np.array_equal(new_active, active):
-            break
+            repeats += 1
+            if not solver.iterative or repeats > 3:
+                break
         active = new_active
-        d_a, d_s, dq = newton_direction(stm)
+        d_a, d_s, dq = newton_direction(stm, forcing())
         try:
             st_t = trial(st, 1.0, d_a, d_s, dq)
         except ValueError:  # e.g. the trial position closes the gap
@@ -316,7 +631,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     # Phase 2: Fischer-Burmeister semismooth Newton with Armijo backtracking
     n0 = len(steps)
     while not converged and len(steps) - n0 < max_iter:
-        d_a, d_s, dq = newton_direction(st)
+        d_a, d_s, dq = newton_direction(st, forcing())
         m0 = st.merit()
         lam = 1.0
         while True:
@@ -336,7 +651,13 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         steps.append(lam)
         res_hist.append(st.norm())
         converged = res_hist[-1] < tol
-    hist = NewtonHistory(residuals=tuple(res_hist), steps=tuple(steps), converged=converged)
+    if warm is not None and solver.iterative:
+        kry = list(warm.krylov_iterations) + kry
+        solver.builds += warm.hierarchy_builds
+        solver.reuses += warm.hierarchy_reuses
+    hist = NewtonHistory(residuals=tuple(res_hist), steps=tuple(steps), converged=converged,
+                         linear_solver=solver.kind, krylov_iterations=tuple(kry),
+                         hierarchy_builds=solver.builds, hierarchy_reuses=solver.reuses)
     if not converged:
         raise ConvergenceError(
             f"{cavitation} complementarity did not converge in {len(steps)} Newton iterations: "

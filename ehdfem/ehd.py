@@ -15,7 +15,7 @@ import scipy.sparse as sp
 
 from . import nondim
 from ._validation import ConvergenceError, choice, finite, finite_array, positive
-from .cavitation import solve_film_problem
+from .cavitation import LINEAR_SOLVERS, solve_film_problem
 from .contact import ContactModel
 from .film import JournalPosition, bearing_gap
 from .flow_factors import pressure_flow_factor, shear_flow_factor
@@ -360,6 +360,10 @@ class FilmCoupling:
 
 
 NESTED_MIN_DOFS = 8000
+#: ``nested=None`` takes the nested start from this many dofs up (measured on the test
+#: rig: SuperLU 1.59x faster at 1.2e5 dofs; AMG fine-level Newton iterations 19 -> 8 at
+#: 2.1e5 and 35 -> 12 at 1.04e6 dofs, solve 133 s -> 88 s there; docs/linear_solvers.md)
+NESTED_AUTO_DOFS = 100_000
 
 
 def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw):
@@ -397,14 +401,15 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw):
     return _Warm(np.maximum(f[:, 0], 0.0), 1.0 - np.clip(f[:, 1], 0.0, 1.0)), its
 
 
-def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter):
+def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_solver="direct"):
     """Newton with the pressure-dependent viscosity; from a cold start (or when the
     direct solve fails) by continuation in the pressure seen by the viscosity law,
     0 -> 1 in adaptive steps, each warm-started from the last."""
     film.pressure_factor = 1.0
     try:
         p, s, hist, _ = solve_film_problem(None, cavitation, initial=initial, tol=tol,
-                                           max_iter=min(max_iter, 25), coupling=cpl)
+                                           max_iter=min(max_iter, 25), coupling=cpl,
+                                           linear_solver=linear_solver)
         return p, s, hist
     except ConvergenceError:
         logger.debug("piezoviscous Newton failed from its start; continuing in the pressure factor")
@@ -415,7 +420,7 @@ def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter):
         film.pressure_factor = trial
         try:
             p, s, h, _ = solve_film_problem(None, cavitation, initial=warm, tol=tol, max_iter=max_iter,
-                                            coupling=cpl)
+                                            coupling=cpl, linear_solver=linear_solver)
         except ConvergenceError:
             logger.debug("continuation step to %.4f failed", trial)
             step *= 0.5
@@ -447,7 +452,7 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
                temperature=None, ambient_pressure: float = 0.0, contact=None, profile=None,
                displacement=None, deflection=None, previous=None, dt=None, initial=None,
                tol: float = 1e-10, max_iter: int = 100, elastic=None, edges: str = "ambient",
-               nested: bool = False):
+               nested: bool | None = None, linear_solver: str = "direct"):
     """The bearing film at a prescribed journal position.
 
     Parameters
@@ -485,21 +490,27 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         position stays prescribed; :func:`ehd_equilibrium` balances a load).
     edges : {"ambient", "closed"}
         Axial edges at ``ambient_pressure``, or no-flux (the long-bearing limit).
-    nested : bool
+    nested : bool or None
         Cold start from the same film on coarser meshes (half the resolution,
         recursively, down to 8000 dofs). It cuts the fine-mesh Newton iterations
         (test rig at 5.3e4 dofs: 12 -> 5) but not yet the time, which the coarse
-        meshes' construction eats (3.15 s -> 3.22 s): off by default.
+        meshes' construction eats (3.15 s -> 3.22 s). None (default): on from
+        ``NESTED_AUTO_DOFS`` (1e5) dofs, where it also saves time.
+    linear_solver : {"direct", "amg", "auto"}
+        Solver of the Newton systems (see :func:`ehdfem.cavitation.solve_film_problem`
+        and docs/linear_solvers.md): SuperLU, AMG-preconditioned BiCGStab (faster
+        from about 5e4 dofs), or "auto" (AMG from ``cavitation.AMG_MIN_DOFS`` free dofs).
 
     Returns
     -------
     FilmSolution
     """
     choice("cavitation", cavitation, CAVITATION_MODELS)
+    choice("linear_solver", linear_solver, LINEAR_SOLVERS)
     pos = JournalPosition(eccentricity=eccentricity, tilt=tilt)
     kw_nested = dict(tilt=tilt, shell_speed=shell_speed, temperature=temperature,
                      ambient_pressure=ambient_pressure, contact=contact, speed=speed, edges=edges,
-                     nested=True)
+                     nested=True, linear_solver=linear_solver)
     if previous is not None or profile is not None or displacement is not None or \
             deflection is not None:
         kw_nested = None  # the nested start is for plain steady solves
@@ -511,23 +522,25 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
     if elastic is not None:
         cpl = FilmCoupling(film, e, elastic=elastic)
         p, s, hist, q = solve_film_problem(None, cavitation, initial=initial, tol=tol,
-                                           max_iter=max_iter, coupling=cpl)
+                                           max_iter=max_iter, coupling=cpl, linear_solver=linear_solver)
         st = cpl.state_of(cpl.problem(q, p))
         sol = film.solution(st, p, s, hist, cavitation, e)
         sol.extras["structural"] = np.array(cpl.structural(q))
         return sol
     if film.pressure_dependent:
         cpl = FilmCoupling(film, e)
-        p, s, hist = _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter)
+        p, s, hist = _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_solver)
         st = cpl.state_of(cpl.problem(np.zeros(0), p))
     else:
         st = film.state(e)
         coarse_its = 0
+        if nested is None:
+            nested = mesh.n_dofs >= NESTED_AUTO_DOFS
         if nested and initial is None and cavitation != "none":
             initial, coarse_its = _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter,
                                                 kw_nested)
         p, s, hist = solve_film_problem(st.prob, cavitation, initial=initial, tol=tol,
-                                        max_iter=max_iter)
+                                        max_iter=max_iter, linear_solver=linear_solver)
     sol = film.solution(st, p, s, hist, cavitation, e)
     if not film.pressure_dependent:
         sol.extras["coarse_newton_iterations"] = coarse_its
@@ -543,7 +556,7 @@ class Equilibrium:
     eccentricity : ndarray, shape (2,)
         (eX, eY), m.
     eccentricity_ratio : float
-        |e| / c.
+        ``|e| / c``.
     attitude_angle : float
         Angle between the load line and the eccentricity vector, rad.
     load : ndarray, shape (2,)
@@ -551,7 +564,7 @@ class Equilibrium:
     solution : FilmSolution
         The film at equilibrium.
     residual : float
-        |F + W| / |W| at the returned position.
+        ``|F + W| / |W|`` at the returned position.
     history : tuple of float
         That residual at every iteration.
     film_solves : int
@@ -603,7 +616,7 @@ def static_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: 
     """Find the mid-plane eccentricity at which the film balances ``load``: F(e) + W = 0.
 
     Newton on (logit of the eccentricity ratio, angle of e) for the residual
-    (log |F| - log |W|, angle of F - angle of -W), with a finite-difference
+    ``(log |F| - log |W|, angle of F - angle of -W)``, with a finite-difference
     Jacobian from warm-started film solves and a backtracking line search. The
     logit keeps every iterate inside the clearance; the log-magnitude makes the
     residual of order one from eccentricity ratio 0.01 to 0.99. With a contact
@@ -618,7 +631,7 @@ def static_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: 
     speed : float
         Journal angular speed, rad/s (non-zero).
     tol : float
-        Required |F + W| / |W|.
+        Required ``|F + W| / |W|``.
     film_kwargs
         Passed to :func:`solve_film` (tilt, shell_speed, temperature, profile, ...).
 
@@ -753,7 +766,8 @@ def bdf2_previous(previous, previous2, dt):
 def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float, *,
                   previous=None, dt=None, eccentricity0=None, cavitation: str = "jfo",
                   tol: float = 1e-9, max_iter: int = 60, initial=None, previous2=None,
-                  mass=None, e_history=None, load_scale=None, **film_kwargs):
+                  mass=None, e_history=None, load_scale=None, linear_solver: str = "direct",
+                  **film_kwargs):
     """The journal position and the film at one instant, solved together by Newton.
 
     Quasi-static force balance F_film(p) + F_asperity + W = 0 (minus m a with a
@@ -767,6 +781,9 @@ def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float
         External load (WX, WY) on the journal, N.
     speed : float
         Journal angular speed, rad/s.
+    linear_solver : {"direct", "amg", "auto"}
+        As for :func:`solve_film`; the journal position's two unknowns cost two more
+        Krylov solves per Newton step with AMG.
     film_kwargs
         shell_speed, temperature, ambient_pressure, contact, profile, tilt, ... as
         for :func:`solve_film`.
@@ -788,7 +805,7 @@ def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float
     cpl = FilmCoupling(film, eccentricity0, load=W, mass=mass, e_history=e_history,
                        load_scale=load_scale)
     p, s, hist, q = solve_film_problem(None, cavitation, initial=initial, tol=tol, max_iter=max_iter,
-                                       coupling=cpl)
+                                       coupling=cpl, linear_solver=linear_solver)
     e = cpl.eccentricity(q)
     st = cpl.state_of(cpl.problem(q, p))
     return film.solution(st, p, s, hist, cavitation, e), e
@@ -900,7 +917,7 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
         "newton" (default) falls back to the fixed point when Newton and its
         continuation fail; "fixed_point" goes there directly.
     fixed_point_tol : float
-        The fixed point's tolerance on |y_new - y| / max(|y|, 1e-3) (y: the
+        The fixed point's tolerance on ``|y_new - y| / max(|y|, 1e-3)`` (y: the
         structure's unknowns over the clearance).
     film_kwargs
         contact, temperature, ambient_pressure, shell_speed, profile, tilt, ...

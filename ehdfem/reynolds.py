@@ -285,16 +285,17 @@ CAVITATION_MODELS = ("jfo", "reynolds", "none")
 def solve_reynolds(mesh: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | None = None,
                    cavitation: str = "jfo", previous=None, dt: float | None = None, *,
                    sliding_speed: float | None = None, initial=None, tol: float = 1e-10,
-                   max_iter: int = 100, pressure_scale: float | None = None, source=None):
+                   max_iter: int = 100, pressure_scale: float | None = None, source=None,
+                   linear_solver: str = "direct"):
     """Solve the Reynolds equation on any film mesh for a given gap field.
 
     Parameters
     ----------
     mesh : FilmMesh
         From :func:`rectangle_mesh` or :func:`film_mesh`.
-    gap : float, ndarray of shape (n_dofs,), or callable g(x, z)
+    gap : float, ndarray of shape (n_dofs,), or callable
         Film thickness, m: uniform, nodal (interpolated to the quadrature points)
-        or a callable evaluated exactly at the quadrature points.
+        or a callable ``g(x, z)`` evaluated exactly at the quadrature points.
     speed : float
         Sum of both surfaces' speeds along +x, m/s (Couette term (speed/2) d(theta gap)/dx).
     viscosity : float or ndarray, shape (n_elements, n_quad)
@@ -315,22 +316,28 @@ def solve_reynolds(mesh: FilmMesh, gap, speed: float, viscosity, pressure_bc: di
         Warm start.
     tol : float
         Newton tolerance on the scaled residuals (pressure-relative).
-    source : callable source(x, z) or ndarray (n_elements, n_quad), optional
-        A volumetric source added to the mass balance, m/s:
+    source : callable or ndarray, shape (n_elements, n_quad), optional
+        A volumetric source ``source(x, z)`` or its values at the quadrature points,
+        added to the mass balance, m/s:
         div q + d(theta gap)/dt + source = 0 (manufactured solutions, prescribed
         surface velocities).
+    linear_solver : {"direct", "amg", "auto"}
+        Solver of the Newton systems: SuperLU, AMG-preconditioned BiCGStab, or AMG
+        from ``cavitation.AMG_MIN_DOFS`` free dofs up (see
+        :func:`ehdfem.cavitation.solve_film_problem` and docs/linear_solvers.md).
 
     Returns
     -------
     FilmSolution
     """
-    from .cavitation import solve_film_problem
+    from .cavitation import LINEAR_SOLVERS, solve_film_problem
     from .results import film_solution
 
     choice("cavitation", cavitation, CAVITATION_MODELS)
+    choice("linear_solver", linear_solver, LINEAR_SOLVERS)
     prob, eta, gq = assemble(mesh, gap, speed, viscosity, pressure_bc, previous, dt, source)
     p, s, hist = solve_film_problem(prob, cavitation, initial=initial, tol=tol, max_iter=max_iter,
-                                    pressure_scale=pressure_scale)
+                                    pressure_scale=pressure_scale, linear_solver=linear_solver)
     us = float(speed) if sliding_speed is None else finite("sliding_speed", sliding_speed)
     return film_solution(mesh, prob, p, s, eta, gq, sliding_speed=us, history=hist,
                          cavitation=cavitation)

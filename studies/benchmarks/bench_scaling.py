@@ -1,0 +1,160 @@
+"""Scaling of the steady JFO film solve with the film nodes: SuperLU against AMG.
+
+The test-rig bearing (D 47.8 mm, B 17.2 mm, c 24 um, a 5 mm supply hole at
+phi = -90 deg with 3 bar), rigid, eccentricity ratio 0.8 towards +Y (a long
+cavity behind the hole), 3000 rpm, 8 mPa s, tol 1e-10, from about 1e3 to 1e6
+film nodes (``film_mesh`` with n_circumferential x n_axial about 4.5 : 1).
+
+For every mesh and linear solver ("direct": SuperLU, "amg": Ruge-Stuben AMG +
+BiCGStab with inexact-Newton tolerances) it records the wall and CPU time of the
+solve (``solve_film``), the Newton iterations, the Krylov iterations of every
+Newton step, the AMG hierarchies built and reused, the time to build the mesh and
+to assemble, and the peak resident memory so far. It fits the exponent k of
+t ~ nodes^k over the meshes from ``FIT_FROM`` nodes up, and measures the Newton
+iterations with the nested (coarse-mesh) start and the gain of reusing the AMG
+hierarchy across Newton steps (reuse switched off by ``REUSE_FRACTION = -1``).
+
+Run from the repository root::
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python studies/benchmarks/bench_scaling.py [--quick]
+
+``--quick`` stops at about 1.2e5 nodes. Writes
+``studies/benchmarks/output/bench_scaling[_quick].json``. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ehdfem as ef
+from ehdfem import cavitation as cav
+
+HERE = Path(__file__).resolve().parent
+OUTPUT = HERE / "output"
+
+OMEGA = 3000.0 * 2 * np.pi / 60
+VISCOSITY = 8e-3
+ECC_RATIO = 0.8
+SIZES = [(60, 16), (120, 30), (240, 60), (480, 110), (960, 220), (1440, 320), (2160, 480)]
+QUICK_SIZES = [(60, 16), (120, 30), (240, 60), (480, 110), (720, 160)]
+#: SuperLU is run up to this many nodes (above, one solve takes many minutes)
+DIRECT_MAX = 500_000
+#: the scaling fit uses the meshes from this many nodes up
+FIT_FROM = 50_000
+#: the nested start and the reuse comparison run up to this many nodes
+EXTRAS_MAX = 250_000
+
+
+def testrig():
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    return geom, ef.Lubricant.newtonian(viscosity=VISCOSITY)
+
+
+def _rss_gib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+
+def _solve(mesh, geom, oil, solver, **kw):
+    e = (0.0, ECC_RATIO * geom.radial_clearance)
+    t0, c0 = time.perf_counter(), time.process_time()
+    sol = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, linear_solver=solver, **kw)
+    return sol, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _row(n_c, n_a, mesh, solver, sol, wall, cpu, **extra):
+    h = sol.history
+    k = list(h.krylov_iterations)
+    return {"n_circumferential": n_c, "n_axial": n_a, "nodes": int(mesh.n_dofs), "solver": solver,
+            "wall_s": wall, "cpu_s": cpu, "newton_iterations": h.iterations,
+            "krylov_iterations": k, "krylov_per_newton": float(np.mean(k)) if k else None,
+            "hierarchy_builds": h.hierarchy_builds, "hierarchy_reuses": h.hierarchy_reuses,
+            "p_max_pa": float(np.max(sol.pressure)), "cavity_fraction": float(np.mean(sol.fill_fraction < 1)),
+            "max_rss_gib": _rss_gib(), **extra}
+
+
+def run(quick: bool) -> list[dict]:
+    """One row per (mesh, solver or variant); see the module docstring."""
+    geom, oil = testrig()
+    rows = []
+    ref = {}
+    for n_c, n_a in (QUICK_SIZES if quick else SIZES):
+        t0 = time.perf_counter()
+        mesh = ef.film_mesh(geom, n_c, n_a)
+        t_mesh = time.perf_counter() - t0
+        from ehdfem.ehd import BearingFilm
+
+        t0 = time.perf_counter()
+        BearingFilm(mesh, geom, oil, speed=OMEGA).state(np.array([0.0, ECC_RATIO * geom.radial_clearance]))
+        t_asm = time.perf_counter() - t0
+        setup = {"mesh_s": t_mesh, "assembly_s": t_asm, "rss_after_setup_gib": _rss_gib()}
+        solvers = ["amg"] + (["direct"] if mesh.n_dofs <= DIRECT_MAX else [])
+        for solver in solvers:
+            sol, wall, cpu = _solve(mesh, geom, oil, solver, nested=False)
+            ref[(n_c, solver)] = sol.pressure
+            rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant="plain", **setup))
+            print(_fmt(rows[-1]), flush=True)
+        if "direct" in solvers:
+            d = np.abs(ref[(n_c, "amg")] - ref[(n_c, "direct")]).max() / np.abs(ref[(n_c, "direct")]).max()
+            rows[-2]["p_diff_vs_direct"] = float(d)
+        if mesh.n_dofs <= EXTRAS_MAX and mesh.n_dofs >= 8000:
+            sol, wall, cpu = _solve(mesh, geom, oil, "amg", nested=True)
+            rows.append(_row(n_c, n_a, mesh, "amg", sol, wall, cpu, variant="nested",
+                             coarse_newton_iterations=sol.extras.get("coarse_newton_iterations")))
+            print(_fmt(rows[-1]), flush=True)
+            saved = cav.REUSE_FRACTION
+            cav.REUSE_FRACTION = -1.0  # never reuse
+            try:
+                sol, wall, cpu = _solve(mesh, geom, oil, "amg", nested=False)
+            finally:
+                cav.REUSE_FRACTION = saved
+            rows.append(_row(n_c, n_a, mesh, "amg", sol, wall, cpu, variant="no_reuse"))
+            print(_fmt(rows[-1]), flush=True)
+        del mesh
+    return rows
+
+
+def _fmt(r):
+    k = r["krylov_per_newton"]
+    return (f"{r['nodes']:>8d} {r['solver']:>6s} {r.get('variant', ''):>8s} wall {r['wall_s']:8.2f} s  "
+            f"cpu {r['cpu_s']:8.2f} s  newton {r['newton_iterations']:3d}  "
+            f"krylov/newton {'-' if k is None else f'{k:5.1f}'}  builds {r['hierarchy_builds']:3d} "
+            f"reuses {r['hierarchy_reuses']:2d}  rss {r['max_rss_gib']:.2f} GiB")
+
+
+def fits(rows) -> dict:
+    out = {}
+    for solver in ("amg", "direct"):
+        sel = [r for r in rows if r["solver"] == solver and r.get("variant") == "plain"
+               and r["nodes"] >= FIT_FROM]
+        if len(sel) >= 2:
+            x = np.log([r["nodes"] for r in sel])
+            for key in ("cpu_s", "wall_s"):
+                out[f"{solver}_{key}_exponent"] = float(np.polyfit(x, np.log([r[key] for r in sel]), 1)[0])
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="meshes up to about 1.2e5 nodes")
+    args = ap.parse_args(argv)
+    rows = run(args.quick)
+    f = fits(rows)
+    for k, v in f.items():
+        print(f"{k}: {v:.2f}")
+    sys.path.insert(0, str(HERE))
+    from bench_reynolds import environment, write_json
+
+    write_json(OUTPUT / f"bench_scaling{'_quick' if args.quick else ''}.json",
+               {"environment": environment(), "rows": rows, "fits": f, "fit_from_nodes": FIT_FROM})
+    return rows
+
+
+if __name__ == "__main__":
+    main()

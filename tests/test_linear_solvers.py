@@ -1,0 +1,171 @@
+"""The film's linear solvers: SuperLU against AMG-preconditioned BiCGStab (inexact Newton).
+
+Both paths must give the same film: every Newton solve ends with the scaled residual
+below ``tol`` (1e-10 here) whichever linear solver took the steps, and the last Krylov
+solves run to a relative residual of at most 0.1 tol / |rhs|. So the pressures differ
+by the conditioning of the Newton matrix times ~1e-10; measured 1e-13 to 4e-12 of
+p_max on these meshes. The tests assert 1e-8 of p_max: four orders above the
+measured agreement, and still 1e-8 is far below any discretisation error.
+"""
+
+import logging
+
+import numpy as np
+import pytest
+
+import ehdfem as ef
+from ehdfem import cavitation as cav
+from ehdfem._validation import ConvergenceError
+from ehdfem.ehd import BearingFilm, solve_instant
+
+OMEGA = 3000 * 2 * np.pi / 60
+#: pressure agreement of the two solvers, relative to p_max (see the module docstring)
+P_RTOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def rig():
+    """The test-rig bearing (supply hole, long cavity) at eccentricity ratio 0.8."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=8e-3)
+    mesh = ef.film_mesh(geom, 90, 22)
+    return geom, oil, mesh
+
+
+def _close(p, q):
+    return np.abs(p - q).max() <= P_RTOL * np.abs(q).max()
+
+
+def test_jfo_amg_matches_direct_with_cavitation(rig):
+    geom, oil, mesh = rig
+    e = (0.0, 0.8 * geom.radial_clearance)
+    d = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA)
+    a = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, linear_solver="amg")
+    assert np.min(d.fill_fraction) < 0.5  # a real cavity: the complementarity is active
+    assert _close(a.pressure, d.pressure)
+    assert np.abs(a.fill_fraction - d.fill_fraction).max() < 1e-8
+    assert a.history.linear_solver == "amg" and d.history.linear_solver == "direct"
+    assert len(a.history.krylov_iterations) == a.history.iterations
+    assert a.history.hierarchy_builds >= 1 and d.history.krylov_iterations == ()
+    # inexact Newton keeps the outer convergence: measured 5 (direct) and 6 (amg)
+    assert a.history.iterations <= d.history.iterations + 3
+
+
+def test_linear_reynolds_amg_matches_direct():
+    # the linear Reynolds equation of a plane slider (negative pressures allowed)
+    mesh = ef.rectangle_mesh(0.05, 0.05, 80, 80)
+    kw = dict(gap=lambda x, z: 20e-6 * (2.0 - x / 0.05), speed=5.0, viscosity=0.02,
+              pressure_bc={b: 0.0 for b in mesh.boundaries}, cavitation="none")
+    d = ef.solve_reynolds(mesh, **kw)
+    a = ef.solve_reynolds(mesh, linear_solver="amg", **kw)
+    assert np.max(d.pressure) > 0.0
+    assert _close(a.pressure, d.pressure)
+    assert a.history.hierarchy_builds == 1
+
+
+def test_reynolds_swift_stieber_amg_matches_direct(rig):
+    geom, oil, mesh = rig
+    e = (0.0, 0.6 * geom.radial_clearance)
+    d = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, cavitation="reynolds")
+    a = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, cavitation="reynolds",
+                      linear_solver="amg")
+    assert _close(a.pressure, d.pressure)
+
+
+def test_global_unknowns_journal_position(rig):
+    # the bordered Newton system (journal position): the Schur complement's columns
+    # are Krylov solves on the same hierarchy
+    geom, oil, mesh = rig
+    W = (0.0, -2000.0)
+    c = geom.radial_clearance
+    e0 = (0.33 * c, -0.92 * c)  # near the equilibrium (0.30, -0.84) c: a steady instant from
+    # the centre does not converge with either solver
+    sd, ed = solve_instant(mesh, geom, oil, W, OMEGA, tol=1e-10, eccentricity0=e0)
+    sa, ea = solve_instant(mesh, geom, oil, W, OMEGA, tol=1e-10, eccentricity0=e0, linear_solver="amg")
+    assert np.abs(ea - ed).max() <= 1e-8 * geom.radial_clearance
+    assert _close(sa.pressure, sd.pressure)
+    assert np.linalg.norm(sa.force + np.array(W)) < 1e-8 * 2000.0
+    # every Newton step made m + 1 = 3 Krylov solves of at least one iteration each
+    assert all(k >= 3 for k in sa.history.krylov_iterations)
+
+
+def test_static_equilibrium_with_amg(rig):
+    geom, oil, _ = rig
+    mesh = ef.film_mesh(geom, 60, 16)
+    W = (0.0, -1500.0)
+    d = ef.static_equilibrium(mesh, geom, oil, load=W, speed=OMEGA, tol=1e-9)
+    a = ef.static_equilibrium(mesh, geom, oil, load=W, speed=OMEGA, tol=1e-9, linear_solver="amg")
+    # both reach |F + W| / |W| < 1e-9: the positions agree to that order
+    assert np.abs(a.eccentricity - d.eccentricity).max() < 1e-6 * geom.radial_clearance
+    assert a.solution.history.linear_solver == "amg"
+
+
+def test_auto_switch(rig, monkeypatch):
+    geom, oil, mesh = rig
+    e = (0.0, 0.8 * geom.radial_clearance)
+    small = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, linear_solver="auto")
+    assert mesh.n_dofs < cav.AMG_MIN_DOFS and small.history.linear_solver == "direct"
+    monkeypatch.setattr(cav, "AMG_MIN_DOFS", mesh.n_dofs // 2)
+    big = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, linear_solver="auto")
+    assert big.history.linear_solver == "amg"
+    assert _close(big.pressure, small.pressure)
+
+
+@pytest.mark.parametrize("bad", ["lu", "AMG", None])
+def test_bad_linear_solver_names_parameter(rig, bad):
+    geom, oil, mesh = rig
+    with pytest.raises(ValueError, match=r"linear_solver.*" + repr(bad).replace("'", ".")):
+        ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 1e-5), speed=OMEGA, linear_solver=bad)
+    with pytest.raises(ValueError, match="linear_solver"):
+        ef.solve_reynolds(mesh, gap=1e-5, speed=1.0, viscosity=0.01, linear_solver=bad)
+    film = BearingFilm(mesh, geom, oil, speed=OMEGA)
+    with pytest.raises(ValueError, match="linear_solver"):
+        cav.solve_film_problem(film.state(np.array([0.0, 1e-5])).prob, "jfo", linear_solver=bad)
+
+
+def _rig_problem(rig):
+    geom, oil, mesh = rig
+    film = BearingFilm(mesh, geom, oil, speed=OMEGA)
+    return film.state(np.array([0.0, 0.8 * geom.radial_clearance])).prob
+
+
+def test_nonconverging_krylov_raises_with_history(rig):
+    prob = _rig_problem(rig)
+    with pytest.raises(ConvergenceError, match="BiCGStab did not reach") as info:
+        cav.solve_film_problem(prob, "jfo", linear_solver="amg", krylov_maxiter=1)
+    h = info.value.history
+    assert isinstance(h, cav.KrylovHistory)
+    assert len(h.residuals) >= 2 and h.residuals[-1] > h.rtol
+    with pytest.raises(ValueError, match="krylov_maxiter"):
+        cav.solve_film_problem(prob, "jfo", linear_solver="amg", krylov_maxiter=0)
+
+
+def test_auto_falls_back_to_direct_with_warning(rig, monkeypatch, caplog):
+    prob = _rig_problem(rig)
+    p_d, _, _ = cav.solve_film_problem(prob, "jfo")
+    monkeypatch.setattr(cav, "AMG_MIN_DOFS", 0)
+    with caplog.at_level(logging.WARNING, logger="ehdfem.cavitation"):
+        p_a, _, h = cav.solve_film_problem(prob, "jfo", linear_solver="auto", krylov_maxiter=1)
+    assert any("solving this system with SuperLU" in r.getMessage() for r in caplog.records)
+    assert h.linear_solver == "amg"
+    assert _close(p_a, p_d)
+
+
+def test_hierarchy_reuse_and_rebuild():
+    from pyamg.gallery import poisson
+
+    A = poisson((60, 60), format="csr")
+    n = A.shape[0]
+    keep = np.ones(n, dtype=bool)
+    b = np.ones(n)
+    ls = cav.LinearSolver("amg", n)
+    x1, it1 = ls.solve(A, b, rtol=1e-10, pattern=keep)
+    x2, it2 = ls.solve(A, b, rtol=1e-10, pattern=keep)  # same matrix: reused
+    assert (ls.builds, ls.reuses) == (1, 1) and it2 <= 2 * it1
+    flip = keep.copy()
+    flip[: n // 10] = False  # a tenth of the nodes changed: rebuilt
+    x3, _ = ls.solve(A, b, rtol=1e-10, pattern=flip)
+    assert (ls.builds, ls.reuses) == (2, 1)
+    for x in (x1, x2, x3):
+        assert np.linalg.norm(A @ x - b) <= 1e-10 * np.linalg.norm(b)
