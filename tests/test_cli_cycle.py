@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cases import RIG_BEARING, mesh_table
 
 from ehdfem.cli import RESULT_UNITS, main
 from ehdfem.config import CaseError, load_case, parse_case
@@ -20,25 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 N_STEPS = 24
 
-BEARING = """
-[geometry]
-diameter = 47.8e-3
-width = 17.2e-3
-radial_clearance = 24e-6
-
-[[geometry.supply]]
-type = "hole"
-angle_deg = -90.0
-diameter = 5e-3
-pressure = 3e5
-
-[lubricant]
-viscosity = 8e-3
-
-[mesh]
-n_circumferential = 24
-n_axial = 6
-"""
+BEARING = RIG_BEARING + mesh_table()
 
 CYCLE = (
     """

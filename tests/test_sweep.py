@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cases import RIG_BEARING, STATIC_OPERATING, mesh_table
 
 from ehdfem import sweep as sw
 from ehdfem.cli import main, run_case
@@ -24,29 +25,7 @@ TINY = """
 [case]
 kind = "static"
 name = "tiny"
-
-[geometry]
-diameter = 47.8e-3
-width = 17.2e-3
-radial_clearance = 24e-6
-
-[[geometry.supply]]
-type = "hole"
-angle_deg = -90.0
-diameter = 5e-3
-pressure = 3e5
-
-[lubricant]
-viscosity = 8e-3
-
-[mesh]
-n_circumferential = 24
-n_axial = 6
-
-[operating]
-speed_rpm = 3000.0
-load_N = [0.0, 8000.0]
-"""
+""" + RIG_BEARING + mesh_table() + STATIC_OPERATING
 
 CONTACT = """
 [contact]
