@@ -36,6 +36,10 @@ from .config import Case, CaseError, case_path, load_case
 __all__ = [
     "RESULT_UNITS",
     "RUNNERS",
+    "bearing_from_case",
+    "contact_from_case",
+    "elastic_from_case",
+    "film_options_from_case",
     "main",
     "run_case",
     "run_ehd",
@@ -277,8 +281,15 @@ def _wrap_angle(a: float) -> float:
     return float(np.mod(a, 2 * np.pi))
 
 
-def _bearing(case: Case):
-    """(geometry, lubricant, film mesh) of a bearing case."""
+def bearing_from_case(case: Case):
+    """(geometry, lubricant, film mesh) of a bearing case, as the runners build them.
+
+    The lubricant is evaluated at the case's ``operating.temperature_C``. A mesh
+    that cannot be built (a supply hole it does not resolve) raises CaseError at
+    key ``mesh``. With :func:`contact_from_case`, :func:`elastic_from_case` and
+    :func:`film_options_from_case` a study script gets the objects a case file
+    describes and runs its own solves (``studies/testrig_running_in/``).
+    """
     geom = case.geometry.build()
     oil = case.lubricant.build(case.operating.temperature_C)
     try:
@@ -288,14 +299,17 @@ def _bearing(case: Case):
     return geom, oil, mesh
 
 
-def _contact(case: Case):
+def contact_from_case(case: Case):
     """The case's :class:`ehdfem.contact.ContactModel`, or None (no [contact] section)."""
     sec = case.sections.get("contact")
     return None if sec is None else sec.build()
 
 
-def _film_options(case, mesh, contact) -> dict:
-    """The film keywords of a single operating point (static and ehd kinds)."""
+def film_options_from_case(case, mesh, contact) -> dict:
+    """The film keywords of a single operating point (static and ehd kinds): cavitation,
+    temperature, ambient pressure, shell speed, the contact model and the shell profile
+    (``geometry.profile_file``, loaded on ``mesh``) for :func:`ehdfem.ehd.solve_film` and
+    :func:`ehdfem.ehd.static_equilibrium`."""
     op = case.operating
     out = {"cavitation": op.cavitation, "temperature": op.temperature_C,
            "ambient_pressure": op.ambient_pressure, "shell_speed": op.shell_speed}
@@ -327,9 +341,13 @@ def _profile(case: Case, mesh):
         ) from None
 
 
-def _elastic(case: Case, mesh) -> tuple:
+def elastic_from_case(case: Case, mesh) -> tuple:
     """The case's :class:`ehdfem.elastic.ElasticModel` from [shaft] and [housing] and facts
-    about it for the results (None, {} when both are absent: rigid)."""
+    about it for the results (None, {} when both are absent: rigid).
+
+    The housing's compliance on ``mesh`` is computed (or read from its disk cache) and
+    truncated to ``housing.n_modes`` modes; a missing or unreadable housing mesh raises
+    CaseError at key ``housing.mesh`` / ``housing``."""
     shaft_sec = case.sections.get("shaft")
     housing_sec = case.sections.get("housing")
     if shaft_sec is None and housing_sec is None:
@@ -375,6 +393,13 @@ def _elastic(case: Case, mesh) -> tuple:
     return elastic, info
 
 
+# the names the runners and older scripts use
+_bearing = bearing_from_case
+_contact = contact_from_case
+_film_options = film_options_from_case
+_elastic = elastic_from_case
+
+
 def run_static(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict, dict]:
     """Static equilibrium of the rigid bearing at one operating point.
 
@@ -393,11 +418,11 @@ def run_static(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[di
     from .io import save_solution, write_vtu
     from .plot import plot_film_maps
 
-    geom, oil, mesh = _bearing(case)
+    geom, oil, mesh = bearing_from_case(case)
     op = case.operating
     load = np.asarray(op.load, dtype=float)
-    contact = _contact(case)
-    opts = _film_options(case, mesh, contact)
+    contact = contact_from_case(case)
+    opts = film_options_from_case(case, mesh, contact)
     try:
         eq = static_equilibrium(mesh, geom, oil, load=load, speed=op.speed, **opts)
     except (ConvergenceError, ValueError) as err:
@@ -476,11 +501,11 @@ def run_load_cycle_case(case: Case, out_dir: Path, *, progress: bool = False) ->
     from .plot import plot_cycle_history, plot_film_maps, plot_orbit
     from .transient import run_load_cycle
 
-    geom, oil, mesh = _bearing(case)
+    geom, oil, mesh = bearing_from_case(case)
     op = case.operating
     lc = case.load_cycle
     cycle = lc.build(op)
-    contact = _contact(case)
+    contact = contact_from_case(case)
     period = float(cycle.period)
     n = lc.n_steps
     dt = period / n
@@ -654,12 +679,12 @@ def run_ehd(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict,
     from .io import save_solution, write_vtu
     from .plot import plot_film_maps, plot_shaft_deflection
 
-    geom, oil, mesh = _bearing(case)
+    geom, oil, mesh = bearing_from_case(case)
     op = case.operating
     load = np.asarray(op.load, dtype=float)
-    contact = _contact(case)
-    elastic, info = _elastic(case, mesh)
-    opts = _film_options(case, mesh, contact)
+    contact = contact_from_case(case)
+    elastic, info = elastic_from_case(case, mesh)
+    opts = film_options_from_case(case, mesh, contact)
     profile = opts.get("profile")
     try:
         r = ehd_equilibrium(mesh, geom, oil, load, op.speed, elastic, **opts)
@@ -958,11 +983,11 @@ def run_running_in_case(
     )
     from .running_in import running_in, save_profile
 
-    geom, oil, mesh = _bearing(case)
+    geom, oil, mesh = bearing_from_case(case)
     op = case.operating
     ri = case.running_in
-    contact = _contact(case)
-    elastic, info = _elastic(case, mesh)
+    contact = contact_from_case(case)
+    elastic, info = elastic_from_case(case, mesh)
     profile0 = _profile(case, mesh)
     points = case.programme.build(op.temperature_C)
     criteria = case.criteria.build()

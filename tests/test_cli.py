@@ -175,3 +175,24 @@ def test_reference_case_attitude_is_physical(run):
     ex, ey = summary["results"]["eccentricity"]
     assert ey > 0.0
     assert 0.0 < summary["results"]["attitude_angle"] < math.pi / 2
+
+
+def test_builders_from_a_case_match_the_case(tmp_path):
+    """The public builders give the objects the case file describes (SI units)."""
+    from ehdfem.cli import bearing_from_case, contact_from_case, elastic_from_case, film_options_from_case
+    from ehdfem.config import load_case
+
+    case = load_case(ROOT / "studies" / "testrig" / "running_in.toml")
+    geom, _oil, mesh = bearing_from_case(case)
+    assert geom.radial_clearance == 24e-6 and geom.width == 17.2e-3
+    assert mesh.n_dofs == case.mesh.build(geom).n_dofs
+    contact = contact_from_case(case)
+    assert contact.roughness.sigma == pytest.approx(np.hypot(0.13e-6, 0.28e-6), rel=1e-12)
+    elastic, info = elastic_from_case(case, mesh)
+    assert elastic is not None and info == {}  # shaft only: no housing facts
+    static = load_case(ROOT / "studies" / "testrig" / "static.toml")
+    g2, _, m2 = bearing_from_case(static)
+    opts = film_options_from_case(static, m2, contact_from_case(static))
+    assert opts["cavitation"] == static.operating.cavitation
+    assert opts["temperature"] == static.operating.temperature_C
+    assert elastic_from_case(static, m2) == (None, {})

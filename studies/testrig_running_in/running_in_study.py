@@ -171,11 +171,11 @@ class Bearing:
     """The stage-1 case's bearing, mesh and elastic model, built once for all stage-2 cycles."""
 
     def __init__(self, case):
-        from ehdfem.cli import _bearing, _elastic
+        from ehdfem.cli import bearing_from_case, elastic_from_case
 
         self.case = case
-        self.geom, _, self.mesh = _bearing(case)
-        self.elastic, self.elastic_info = _elastic(case, self.mesh)
+        self.geom, _, self.mesh = bearing_from_case(case)
+        self.elastic, self.elastic_info = elastic_from_case(case, self.mesh)
         d = case.to_dict()
         for k in ("case", "assumptions", "running_in"):
             d.pop(k, None)
