@@ -140,6 +140,43 @@ def fits(rows) -> dict:
     return out
 
 
+#: meshes of the suite rows (run_all.py): AMG to about 2e5 nodes (the 1e6-node row is in ``main``)
+SUITE_SIZES = [(240, 60), (480, 110), (960, 220)]
+SUITE_SIZES_QUICK = [(120, 30), (240, 60)]
+
+
+def benchmarks(quick: bool):
+    """AMG steady JFO solves against mesh size, cold and nested start, for run_all.py (harness.py).
+
+    The mesh is built in the untimed setup. The whole range to 1e6 nodes, with SuperLU
+    beside it and the fitted exponents, is ``python studies/benchmarks/bench_scaling.py``.
+    """
+    from harness import Benchmark
+
+    geom, oil = testrig()
+    out = []
+    for n_c, n_a in (SUITE_SIZES_QUICK if quick else SUITE_SIZES):
+        for nested in (False, True):
+            def setup(n_c=n_c, n_a=n_a):
+                return ef.film_mesh(geom, n_c, n_a)
+
+            def run(mesh, nested=nested):
+                sol, _wall, _cpu = _solve(mesh, geom, oil, "amg", nested=nested)
+                h = sol.history
+                k = list(h.krylov_iterations)
+                return {"nodes": int(mesh.n_dofs), "newton_its": h.iterations,
+                        "krylov_per_newton": float(np.mean(k)) if k else 0.0,
+                        "coarse_newton_its": sol.extras.get("coarse_newton_iterations"),
+                        "p_max_Pa": float(np.max(sol.pressure))}
+
+            out.append(Benchmark(
+                "steady_amg", f"testrig {n_c}x{n_a}{' nested' if nested else ''}", run, setup=setup,
+                repeats=3, show=("nodes", "newton_its", "krylov_per_newton"),
+                note=f"solve_film(linear_solver='amg', nested={nested}) at eccentricity ratio "
+                     f"{ECC_RATIO} towards +Y; mesh built in setup"))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="meshes up to about 1.2e5 nodes")
