@@ -69,7 +69,9 @@ from ehdfem.ehd import force_functionals  # noqa: E402
 R, C, L, MU, OMEGA, EPS = 0.05, 1e-4, 0.1, 0.01, 100.0, 0.6
 #: Raimondi and Boyd (1958), L/D = 1, eps = 0.6 (three digits in S, 0.01 deg in the angle)
 RB_SOMMERFELD, RB_ATTITUDE_DEG = 0.121, 50.58
-GRIDS = [(30, 10), (60, 20), (120, 40), (180, 60)]
+GRIDS = [(30, 10), (60, 20), (120, 40), (180, 60), (240, 80)]
+#: FluidFlow's dense N x N system takes 3.3 GB and about 20 s at 240 x 80: fewer repeats there
+FLUIDFLOW_BIG = 15_000
 GRIDS_QUICK = [(30, 10), (60, 20)]
 PJ_GRIDS = [(30, 10), (60, 20), (120, 40)]
 PJ_GRIDS_QUICK = [(30, 10), (60, 20)]
@@ -209,8 +211,9 @@ def benchmarks(quick: bool):
     show = ("grid", "load_N", "attitude_deg")
     for n in GRIDS_QUICK if quick else GRIDS:
         setup, run = _ross_case(n)
+        big = (n[0] + 1) * (n[1] + 1) > FLUIDFLOW_BIG
         out.append(Benchmark("ross_fluidflow", f"L/D=1 eps=0.6 {n[0]}x{n[1]}", run, setup=setup,
-                             repeats=3, show=show,
+                             repeats=2 if big else 3, warmup=False if big else None, show=show,
                              note="FluidFlow(...) with the eccentricity (solves at construction) + "
                                   "calculate_oil_film_force(numerical)"))
         for cav in ("jfo", "swift_stieber", "guembel"):
