@@ -102,6 +102,8 @@ __all__ = [
 ]
 
 _NO_VALUE = object()
+#: the smallest normal float: a nonzero key must be at least this large in magnitude
+_FLOAT_TINY = 2.2250738585072014e-308
 
 
 class CaseError(ValueError):
@@ -205,7 +207,7 @@ class Real:
             raise CaseError(k, f"out of range: must be{self._range()}", v)
         if self.max is not None and (x > self.max or (x == self.max and not self.max_inclusive)):
             raise CaseError(k, f"out of range: must be{self._range()}", v)
-        if self.nonzero and x == 0.0:
+        if self.nonzero and abs(x) < _FLOAT_TINY:  # a subnormal is zero once scaled to SI
             raise CaseError(k, "must be non-zero", v)
         return x
 

@@ -286,3 +286,14 @@ def test_every_key_is_documented():
         for line in schema_reference(kind).splitlines():
             if line.startswith("| `"):
                 assert line.split("|")[1].strip() in text, line
+
+
+def test_subnormal_speed_is_zero():
+    """speed_rpm = 5e-324 is not zero as a float but becomes 0 rad/s: refused like 0."""
+    import tomllib
+
+    data = tomllib.loads((ROOT / "studies" / "testrig" / "static.toml").read_text())
+    data["operating"]["speed_rpm"] = 5e-324
+    with pytest.raises(CaseError, match="non-zero") as err:
+        parse_case(data)
+    assert err.value.key == "operating.speed_rpm"

@@ -205,7 +205,8 @@ CROSS_SECTION = (
     ("operating.temperature_C", "lubricant"),
     # the shaft must cover the bearing width
     ("geometry", "shaft.sections"),
-    # a load cycle is built at the operating speed (rotating load: default load speed)
+    # a load cycle is built at the operating speed (rotating load: default load speed; a
+    # speed of 1e-307 rpm passes its own check but gives an infinite load period)
     ("operating", "load_cycle"),
 )
 
@@ -729,7 +730,7 @@ def test_numbers_ints_for_floats_and_numpy_scalars_are_accepted():
          lambda d: d["geometry"].__setitem__("width", 0.1),
          ("geometry", "shaft.sections")),
         ("variant:load_cycle_rotating",
-         lambda d: (d["load_cycle"].pop("load_speed_rpm"), d["operating"].__setitem__("speed_rpm", 5e-324)),
+         lambda d: (d["load_cycle"].pop("load_speed_rpm"), d["operating"].__setitem__("speed_rpm", 1e-307)),
          ("operating", "load_cycle")),
     ],
     ids=["oil-needs-temperature", "oil-at-temperature", "shaft-covers-width", "cycle-at-speed"],
