@@ -134,8 +134,27 @@ class KrylovHistory:
         return max(len(self.residuals) - 2, 0)
 
 
-def _factorize(A: sp.spmatrix):
-    return spla.splu(A.tocsc())
+def _factorize(A: sp.spmatrix, *, symmetric: bool = False):
+    """SuperLU factorisation of A (COLAMD ordering, partial pivoting).
+
+    ``symmetric=True`` (for the symmetric positive definite Poiseuille block K_ff
+    only): stored zeros dropped, the minimum-degree ordering of A^T + A and the
+    diagonal pivots (SuperLU's symmetric mode). On the test rig at 720 x 160 its LU
+    has 7.0 M instead of 18.6 M nonzeros and takes 0.49 instead of 1.82 s CPU
+    (docs/performance.md). Returns None if that factorisation fails, so the caller
+    falls back to the default one; the nonsymmetric Newton matrices keep COLAMD,
+    which is fastest for them.
+    """
+    if not symmetric:
+        return spla.splu(A.tocsc())
+    Ac = sp.csc_matrix(A, copy=True)  # a copy: the caller's pattern stays as it is
+    Ac.eliminate_zeros()
+    try:
+        return spla.splu(Ac, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                         options={"SymmetricMode": True})
+    except RuntimeError as err:  # an exactly singular diagonal pivot
+        logger.debug("symmetric-mode LU failed (%s); COLAMD with partial pivoting instead", err)
+        return None
 
 
 def _amg_hierarchy(A: sp.csr_matrix):
@@ -326,7 +345,17 @@ class LinearSolver:
         return (sign[:, None] * X).reshape(np.shape(b)), its
 
 
-def _linear_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+def _linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False) -> np.ndarray:
+    """x = A^-1 b with SuperLU; ``symmetric``: try the symmetric-mode factorisation of
+    :func:`_factorize` first and fall back to COLAMD if it fails or x is not finite."""
+    if symmetric:
+        lu = _factorize(A, symmetric=True)
+        if lu is not None:
+            with np.errstate(all="ignore"):
+                x = lu.solve(b)
+            if np.all(np.isfinite(x)):
+                return x
+            logger.debug("symmetric-mode LU gave a non-finite solution; COLAMD instead")
     return _factorize(A).solve(b)
 
 
@@ -344,7 +373,7 @@ def _linear(prob, free, solver=None, rtol=1e-12):
     Kff = prob.K[free][:, free]
     if free.size:
         if solver is None or not solver.iterative:
-            p[free] = _linear_solve(Kff, rhs)
+            p[free] = _linear_solve(Kff, rhs, symmetric=True)  # K is symmetric positive definite
         else:
             p[free] = solver.solve(Kff, rhs, rtol=rtol, keep=False)[0]
     return p
@@ -462,8 +491,47 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     if cavitation == "jfo":
         D = D + np.abs(prob.jacobian_s().diagonal())
     D = np.where(D > 0, D, 1.0)
-    Dinv = sp.diags(1.0 / D[free])
+    dinv = 1.0 / D[free]
     m = 0 if q is None else q.size
+    nfree = free.size
+    isfree = np.zeros(n, dtype=bool)
+    isfree[free] = True
+    renum = np.cumsum(isfree) - 1  # dof -> free index (free is sorted)
+    slicing = {}  # sparsity pattern -> where its free-free block sits in the data
+    blocks = {}  # name -> (owner, scaled free-free block) of the last Newton direction
+
+    def free_block(name, owner, build, scale, factor=1.0):
+        """``diag(scale) A[free][:, free] factor`` in CSR for A = build(), kept while ``owner``
+        is the same object (one film problem: every direction of an uncoupled solve).
+        The slice is taken from the data array through a map that is rebuilt only when
+        A's sparsity pattern changes (the coupled trials reassemble K on one pattern)."""
+        hit = blocks.get(name)
+        if hit is not None and hit[0] is owner:
+            return hit[1]
+        A = build()
+        A = A.tocsr() if sp.issparse(A) else sp.csr_matrix(A)
+        key = (name, A.indptr.size, A.indices.size)
+        smap = slicing.get(key)
+        if smap is None or not (np.array_equal(smap[0], A.indptr) and np.array_equal(smap[1], A.indices)):
+            rows = np.repeat(np.arange(n), np.diff(A.indptr))
+            sel = np.flatnonzero(isfree[rows] & isfree[A.indices])
+            counts = np.bincount(renum[rows[sel]], minlength=nfree)
+            indptr = np.concatenate(([0], np.cumsum(counts))).astype(A.indptr.dtype)
+            smap = (A.indptr.copy(), A.indices.copy(), sel, renum[A.indices[sel]].astype(A.indices.dtype),
+                    indptr)
+            slicing[key] = smap
+        _, _, sel, sub_indices, sub_indptr = smap
+        data = A.data[sel] * np.repeat(scale, np.diff(sub_indptr))
+        if factor != 1.0:
+            data *= factor
+        B = sp.csr_matrix((data, sub_indices.copy(), sub_indptr.copy()), shape=(nfree, nfree))
+        blocks[name] = (owner, B)
+        return B
+
+    def col_scaled(B, v):
+        """B diag(v) for a CSR B (a new matrix, B unchanged)."""
+        return sp.csr_matrix((B.data * v[B.indices], B.indices, B.indptr), shape=B.shape)
+
     jfo = cavitation == "jfo"
     linear = cavitation == "none"
 
@@ -503,7 +571,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             Kp = coupling.pressure_jacobian(st.prob, st.p, st.s)
             if Kp is not None:
                 K = K + Kp
-        Ja = (Dinv @ K[free][:, free] * P).tocsr()
+        Ja = free_block("K", K, lambda: K, dinv, P)  # D^-1 K_ff P
         nf = free.size
         if jfo:
             keep_a = st.db >= st.da
@@ -512,8 +580,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             ca = np.where(keep_a, 0.0, -st.fb / np.where(keep_a, 1.0, st.da))
             Ds = np.where(keep_a, -st.da / np.where(keep_a, st.db, 1.0), 1.0)
             cs = np.where(keep_a, -st.fb / np.where(keep_a, st.db, 1.0), 0.0)
-            Jsd = (Dinv @ st.prob.jacobian_s()[free][:, free]).tocsr()
-            A = Ja @ sp.diags(Da) + Jsd @ sp.diags(Ds)
+            Jsd = free_block("Js", st.prob, st.prob.jacobian_s, dinv)  # D^-1 (dR/ds)_ff
+            A = (col_scaled(Ja, Da) + col_scaled(Jsd, Ds)).tocsr()
             rhs = -st.R - Ja @ ca - Jsd @ cs
             pattern = keep_a
         elif linear:
@@ -523,7 +591,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         else:
             # FB(a, R(a, q)): rows da + db dR/da, and db dR/dq for the border
             Da, ca, Ds, cs = np.ones(nf), np.zeros(nf), np.zeros(nf), np.zeros(nf)
-            A = sp.diags(st.da) + sp.diags(st.db) @ Ja
+            A = (sp.diags(st.da) + sp.csr_matrix((Ja.data * np.repeat(st.db, np.diff(Ja.indptr)),
+                                                  Ja.indices, Ja.indptr), shape=Ja.shape)).tocsr()
             rhs = -st.fb
             pattern = st.db > st.da
         # Krylov tolerance: the forcing term, but no tighter than needed for a linear

@@ -15,14 +15,14 @@ import scipy.sparse as sp
 
 from . import nondim
 from ._validation import ConvergenceError, choice, finite, finite_array, positive
-from .cavitation import LINEAR_SOLVERS, solve_film_problem
+from .cavitation import LINEAR_SOLVERS, NewtonHistory, solve_film_problem
 from .contact import ContactModel
 from .film import JournalPosition, bearing_gap
 from .flow_factors import pressure_flow_factor, shear_flow_factor
 from .geometry import BearingGeometry
 from .mesh import FilmMesh
 from .results import film_solution
-from .reynolds import CAVITATION_MODELS, assemble, couette_vector, gap_derivative_vector, gap_jacobian_matrix
+from .reynolds import CAVITATION_MODELS, assemble, couette_vector, gap_jacobian_matrix
 
 logger = logging.getLogger(__name__)
 
@@ -54,16 +54,22 @@ def force_functionals(mesh: FilmMesh, *, moments: bool = False) -> np.ndarray:
     -------
     ndarray, shape (2, n_dofs) or (4, n_dofs)
         -int phi_i (cos phi, sin phi) dA [and -int phi_i z (cos phi, sin phi) dA], m^2 (m^3).
+        Built once per mesh and ``moments`` flag and kept on the mesh: the array is
+        read-only (copy it to modify it).
     """
-    key = ("force_functionals", moments)
+    key = ("force_functionals", bool(moments))
     if key not in mesh._ops:
-        xq, zq = mesh.quadrature_points()
-        phi = xq / mesh.radius
-        weights = [np.cos(phi), np.sin(phi)]
+        from .film import quadrature_trig
+
+        _, cq, sq = quadrature_trig(mesh)
+        weights = [cq, sq]
         if moments:
-            weights += [zq * np.cos(phi), zq * np.sin(phi)]
-        mesh._ops[key] = np.array([-mesh.ops.load(f) for f in weights])
-    return mesh._ops[key].copy()
+            _, zq = mesh.quadrature_points()
+            weights += [zq * cq, zq * sq]
+        f = np.array([-mesh.ops.load(w) for w in weights])
+        f.flags.writeable = False
+        mesh._ops[key] = f
+    return mesh._ops[key]
 
 
 @dataclass(eq=False)
@@ -116,9 +122,11 @@ class BearingFilm:
         # continuation parameter: the viscosity sees pressure_factor * p
         self.pressure_factor = 1.0
         self.C_up = None
-        xq, _ = mesh.quadrature_points()
-        self.phi_q = xq / mesh.radius
-        self.n_q = (np.cos(self.phi_q), np.sin(self.phi_q))
+        from .film import quadrature_trig
+
+        # phi and (cos phi, sin phi) at the quadrature points: read-only, kept on the mesh
+        self.phi_q, cq, sq = quadrature_trig(mesh)
+        self.n_q = (cq, sq)
 
     # pressures beyond this do not enter the viscosity laws: Barus and Roelands are
     # fits below about 1 GPa, and exp(alpha p) overflows long before Newton's
@@ -247,7 +255,7 @@ class FilmCoupling:
         if elastic is not None:
             from .elastic import StructureBlock
 
-            self.struct = StructureBlock(film.mesh, elastic, c)
+            self.struct = StructureBlock.cached(film.mesh, elastic, c)
             ms = self.struct.m
             if self.struct.diagonal is not None:
                 if film.contact is not None:
@@ -256,16 +264,38 @@ class FilmCoupling:
                 self.diag = self.struct.diagonal * film.mesh.lumped_mass()
         self.ms = ms
         self.nj = 2 if self.solve_position else 0
-        y0 = np.zeros(ms) if y0 is None else np.asarray(y0, dtype=float)
+        y0 = np.zeros(ms) if y0 is None else (self.struct.reduce(y0) if self.struct is not None
+                                              else np.asarray(y0, dtype=float))
         self.q0 = np.concatenate([self.e_fixed / c if self.solve_position else np.zeros(0), y0])
         self.pressure_dependent = film.pressure_dependent or self.diag is not None
         self._states = {}
+        # the unknowns as gap generators (weight, columns, G): the gap field of column k
+        # is a . interp(G[:, k]) with a = cos phi, sin phi or 1 (StructureBlock.column_groups)
+        groups = []
+        if self.solve_position:
+            one = -c * np.ones((phin.size, 1))
+            groups += [("cos", np.array([0]), one), ("sin", np.array([1]), one)]
+        if self.struct is not None:
+            groups += self.struct.column_groups(self.nj)
+        # one group per weight (fewer sparse assemblies per Newton step)
+        merged = {}
+        for name, cols, G in groups:
+            mc, mg = merged.get(name, (np.zeros(0, dtype=int), np.zeros((phin.size, 0))))
+            merged[name] = (np.concatenate([mc, cols]), np.hstack([mg, G]))
+        self._groups = [(name, cols, G) for name, (cols, G) in merged.items()]
+        self._dQdp = None  # the global rows' pressure coefficients (constant)
 
     def eccentricity(self, q):
         return self.c * np.asarray(q[:2]) if self.solve_position else self.e_fixed
 
     def structural(self, q):
+        """The structure's solved-for unknowns (shaft, the housing modes kept)."""
         return np.asarray(q[self.nj:])
+
+    def structural_full(self, q):
+        """The model's structural unknowns (every housing mode; the dropped ones zero)."""
+        y = self.structural(q)
+        return y if self.struct is None else self.struct.expand(y)
 
     def problem(self, q, p=None):
         extra = None if self.struct is None else self.struct.gap(self.structural(q))
@@ -311,94 +341,173 @@ class FilmCoupling:
             parts.append(self.struct.residual(p, self.structural(q), st.pc_q))
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def _gap_columns(self):
-        """Gap derivative fields of all global unknowns, (nodal list, quadrature list)."""
-        cols_n, cols_q = [], []
-        if self.solve_position:
-            cols_n += self.dgap_n
-            cols_q += self.dgap_q
-        if self.struct is not None and self.struct.m:
-            cols_n += list(self.struct.fields_n)
-            cols_q += list(self.struct.fields_q)
-        return cols_n, cols_q
+    def _weights(self, name):
+        """(quadrature, nodal) weight of a column group: cos phi, sin phi or 1."""
+        film = self.film
+        if name == "cos":
+            return film.n_q[0], np.cos(film.mesh.phi)
+        if name == "sin":
+            return film.n_q[1], np.sin(film.mesh.phi)
+        return np.ones_like(film.phi_q), np.ones(film.mesh.n_dofs)
+
+    def _gap_jacobian(self, st, prob, p, s):
+        """dR/d gap at one iterate: a builder of the sparse dR / d(nodal gap generator)
+        for a quadrature weight a (the gap a . interp(g)), and the nodal part
+        (void transport and storage of a nodal gap change).
+
+        The terms of :func:`ehdfem.reynolds.gap_derivative_vector` (Poiseuille flux,
+        Couette and shear flow factor, void transport, storage) as matrices: per element
+        and quadrature point the weights of v . grad phi_i (the Poiseuille flux), of
+        d phi_i / dx (Couette) and of phi_i (storage), times phi_j.
+        """
+        film = self.film
+        ops = film.mesh.ops
+        dx = ops.dx
+        phi = ops.phi_q
+        dfq = np.ones_like(st.gap_q) if st.dfilm_q is None else st.dfilm_q
+        w_flux = 3.0 * st.gap_q**2 * dfq / (12.0 * st.eta_q)
+        if st.dphix_q is not None:
+            w_flux = w_flux + st.dphix_q
+        w_cou = -0.5 * film.u_sum * dfq
+        if st.dphis_q is not None:
+            w_cou = w_cou - 0.5 * film.u_slide * st.dphis_q
+        w_flux, w_cou = w_flux * dx, w_cou * dx
+        w_mass = None if prob.dt is None else dfq * dx / prob.dt
+        pg = ops.gradient(p)
+        vg = ops.grad[0] * pg[0] + ops.grad[1] * pg[1]  # (3, ne): v . grad phi_i
+
+        def element(a_q):
+            E = vg[:, None, :] * (phi @ (w_flux * a_q).T)[None] \
+                + ops.grad[0][:, None, :] * (phi @ (w_cou * a_q).T)[None]
+            if w_mass is not None:
+                E = E + np.einsum("eq,iq,jq->ije", w_mass * a_q, phi, phi)
+            return ops.matrix(E)
+
+        nodal = s if st.dfilm_n is None else s * st.dfilm_n
+        Jn = -(prob.C_up @ sp.diags(nodal))
+        if prob.dt is not None:
+            Jn = Jn - sp.diags(prob.M * nodal / prob.dt)
+        return element, Jn.tocsr()
 
     def jacobians(self, prob, p, s, q):
         st = self.state_of(prob)
-        cols_n, cols_q = self._gap_columns()
-        m = len(cols_n)
+        ops = self.film.mesh.ops
+        m = self.nj + self.ms
+        element, Jn = self._gap_jacobian(st, prob, p, s)
         dR = np.empty((p.size, m))
-        for k, (dn, dq) in enumerate(zip(cols_n, cols_q, strict=True)):
-            dfq = dq if st.dfilm_q is None else dq * st.dfilm_q
-            dfn = dn if st.dfilm_n is None else dn * st.dfilm_n
-            dk = None if st.dphix_q is None else st.dphix_q * dq
-            dsrc = None if st.dphis_q is None else couette_vector(
-                self.film.mesh, self.film.u_slide, st.dphis_q * dq)
-            dR[:, k] = gap_derivative_vector(self.film.mesh, prob, p, s, self.film.u_sum, st.eta_q,
-                                             st.gap_q, dfq, dfn, dk_extra=dk, dsource=dsrc)
-        rows_p = []
-        if self.solve_position:
-            rows_p.append(self.f / self.scale)
-        if self.struct is not None and self.struct.m:
-            rows_p.append(self.struct.Ap)
-        dQdp = np.vstack(rows_p)
-        dQds = np.zeros_like(dQdp)
+        for name, cols, G in self._groups:
+            a_q, a_n = self._weights(name)
+            dR[:, cols] = element(a_q) @ G + Jn @ (a_n[:, None] * G)
+        if self._dQdp is None:  # constant: built once per coupling
+            rows_p = []
+            if self.solve_position:
+                rows_p.append(self.f / self.scale)
+            if self.struct is not None and self.struct.m:
+                rows_p.append(self.struct.Ap)
+            self._dQdp = np.vstack(rows_p)
+            self._dQds = np.zeros_like(self._dQdp)
+        dQdp, dQds = self._dQdp, self._dQds
         dQdq = np.zeros((m, m))
         if self.struct is not None and self.struct.m:
             dQdq[self.nj:, self.nj:] = np.eye(self.struct.m)
         if st.dpc_q is not None:
-            dx = self.film.mesh.basis.dx
-            cq = np.array(cols_q)
             if self.solve_position:
-                for k in range(m):
-                    dQdq[:2, k] += -np.array([np.sum(st.dpc_q * cq[k] * n * dx)
-                                              for n in self.film.n_q]) / self.scale
+                for r, nr in enumerate(self.film.n_q):
+                    for name, cols, G in self._groups:
+                        a_q, _ = self._weights(name)
+                        dQdq[r, cols] -= (ops.load(st.dpc_q * nr * a_q) @ G) / self.scale
             if self.struct is not None and self.struct.m:
-                dQdq[self.nj:, :] += self.struct.contact_jacobian(st.dpc_q, cq)
+                dQdq[self.nj:, :] += self.struct.contact_jacobian(st.dpc_q, self._groups, m)
         if self.mass is not None:
             dQdq[:2, :2] -= self.mass * self.c / self.film.dt**2 * np.eye(2) / self.scale
         return dR, dQdp, dQds, dQdq
 
 
-NESTED_MIN_DOFS = 8000
-#: ``nested=None`` takes the nested start from this many dofs up (measured on the test
-#: rig: SuperLU 1.59x faster at 1.2e5 dofs; AMG fine-level Newton iterations 19 -> 8 at
-#: 2.1e5 and 35 -> 12 at 1.04e6 dofs, solve 133 s -> 88 s there; docs/linear_solvers.md)
-NESTED_AUTO_DOFS = 100_000
+#: a mesh from this many dofs up gets a coarser level in the nested start (the coarsest
+#: level then has 500 to 2000 dofs, where a cold start needs 3 to 4 Newton iterations)
+NESTED_MIN_DOFS = 2000
+#: ``nested=None`` takes the nested start from this many dofs up: measured faster from
+#: about 4e3 dofs (docs/performance.md, "Nested iteration"), with 3 to 5 Newton iterations
+#: on the fine mesh at every size where the cold start needs 4 to 13 (test rig)
+NESTED_AUTO_DOFS = 3000
 
 
-def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw):
+def _coarse_mesh(mesh):
+    """The next coarser mesh of a nested start (half the intervals each way), cached on
+    ``mesh``; None where there is none (not a ``film_mesh``, too coarse, or the coarse
+    grid does not resolve a supply feature)."""
+    if "nested_coarse" in mesh._ops:
+        return mesh._ops["nested_coarse"]
+    spec = mesh._ops.get("spec")
+    coarse = None
+    if spec is not None and mesh.n_dofs >= NESTED_MIN_DOFS and spec[1] >= 48:
+        g, n_c, n_a, grading, intorder = spec
+        from .mesh import film_mesh
+
+        try:
+            coarse = film_mesh(g, n_c // 2, max(1, n_a // 2), axial_grading=grading, intorder=intorder)
+        except (ValueError, RuntimeError):  # a supply feature lost at the coarse resolution
+            coarse = None
+    mesh._ops["nested_coarse"] = coarse
+    return coarse
+
+
+def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solver="direct"):
     """A warm start from the same film on a mesh of half the resolution (recursively).
 
     From the linear solution the active set of a large film travels a long way
-    (measured: 13 Newton iterations at 1.2e5 dofs on the test rig); from the
-    interpolated coarse solution it moves only near the free boundary. Returns
-    (warm start or None, the coarse levels' Newton iterations).
+    (measured: 13 Newton iterations at 1.2e5 dofs on the test rig, 4 at 1e3); from the
+    interpolated coarse solution it moves only near the free boundary, by about one
+    coarse cell, so every level takes about as many iterations as the coarsest one
+    (grid sequencing). Returns (warm start or None, the coarse levels' Newton
+    iterations, their cost in fine-mesh iterations: sum of iterations x dofs ratio).
     """
     spec = mesh._ops.get("spec")
-    if kw is None or spec is None or mesh.n_dofs < NESTED_MIN_DOFS:
-        return None, 0
-    g, n_c, n_a, grading, intorder = spec
-    if g is not geom or n_c < 48:
-        return None, 0
-    from scipy.interpolate import LinearNDInterpolator
+    if kw is None or spec is None or spec[0] is not geom:
+        return None, 0, 0.0
+    coarse = _coarse_mesh(mesh)
+    if coarse is None:
+        return None, 0, 0.0
+    from ._prolong import prolongate
 
-    from .mesh import film_mesh
-
-    coarse = film_mesh(geom, n_c // 2, max(1, n_a // 2), axial_grading=grading, intorder=intorder)
-    try:
-        sol = solve_film(coarse, geom, oil, eccentricity=e, cavitation=cavitation, tol=tol,
-                         max_iter=max_iter, **kw)
+    try:  # the coarse level's film only (no post-processing)
+        film = BearingFilm(coarse, geom, oil, **kw)
+        # the coarse levels with "amg": SuperLU below AMG_MIN_DOFS, where it is faster
+        coarse_solver = "auto" if linear_solver == "amg" else linear_solver
+        p, s, hist, c_its, c_work, _ = _steady_film(film, coarse, geom, oil, e, cavitation, tol,
+                                                    max_iter, None, True, kw, coarse_solver)
     except (ConvergenceError, ValueError):
-        return None, 0
-    L = coarse.length
-    X = np.concatenate([coarse.x - L, coarse.x, coarse.x + L])
-    Z = np.tile(coarse.z, 3)
-    vals = np.column_stack([np.tile(sol.pressure, 3), np.tile(sol.fill_fraction, 3)])
-    f = LinearNDInterpolator(np.column_stack([X, Z]), vals)(mesh.x, mesh.z)
-    if not np.all(np.isfinite(f)):
-        return None, 0
-    its = sol.history.iterations + sol.extras.get("coarse_newton_iterations", 0)
-    return _Warm(np.maximum(f[:, 0], 0.0), 1.0 - np.clip(f[:, 1], 0.0, 1.0)), its
+        return None, 0, 0.0
+    _, n_c, n_a, _, _ = coarse._ops["spec"]
+    f = prolongate(coarse, mesh, np.column_stack([p, s]), (n_c + 1, n_a + 1))
+    if f is None or not np.all(np.isfinite(f)):
+        return None, 0, 0.0
+    work = coarse.n_dofs / mesh.n_dofs * (hist.iterations + c_work)
+    return _Warm(np.maximum(f[:, 0], 0.0), np.clip(f[:, 1], 0.0, 1.0)), hist.iterations + c_its, work
+
+
+def _steady_film(film, mesh, geom, oil, e, cavitation, tol, max_iter, initial, nested, kw,
+                 linear_solver):
+    """The rigid steady film at eccentricity e, with the nested start where asked (``kw``:
+    the film's keywords for the coarse levels, None for no nested start): (p, s, history,
+    coarse levels' iterations, their cost in fine iterations, FilmState)."""
+    st = film.state(e)
+    coarse_its, coarse_work = 0, 0.0
+    if nested and initial is None and cavitation != "none":
+        initial, coarse_its, coarse_work = _nested_start(mesh, geom, oil, e, cavitation, tol,
+                                                         max_iter, kw, linear_solver)
+    try:
+        p, s, hist = solve_film_problem(st.prob, cavitation, initial=initial, tol=tol,
+                                        max_iter=max_iter, linear_solver=linear_solver)
+    except ConvergenceError as err:
+        if coarse_its == 0 or not isinstance(err.history, NewtonHistory):
+            raise
+        logger.warning("the film did not converge from the nested start (%s); solving it from the "
+                       "linear start instead", err)
+        p, s, hist = solve_film_problem(st.prob, cavitation, tol=tol, max_iter=max_iter,
+                                        linear_solver=linear_solver)
+        coarse_its, coarse_work = 0, 0.0
+    return p, s, hist, coarse_its, coarse_work, st
 
 
 def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_solver="direct"):
@@ -434,7 +543,6 @@ def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_so
         lam, warm = trial, _Warm(p, s)
         step = min(2 * step, 0.5)
     film.pressure_factor = 1.0
-    from .cavitation import NewtonHistory
 
     return p, s, NewtonHistory(residuals=tuple(residuals), steps=tuple(steps), converged=True)
 
@@ -492,10 +600,16 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         Axial edges at ``ambient_pressure``, or no-flux (the long-bearing limit).
     nested : bool or None
         Cold start from the same film on coarser meshes (half the resolution,
-        recursively, down to 8000 dofs). It cuts the fine-mesh Newton iterations
-        (test rig at 5.3e4 dofs: 12 -> 5) but not yet the time, which the coarse
-        meshes' construction eats (3.15 s -> 3.22 s). None (default): on from
-        ``NESTED_AUTO_DOFS`` (1e5) dofs, where it also saves time.
+        recursively, while a mesh has ``NESTED_MIN_DOFS`` (2000) dofs or more; the
+        coarse meshes are cached on ``mesh``), interpolated level to level. It keeps
+        the fine-mesh Newton iterations at 3 to 5 at every size (test rig cold: 4 at
+        1e3 dofs to 12 at 5.3e4) and is 1.1 to 2.5 times faster from about 4e3 dofs
+        (docs/performance.md). None (default): on from ``NESTED_AUTO_DOFS`` (3000)
+        dofs. The coarse levels' iterations and their cost in fine-mesh iterations
+        are ``extras["coarse_newton_iterations"]`` and ``extras["coarse_work"]`` of
+        the solution. Only for cold steady solves (no ``initial``, ``previous``,
+        profile, displacement, deflection or elastic structure); a fine solve that
+        fails from the nested start is repeated from the linear start (logged).
     linear_solver : {"direct", "amg", "auto"}
         Solver of the Newton systems (see :func:`ehdfem.cavitation.solve_film_problem`
         and docs/linear_solvers.md): SuperLU, AMG-preconditioned BiCGStab (faster
@@ -509,8 +623,7 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
     choice("linear_solver", linear_solver, LINEAR_SOLVERS)
     pos = JournalPosition(eccentricity=eccentricity, tilt=tilt)
     kw_nested = dict(tilt=tilt, shell_speed=shell_speed, temperature=temperature,
-                     ambient_pressure=ambient_pressure, contact=contact, speed=speed, edges=edges,
-                     nested=True, linear_solver=linear_solver)
+                     ambient_pressure=ambient_pressure, contact=contact, speed=speed, edges=edges)
     if previous is not None or profile is not None or displacement is not None or \
             deflection is not None:
         kw_nested = None  # the nested start is for plain steady solves
@@ -525,25 +638,22 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
                                            max_iter=max_iter, coupling=cpl, linear_solver=linear_solver)
         st = cpl.state_of(cpl.problem(q, p))
         sol = film.solution(st, p, s, hist, cavitation, e)
-        sol.extras["structural"] = np.array(cpl.structural(q))
+        sol.extras["structural"] = np.array(cpl.structural_full(q))
         return sol
     if film.pressure_dependent:
         cpl = FilmCoupling(film, e)
         p, s, hist = _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_solver)
         st = cpl.state_of(cpl.problem(np.zeros(0), p))
     else:
-        st = film.state(e)
-        coarse_its = 0
         if nested is None:
             nested = mesh.n_dofs >= NESTED_AUTO_DOFS
-        if nested and initial is None and cavitation != "none":
-            initial, coarse_its = _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter,
-                                                kw_nested)
-        p, s, hist = solve_film_problem(st.prob, cavitation, initial=initial, tol=tol,
-                                        max_iter=max_iter, linear_solver=linear_solver)
+        p, s, hist, coarse_its, coarse_work, st = _steady_film(
+            film, mesh, geom, oil, e, cavitation, tol, max_iter, initial, nested, kw_nested,
+            linear_solver)
     sol = film.solution(st, p, s, hist, cavitation, e)
     if not film.pressure_dependent:
         sol.extras["coarse_newton_iterations"] = coarse_its
+        sol.extras["coarse_work"] = coarse_work
     return sol
 
 
@@ -954,13 +1064,13 @@ def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, 
     W = finite_array("load", load, shape=(2,))
     if previous2 is not None:
         previous, dt = bdf2_previous(previous, previous2, dt)
-    struct = StructureBlock(mesh, elastic, geom.radial_clearance)
+    struct = StructureBlock.cached(mesh, elastic, geom.radial_clearance)
     if struct.diagonal is not None and struct.m == 0:
         raise ValueError("the fixed point needs a shaft or a low-rank housing (the Winkler liner "
                          "is local: use the Newton)")
     init_sol = None if initial is None else getattr(initial, "solution", initial)
     y = np.zeros(struct.m) if init_sol is None or init_sol.extras.get("structural") is None \
-        else np.array(init_sol.extras["structural"])
+        else struct.reduce(init_sol.extras["structural"])
     e0 = None if init_sol is None else np.asarray(init_sol.extras["eccentricity"])
     warm = init_sol
     omega, delta_old, history = 0.5, None, []
@@ -994,10 +1104,10 @@ def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, 
     sol = warm
     zs = axial_stations(mesh)[0] if struct.n_shaft else None
     sol.extras["shaft_stations"] = zs
-    sol.extras["structural"] = np.array(y)
+    sol.extras["structural"] = struct.expand(y)
     sol.extras["fixed_point_residuals"] = tuple(history)
     return EHDSolution(solution=sol, eccentricity=e0, deflection=struct.deflection(y), z_stations=zs,
-                       displacement=struct.displacement(y), structural_unknowns=y,
+                       displacement=struct.displacement(y), structural_unknowns=struct.expand(y),
                        continuation=(("fixed_point", float(len(history))),))
 
 
@@ -1014,7 +1124,9 @@ def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_i
 
     def attempt(kappa, e0, y0, warm, load_factor=1.0):
         film = BearingFilm(mesh, geom, oil, speed=speed, previous=previous, dt=dt, **film_kwargs)
-        cpl = FilmCoupling(film, e0, load=load_factor * W, elastic=_scaled(elastic, kappa), y0=y0)
+        # kappa = 1: the model itself, whose StructureBlock is cached across the time steps
+        model = elastic if kappa == 1.0 else _scaled(elastic, kappa)
+        cpl = FilmCoupling(film, e0, load=load_factor * W, elastic=model, y0=y0)
         p, s, hist, q = solve_film_problem(None, cavitation, initial=warm, tol=tol,
                                            max_iter=max_iter, coupling=cpl)
         st = cpl.state_of(cpl.problem(q, p))
@@ -1050,9 +1162,10 @@ def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_i
     st = cpl.struct
     zs = axial_stations(mesh)[0] if st is not None and st.n_shaft else None
     y = cpl.structural(q)
+    y_full = cpl.structural_full(q)
     sol.extras["shaft_stations"] = zs
-    sol.extras["structural"] = np.array(y)
+    sol.extras["structural"] = np.array(y_full)
     return EHDSolution(solution=sol, eccentricity=cpl.eccentricity(q),
                        deflection=None if st is None else st.deflection(y), z_stations=zs,
                        displacement=None if st is None else st.displacement(y),
-                       structural_unknowns=y, continuation=tuple(factors))
+                       structural_unknowns=y_full, continuation=tuple(factors))

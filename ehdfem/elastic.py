@@ -17,6 +17,7 @@ goes into the sparse Jacobian instead.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,16 +109,22 @@ class StructureBlock:
 
     Unknowns (all divided by the clearance c): the shaft deflections
     (wX at the stations, then wY) and the housing modal amplitudes.
+
+    The housing modes' gap fields are the P1 interpolation of ``c V`` (nothing per
+    mode is stored at the quadrature points): their Jacobian columns are one sparse
+    gap Jacobian times ``c V`` and their asperity rows a product restricted to the
+    dofs in contact (:meth:`contact_jacobian`). Build it with :meth:`cached` to reuse
+    it across the time steps of one model and mesh.
     """
 
     def __init__(self, mesh: FilmMesh, model: ElasticModel, c: float):
-        self.mesh, self.model, self.c = mesh, model, c
+        # (not the model itself: cached() keeps blocks in a weak dictionary keyed by it)
+        self.mesh, self.c = mesh, c
         ops = mesh.ops
         phin = mesh.phi
         xq, _ = mesh.quadrature_points()
         phiq = xq / mesh.radius
         n = mesh.n_dofs
-        fields_n, fields_q = [], []
         self.n_shaft = 0
         # nodal force operators: F_i = -(N p)_i - int p_c phi_i n
         cq, sq = np.cos(phiq), np.sin(phiq)
@@ -125,6 +132,10 @@ class StructureBlock:
         self.Ny = ops.mass(sq)
         self.Mc = ops.mass(np.ones_like(cq))
         self.cq, self.sq = cq, sq
+        self.cos_n, self.sin_n = np.cos(phin), np.sin(phin)
+        # the shaft's gap fields are (cos phi, sin phi) times the interpolation of the
+        # stations' hat functions: kept as the nodal generators H = -c hat (n, n_stations)
+        self.H = np.zeros((n, 0))
         if model.shaft_compliance is not None:
             zs, st = axial_stations(mesh)
             Cs = np.asarray(model.shaft_compliance, dtype=float)
@@ -134,29 +145,26 @@ class StructureBlock:
             S = sp.csr_matrix((np.ones(n), (st, np.arange(n))), shape=(zs.size, n))  # station sums
             self.S, self.Cs, self.station = S, Cs, st
             self.n_shaft = 2 * zs.size
-            for j in range(zs.size):
-                hat = (st == j).astype(float)
-                hq = ops.interpolate(hat)
-                fields_n.append(-c * hat * np.cos(phin))
-                fields_q.append(-c * hq * cq)
-            for j in range(zs.size):
-                hat = (st == j).astype(float)
-                hq = ops.interpolate(hat)
-                fields_n.append(-c * hat * np.sin(phin))
-                fields_q.append(-c * hq * sq)
+            self.H = -c * (st[:, None] == np.arange(zs.size)[None, :]).astype(float)
         self.n_modes = 0
+        self.n_modes_model = 0
+        self.mode_index = np.zeros(0, dtype=int)
         if model.housing_modes is not None:
             V = np.asarray(model.housing_modes, dtype=float)
             if V.shape[0] != n:
                 raise ValueError(f"housing modes have {V.shape[0]} rows, the film has {n} dofs")
-            self.V, self.lam = V, np.asarray(model.housing_values, dtype=float)
-            self.n_modes = V.shape[1]
-            for k in range(self.n_modes):
-                fields_n.append(c * V[:, k])
-                fields_q.append(c * ops.interpolate(V[:, k]))
-        self.fields_n = np.array(fields_n).reshape(len(fields_n), n)
-        self.fields_q = np.array(fields_q).reshape((len(fields_q),) + phiq.shape)
-        self.m = self.fields_n.shape[0]
+            lam = np.asarray(model.housing_values, dtype=float)
+            self.n_modes_model = V.shape[1]
+            # modes whose eigenvalue is round-off of the eigen-decomposition (a housing
+            # seen through fewer bore nodes than film dofs has C of rank n_bore) are not
+            # unknowns: their amplitude is lam V^T r = 0 to round-off
+            lmax = float(lam.max(initial=0.0))
+            self.mode_index = np.flatnonzero(lam > MODE_RTOL * lmax) if lmax > 0 else self.mode_index
+            self.V, self.lam = V[:, self.mode_index], lam[self.mode_index]
+            self.n_modes = self.mode_index.size
+            self.Vc = c * self.V  # nodal gap fields of the modes
+        self.m = self.n_shaft + self.n_modes
+        self.n_full = self.n_shaft + self.n_modes_model
         self.diagonal = None if model.housing_diagonal is None else np.asarray(model.housing_diagonal)
         # dense p-coefficient of the structural residual rows (scaled by 1/c)
         blocks = []
@@ -166,14 +174,61 @@ class StructureBlock:
             blocks.append(self.Cs @ (self.S @ self.Ny).toarray() / c)
         if self.n_modes:
             # a - lam V^T r = 0 with r = Mc p + int p_c phi: coefficient of p is -lam V^T Mc
+            # (Mc is symmetric: V^T Mc = (Mc V)^T)
             blocks.append(-(self.lam[:, None] * (self.Mc @ self.V).T) / c)
         self.Ap = np.vstack(blocks) if blocks else np.zeros((0, n))
+
+    @classmethod
+    def cached(cls, mesh: FilmMesh, model: ElasticModel, c: float) -> StructureBlock:
+        """The block of ``model`` on ``mesh``, built once and reused (its arrays are read only)."""
+        store = _BLOCKS.setdefault(model, {})
+        key = (id(mesh), float(c))
+        blk = store.get(key)
+        if blk is None or blk.mesh is not mesh:
+            blk = cls(mesh, model, c)
+            store[key] = blk
+        return blk
+
+    def expand(self, y) -> np.ndarray:
+        """The model's unknowns (shaft, then every mode of the model) from the block's
+        (shaft, then the kept modes); the dropped modes' amplitudes are zero."""
+        y = np.asarray(y, dtype=float)
+        if self.m == self.n_full:
+            return y.copy()
+        full = np.zeros(self.n_full)
+        full[:self.n_shaft] = y[:self.n_shaft]
+        full[self.n_shaft + self.mode_index] = y[self.n_shaft:]
+        return full
+
+    def reduce(self, y) -> np.ndarray:
+        """The block's unknowns from the model's (or from the block's: returned as they are)."""
+        y = np.asarray(y, dtype=float)
+        if y.shape == (self.m,):
+            return y.copy()
+        if y.shape != (self.n_full,):
+            raise ValueError(f"structural unknowns of shape {y.shape} do not fit this structure "
+                             f"({self.n_full} unknowns, {self.m} of them solved for)")
+        return np.concatenate([y[:self.n_shaft], y[self.n_shaft + self.mode_index]])
 
     def gap(self, y):
         """Nodal and quadrature-point gap of the elastic unknowns y (divided by c)."""
         if self.m == 0:
             return None
-        return (np.tensordot(y, self.fields_n, axes=1), np.tensordot(y, self.fields_q, axes=1))
+        y = np.asarray(y, dtype=float)
+        ns = self.n_shaft // 2
+        ym = y[self.n_shaft:]
+        gn = np.zeros(self.mesh.n_dofs)
+        gq = np.zeros_like(self.cq)
+        if ns:
+            wx, wy = self.H @ y[:ns], self.H @ y[ns:self.n_shaft]
+            gn = wx * self.cos_n + wy * self.sin_n
+            ops = self.mesh.ops
+            gq = ops.interpolate(wx) * self.cq + ops.interpolate(wy) * self.sq
+        if self.n_modes:
+            un = self.Vc @ ym
+            gn = gn + un
+            gq = gq + self.mesh.ops.interpolate(un)
+        return gn, gq
 
     def contact_loads(self, pc_q):
         """Nodal asperity force vectors (X, Y, radial), N."""
@@ -195,19 +250,82 @@ class StructureBlock:
             out = out + np.concatenate(parts)
         return out
 
-    def contact_jacobian(self, dpc_q, dgap_q_cols):
-        """d(structural rows)/d(unknowns) through p_c; dgap_q_cols: (m_all, ne, nq)."""
+    def column_groups(self, offset: int = 0) -> list:
+        """The structure's unknowns as gap generators: (weight name, column indices, G)
+        with the gap field of column k ``a . interp(G[:, k])`` at the quadrature points
+        and ``a G[:, k]`` at the dofs; a = cos phi ("cos") or sin phi ("sin") for the
+        shaft's X and Y deflections, 1 ("one") for the housing modes (G = c V).
+        ``offset``: the column of the first structural unknown."""
+        ns = self.n_shaft // 2
+        out = []
+        if ns:
+            out += [("cos", offset + np.arange(ns), self.H), ("sin", offset + ns + np.arange(ns), self.H)]
+        if self.n_modes:
+            out.append(("one", offset + self.n_shaft + np.arange(self.n_modes), self.Vc))
+        return out
+
+    @property
+    def shaft_fields_n(self):
+        """Nodal gap fields of the shaft's unknowns, (n_shaft, n_dofs), m (for checks)."""
+        return np.concatenate([(self.H * self.cos_n[:, None]).T, (self.H * self.sin_n[:, None]).T])
+
+    @property
+    def shaft_fields_q(self):
+        """Quadrature-point gap fields of the shaft's unknowns, (n_shaft, ne, nq), m."""
         ops = self.mesh.ops
-        J = np.zeros((self.m, dgap_q_cols.shape[0]))
-        for k in range(dgap_q_cols.shape[0]):
-            d = dpc_q * dgap_q_cols[k]
-            fx, fy, fr = ops.load(d * self.cq), ops.load(d * self.sq), ops.load(d)
-            parts = []
+        hq = np.array([ops.interpolate(h) for h in self.H.T]).reshape((-1,) + self.cq.shape)
+        return np.concatenate([hq * self.cq, hq * self.sq])
+
+    def contact_jacobian(self, dpc_q, groups, n_columns):
+        """d(structural rows)/d(unknowns) through p_c, shape (m, n_columns).
+
+        Parameters
+        ----------
+        dpc_q : ndarray, shape (n_elements, n_quad)
+            d p_c / d gap at the quadrature points, Pa/m.
+        groups : list
+            The unknowns as gap generators (name, columns, G), as from
+            :meth:`column_groups` (the coupling adds the journal position's).
+        n_columns : int
+            All the coupling's unknowns.
+
+        Notes
+        -----
+        A column's asperity loads are weighted mass matrices times its generator,
+        ``int phi_i d p_c (n a) phi_j G_jk``; they are nonzero only on the dofs of the
+        elements in contact, to which the products are restricted. Greenwood-Tripp's
+        Gaussian tail makes d p_c / d gap non-zero everywhere: elements below 1e-10 of
+        its peak are left out (a relative change of the Newton matrix at round-off
+        level; the residual is exact).
+        """
+        ops = self.mesh.ops
+        J = np.zeros((self.m, n_columns))
+        amax = float(np.abs(dpc_q).max(initial=0.0))
+        if amax == 0.0 or self.m == 0:
+            return J
+        touched = np.any(np.abs(dpc_q) > 1e-10 * amax, axis=1)
+        d = np.where(touched[:, None], dpc_q, 0.0)
+        dofs = np.unique(ops.dofs[:, touched])
+        sub = np.ix_(dofs, dofs)
+        dirs = {"cos": self.cq, "sin": self.sq, "one": np.ones_like(d)}
+        Ss = self.S[:, dofs] if self.n_shaft else None
+        masses = {}
+
+        def mass(a, b):  # int phi_i d p_c a b phi_j on the dofs in contact (symmetric in a, b)
+            key = tuple(sorted((a, b)))
+            if key not in masses:
+                masses[key] = ops.mass(d * dirs[a] * dirs[b])[sub]
+            return masses[key]
+
+        for name, cols, G in groups:
+            Gs = G[dofs]
+            fx, fy, fr = ((mass(name, n) @ Gs) for n in ("cos", "sin", "one"))
+            rows = []
             if self.n_shaft:
-                parts += [self.Cs @ (self.S @ fx) / self.c, self.Cs @ (self.S @ fy) / self.c]
+                rows += [self.Cs @ (Ss @ fx) / self.c, self.Cs @ (Ss @ fy) / self.c]
             if self.n_modes:
-                parts.append(-self.lam * (self.V.T @ fr) / self.c)
-            J[:, k] = np.concatenate(parts)
+                rows.append(-(self.lam[:, None] / self.c) * (self.V[dofs].T @ fr))
+            J[:, cols] = np.vstack(rows)
         return J
 
     def deflection(self, y):
@@ -219,9 +337,20 @@ class StructureBlock:
 
     def displacement(self, y):
         """Housing radial displacement at the dofs, m (None without housing modes)."""
-        if not self.n_modes:
+        if not self.n_modes_model:
             return None
-        return self.c * self.V @ y[self.n_shaft:]
+        if not self.n_modes:
+            return np.zeros(self.mesh.n_dofs)
+        return self.c * self.V @ np.asarray(y)[self.n_shaft:self.m]
+
+
+#: housing modes with an eigenvalue below this fraction of the largest are left out
+#: (round-off of the eigen-decomposition, about n eps; the rod's coarse compliance on a
+#: 48 x 12 film: 312 eigenvalues above 8e-8, the other 312 below 1.3e-16 of the largest)
+MODE_RTOL = 1e-12
+
+#: StructureBlock.cached: model -> {(id(mesh), c): block}, dropped with the model
+_BLOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def shaft_elastic(mesh: FilmMesh, shaft, housing=None) -> ElasticModel:

@@ -61,13 +61,31 @@ def rigid_gap(geom: BearingGeometry, phi, z, position: JournalPosition,
     return geom.radial_clearance + geom.profile_at(phi, z) - (eX * np.cos(phi) + eY * np.sin(phi))
 
 
+def quadrature_trig(fm: FilmMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(phi, cos phi, sin phi) at the quadrature points of a bearing film, each of shape
+    (n_elements, n_quad): computed once and kept on the mesh, read-only."""
+    if "trig_q" not in fm._ops:
+        if fm.radius is None:
+            raise ValueError("quadrature_trig needs a bearing film mesh (from film_mesh)")
+        xq, _ = fm.quadrature_points()
+        phiq = xq / fm.radius
+        out = (phiq, np.cos(phiq), np.sin(phiq))
+        for a in out:
+            a.flags.writeable = False
+        fm._ops["trig_q"] = out
+    return fm._ops["trig_q"]
+
+
 def _trig(fm: FilmMesh):
     """(cos, sin) of phi at the dofs and the quadrature points, kept on the mesh: every
     Newton trial of a load-cycle step needs them (6 % of a step when recomputed)."""
     if "trig" not in fm._ops:
-        xq, _ = fm.quadrature_points()
-        phin, phiq = fm.phi, xq / fm.radius
-        fm._ops["trig"] = (np.cos(phin), np.sin(phin), np.cos(phiq), np.sin(phiq))
+        phin = fm.phi
+        _, cq, sq = quadrature_trig(fm)
+        cn, sn = np.cos(phin), np.sin(phin)
+        cn.flags.writeable = False
+        sn.flags.writeable = False
+        fm._ops["trig"] = (cn, sn, cq, sq)
     return fm._ops["trig"]
 
 
@@ -95,16 +113,24 @@ def bearing_gap(fm: FilmMesh, geom: BearingGeometry, position: JournalPosition, 
     if fm.radius is None:
         raise ValueError("bearing_gap needs a bearing film mesh (from film_mesh)")
     xq, zq = fm.quadrature_points()
-    if deflection is None and geom.profile is None:
-        cn, sn, cq, sq = _trig(fm)
-        (eX, eY), (tX, tY) = position.eccentricity, position.tilt
-        c = geom.radial_clearance
-        zn = fm.z
-        gn = c - ((eX + zn * tX) * cn + (eY + zn * tY) * sn)
-        gq = c - ((eX + zq * tX) * cq + (eY + zq * tY) * sq)
-    else:
-        gn = rigid_gap(geom, fm.phi, fm.z, position, deflection)
-        gq = rigid_gap(geom, xq / fm.radius, zq, position, deflection)
+    # rigid_gap with the cached cos and sin (the journal position changes, phi does not)
+    cn, sn, cq, sq = _trig(fm)
+    (eX, eY), (tX, tY) = position.eccentricity, position.tilt
+    c = geom.radial_clearance
+    zn = fm.z
+    eXn, eYn = eX + zn * tX, eY + zn * tY
+    eXq, eYq = eX + zq * tX, eY + zq * tY
+    if deflection is not None:
+        wX, wY = deflection(zn)
+        eXn, eYn = eXn + wX, eYn + wY
+        wX, wY = deflection(zq)
+        eXq, eYq = eXq + wX, eYq + wY
+    if geom.profile is None:
+        gn = c - (eXn * cn + eYn * sn)
+        gq = c - (eXq * cq + eYq * sq)
+    else:  # the profile callable is evaluated every time (it is the user's function)
+        gn = c + geom.profile_at(fm.phi, zn) - (eXn * cn + eYn * sn)
+        gq = c + geom.profile_at(xq / fm.radius, zq) - (eXq * cq + eYq * sq)
     for name, field in (("profile", profile), ("displacement", displacement)):
         if field is None:
             continue

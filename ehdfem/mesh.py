@@ -276,9 +276,11 @@ def _tensor_triangles(x, z) -> MeshTri1:
     return MeshTri1(p, np.hstack([t1, t2]))
 
 
-def _build(x, z, intorder, periodic, radius=None):
+def _build(x, z, intorder, periodic, radius=None, with_basis=True):
+    """(mesh, basis, T); ``with_basis=False`` leaves the basis (None) to the caller, who
+    moves nodes first (building a basis is the costly part of a mesh)."""
     mesh = _tensor_triangles(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
-    basis = Basis(mesh, ElementTriP1(), intorder=intorder)
+    basis = Basis(mesh, ElementTriP1(), intorder=intorder) if with_basis else None
     n = mesh.p.shape[1]
     L = x[-1] - x[0]
     if periodic:
@@ -393,10 +395,11 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
             zt += [s.z - s.diameter / 2, s.z + s.diameter / 2]
     x = _insert_lines(x, xt, periodic_length=L)
     z = _insert_lines(z, zt)
-    mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R)
+    holes = [s for s in geom.supply if isinstance(s, SupplyHole)]
+    # with a hole the nodes move before the basis is built (once)
+    mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R, with_basis=not holes)
     p = mesh.p.copy()
     # snap nodes near each hole circle onto it (the hole is then resolved by the mesh)
-    holes = [s for s in geom.supply if isinstance(s, SupplyHole)]
     if holes:
         hx = np.diff(x).min()
         hz = np.diff(z).min()
@@ -415,7 +418,7 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
         mesh = MeshTri1(p, mesh.t)
         if np.any(np.sign(_signed_areas(mesh)) != sign0):
             raise RuntimeError("snapping nodes to a supply hole inverted elements; refine the mesh")
-        basis = Basis(mesh, ElementTriP1(), intorder=intorder)
+        basis = Basis(mesh, ElementTriP1(), intorder=intorder)  # the only basis of this mesh
     tol = 1e-12 * max(L, B)
     b = {
         "z0": _dofs_where(mesh, T, np.abs(mesh.p[1] + B / 2) < tol),

@@ -176,6 +176,20 @@ class FilmSolution:
         return out
 
 
+def _force_weights(fm: FilmMesh) -> np.ndarray:
+    """Rows (cos phi, sin phi, z cos phi, z sin phi) dx over the flattened quadrature
+    points, kept on the mesh (recomputing the trigonometry was 8 % of a load-cycle step)."""
+    if "force_weights" not in fm._ops:
+        xq, zq = fm.quadrature_points()
+        phi_q = xq / fm.radius
+        dx = np.asarray(fm.basis.dx)
+        c, s = np.cos(phi_q) * dx, np.sin(phi_q) * dx
+        W = np.array([c.ravel(), s.ravel(), (zq * c).ravel(), (zq * s).ravel()])
+        W.flags.writeable = False
+        fm._ops["force_weights"] = W
+    return fm._ops["force_weights"]
+
+
 def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: float, history,
                   cavitation: str, asperity_q=None, boundary_friction: float = 0.0,
                   nominal_gap=None) -> FilmSolution:
@@ -194,12 +208,11 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
     p_q = ops.interpolate(p)
     dpdx = ops.gradient(p)[0][:, None]
     theta_q = ops.interpolate(theta)
-    xq, zq = fm.quadrature_points()
     load = float(np.sum(p_q * dx))
     if fm.radius is not None:
-        phi_q = xq / fm.radius
-        force = -np.array([np.sum(p_q * np.cos(phi_q) * dx), np.sum(p_q * np.sin(phi_q) * dx)])
-        moment = -np.array([np.sum(p_q * zq * np.cos(phi_q) * dx), np.sum(p_q * zq * np.sin(phi_q) * dx)])
+        W = _force_weights(fm)
+        fm_q = -(W @ p_q.ravel())
+        force, moment = fm_q[:2], fm_q[2:]
     else:
         force = np.zeros(2)
         moment = np.zeros(2)
@@ -232,7 +245,7 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
     ff_a = float(np.sum(boundary_shear(pc_q, boundary_friction, sliding_speed) * dx))
     ff = ff_h + ff_a
     if fm.radius is not None:
-        fc = -np.array([np.sum(pc_q * np.cos(phi_q) * dx), np.sum(pc_q * np.sin(phi_q) * dx)])
+        fc = np.zeros(2) if asperity_q is None else -(W[:2] @ pc_q.ravel())
     else:
         fc = np.zeros(2)
     ftot = force + fc

@@ -170,7 +170,8 @@ class FilmProblem:
 
     def jacobian_s(self) -> sp.csr_matrix:
         """dR/ds, m^3/s."""
-        J = -(self.C_up @ sp.diags(self.gap))
+        C = self.C_up.tocsr()  # -C_up diag(gap), by scaling the columns of its data
+        J = sp.csr_matrix((C.data * -self.gap[C.indices], C.indices.copy(), C.indptr.copy()), shape=C.shape)
         if self.dt is not None:
             J = J - sp.diags(self.M * self.gap / self.dt)
         return J.tocsr()

@@ -161,7 +161,7 @@ def test_nested_start_cuts_fine_iterations():
                               supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
     oil = ef.Lubricant.newtonian(viscosity=0.008)
     mesh = ef.film_mesh(geom, 240, 60)
-    cold = ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=314.16)
+    cold = ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=314.16, nested=False)
     warm = ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=314.16, nested=True)
     # the same discrete solution (both to the Newton tolerance)
     assert warm.p_max == pytest.approx(cold.p_max, rel=1e-9)

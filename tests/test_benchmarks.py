@@ -32,10 +32,11 @@ def test_run_all_quick_one_case_writes_table_and_csv(tmp_path):
     with out.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     by = {(r["benchmark"], r["case"]): r for r in rows}
-    # the JFO and linear solve on that mesh, plus the derived summary of the pair
-    assert set(by) == {("steady_jfo", "testrig 60x16"), ("steady_linear", "testrig 60x16"),
-                       ("steady_summary", "testrig")}
-    for key in (("steady_jfo", "testrig 60x16"), ("steady_linear", "testrig 60x16")):
+    # the JFO (default and cold start) and linear solve on that mesh, plus the derived summary
+    assert set(by) == {("steady_jfo", "testrig 60x16"), ("steady_jfo_cold", "testrig 60x16"),
+                       ("steady_linear", "testrig 60x16"), ("steady_summary", "testrig")}
+    for key in (("steady_jfo", "testrig 60x16"), ("steady_jfo_cold", "testrig 60x16"),
+                ("steady_linear", "testrig 60x16")):
         r = by[key]
         assert r["status"] == "ok" and r["repeats"] == "3"
         lo, med, hi = (float(r[f"wall_{k}_s"]) for k in ("min", "median", "max"))
@@ -45,6 +46,9 @@ def test_run_all_quick_one_case_writes_table_and_csv(tmp_path):
         assert int(r["dofs"]) == 60 * 17
     jfo = by[("steady_jfo", "testrig 60x16")]
     assert int(jfo["newton_its"]) >= 1
+    # 1020 dofs: below NESTED_AUTO_DOFS, so both rows take the linear start
+    assert jfo["newton_its"] == by[("steady_jfo_cold", "testrig 60x16")]["newton_its"]
+    assert int(jfo["coarse_its"]) == 0
     ratio = float(jfo["jfo_over_linear_wall"])
     assert ratio == pytest.approx(float(jfo["wall_median_s"]) /
                                   float(by[("steady_linear", "testrig 60x16")]["wall_median_s"]))

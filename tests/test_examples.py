@@ -105,6 +105,13 @@ def test_ex10_vtu_paraview(tmp_path, monkeypatch):
     assert ex.n_points == ex.mesh.mesh.p.shape[1]
 
 
+def test_ex11_nested_start():
+    ex = load("ex11_nested_start")
+    assert [r["dofs"] for r in ex.rows] == [3720, 14640, 53280]
+    assert ex.cold_its[-1] >= ex.cold_its[0] + 3   # measured 7 -> 12
+    assert max(ex.nested_its) <= 5                 # measured 4, 4, 5
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}

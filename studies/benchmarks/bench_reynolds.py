@@ -999,7 +999,7 @@ SUITE_SIZES = {
 SUITE_SIZES_QUICK = {"testrig": [(60, 16), (120, 30)], "ld1_groove": [(60, 20)]}
 
 
-def _steady_case(bearing, n, cavitation):
+def _steady_case(bearing, n, cavitation, nested=None):
     def setup():
         geom, oil = BEARINGS[bearing]()
         mesh = ef.film_mesh(geom, *n)
@@ -1010,9 +1010,11 @@ def _steady_case(bearing, n, cavitation):
     def run(state):
         mesh, geom, oil = state
         sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.0, ECC_RATIO * geom.radial_clearance),
-                            speed=OMEGA, cavitation=cavitation)
+                            speed=OMEGA, cavitation=cavitation, nested=nested)
         return {"bearing": bearing, "mesh": f"{n[0]}x{n[1]}", "dofs": int(mesh.n_dofs),
                 "newton_its": int(sol.history.iterations),
+                "coarse_its": int(sol.extras.get("coarse_newton_iterations", 0)),
+                "coarse_work": float(sol.extras.get("coarse_work", 0.0)),
                 "load_N": float(np.linalg.norm(sol.force)), "p_max_Pa": float(sol.p_max)}
 
     return setup, run
@@ -1027,14 +1029,18 @@ def benchmarks(quick: bool):
     for bearing, ns in sizes.items():
         for n in ns:
             big = n[0] * (n[1] + 1) > LARGE
-            for name, cav in (("steady_jfo", "jfo"), ("steady_linear", "none")):
-                setup, run = _steady_case(bearing, n, cav)
+            # steady_jfo: the default start (nested from NESTED_AUTO_DOFS; the coarse meshes
+            # are built in the first repetition and cached on the mesh); steady_jfo_cold:
+            # from the linear solution (nested=False)
+            for name, cav, nested in (("steady_jfo", "jfo", None), ("steady_jfo_cold", "jfo", False),
+                                      ("steady_linear", "none", None)):
+                setup, run = _steady_case(bearing, n, cav, nested)
                 out.append(Benchmark(
                     name, f"{bearing} {n[0]}x{n[1]}", run, setup=setup,
                     repeats=3 if (quick or big) else 5,
-                    show=("dofs", "newton_its") if cav == "jfo" else ("dofs",),
-                    note=f"solve_film at eccentricity ratio {ECC_RATIO} towards +Y, {RPM:g} rpm, "
-                         f"{VISCOSITY * 1e3:g} mPa s, tol 1e-10; mesh built in setup"))
+                    show=("dofs", "newton_its", "coarse_its") if cav == "jfo" else ("dofs",),
+                    note=f"solve_film(nested={nested}) at eccentricity ratio {ECC_RATIO} towards +Y, "
+                         f"{RPM:g} rpm, {VISCOSITY * 1e3:g} mPa s, tol 1e-10; mesh built in setup"))
     return out
 
 
@@ -1058,12 +1064,23 @@ def finalize(results):
         dofs = [r.metrics["dofs"] for r in rows]
         its = [r.metrics["newton_its"] for r in rows]
         m = {"dofs": "/".join(map(str, dofs)), "newton_its": "/".join(map(str, its)),
+             "coarse_work": "/".join(f"{r.metrics.get('coarse_work', 0.0):.2f}" for r in rows),
              "jfo_over_linear_cpu_max": max(r.metrics["jfo_over_linear_cpu"] for r in rows),
              "jfo_over_linear_wall_max": max(r.metrics["jfo_over_linear_wall"] for r in rows)}
         if len(rows) > 1:
             m["newton_its_per_doubling"] = float(np.polyfit(np.log2(dofs), its, 1)[0])
             m["jfo_cpu_exponent"] = loglog_fit(dofs, [r.cpu_median for r in rows])
-        derived.append(Result.derived("steady_summary", bearing, m, note="from the steady_jfo and "
+        cold = sorted((by[("steady_jfo_cold", r.case)] for r in rows if ("steady_jfo_cold", r.case) in by),
+                      key=lambda r: r.metrics["dofs"])
+        if cold:
+            m["cold_newton_its"] = "/".join(str(r.metrics["newton_its"]) for r in cold)
+            m["nested_speedup_cpu"] = "/".join(
+                f"{r.cpu_median / by[('steady_jfo', r.case)].cpu_median:.2f}" for r in cold)
+            if len(cold) > 1:
+                x = np.log2([r.metrics["dofs"] for r in cold])
+                m["cold_newton_its_per_doubling"] = float(
+                    np.polyfit(x, [r.metrics["newton_its"] for r in cold], 1)[0])
+        derived.append(Result.derived("steady_summary", bearing, m, note="from the steady_jfo(_cold) and "
                                       "steady_linear rows: medians' ratios, log2-fit of iterations"))
     return derived
 

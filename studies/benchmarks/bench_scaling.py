@@ -11,8 +11,9 @@ solve (``solve_film``), the Newton iterations, the Krylov iterations of every
 Newton step, the AMG hierarchies built and reused, the time to build the mesh and
 to assemble, and the peak resident memory so far. It fits the exponent k of
 t ~ nodes^k over the meshes from ``FIT_FROM`` nodes up, and measures the Newton
-iterations with the nested (coarse-mesh) start and the gain of reusing the AMG
-hierarchy across Newton steps (reuse switched off by ``REUSE_FRACTION = -1``).
+iterations with the nested (coarse-mesh) start, now the default, for both solvers
+and the gain of reusing the AMG hierarchy across Newton steps (reuse switched off by
+``REUSE_FRACTION = -1``).
 
 Run from the repository root::
 
@@ -96,18 +97,22 @@ def run(quick: bool) -> list[dict]:
         setup = {"mesh_s": t_mesh, "assembly_s": t_asm, "rss_after_setup_gib": _rss_gib()}
         solvers = ["amg"] + (["direct"] if mesh.n_dofs <= DIRECT_MAX else [])
         for solver in solvers:
-            sol, wall, cpu = _solve(mesh, geom, oil, solver, nested=False)
-            ref[(n_c, solver)] = sol.pressure
-            rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant="plain", **setup))
-            print(_fmt(rows[-1]), flush=True)
-        if "direct" in solvers:
-            d = np.abs(ref[(n_c, "amg")] - ref[(n_c, "direct")]).max() / np.abs(ref[(n_c, "direct")]).max()
-            rows[-2]["p_diff_vs_direct"] = float(d)
+            # cold (linear) start, then the nested start, which builds and caches the
+            # coarse meshes inside its timed call (as a first solve on a new mesh does)
+            for variant, nested in (("plain", False), ("nested", True)):
+                sol, wall, cpu = _solve(mesh, geom, oil, solver, nested=nested)
+                ref[(n_c, solver, variant)] = sol.pressure
+                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant,
+                                 coarse_newton_iterations=sol.extras.get("coarse_newton_iterations", 0),
+                                 coarse_work=sol.extras.get("coarse_work", 0.0), **setup))
+                print(_fmt(rows[-1]), flush=True)
+        for variant in ("plain", "nested"):
+            if "direct" in solvers:
+                a, d = ref[(n_c, "amg", variant)], ref[(n_c, "direct", variant)]
+                for r in rows:
+                    if r["n_circumferential"] == n_c and r["solver"] == "amg" and r["variant"] == variant:
+                        r["p_diff_vs_direct"] = float(np.abs(a - d).max() / np.abs(d).max())
         if mesh.n_dofs <= EXTRAS_MAX and mesh.n_dofs >= 8000:
-            sol, wall, cpu = _solve(mesh, geom, oil, "amg", nested=True)
-            rows.append(_row(n_c, n_a, mesh, "amg", sol, wall, cpu, variant="nested",
-                             coarse_newton_iterations=sol.extras.get("coarse_newton_iterations")))
-            print(_fmt(rows[-1]), flush=True)
             saved = cav.REUSE_FRACTION
             cav.REUSE_FRACTION = -1.0  # never reuse
             try:
@@ -125,18 +130,27 @@ def _fmt(r):
     return (f"{r['nodes']:>8d} {r['solver']:>6s} {r.get('variant', ''):>8s} wall {r['wall_s']:8.2f} s  "
             f"cpu {r['cpu_s']:8.2f} s  newton {r['newton_iterations']:3d}  "
             f"krylov/newton {'-' if k is None else f'{k:5.1f}'}  builds {r['hierarchy_builds']:3d} "
-            f"reuses {r['hierarchy_reuses']:2d}  rss {r['max_rss_gib']:.2f} GiB")
+            f"reuses {r['hierarchy_reuses']:2d}  coarse its {r.get('coarse_newton_iterations', 0):3d} "
+            f"(work {r.get('coarse_work', 0.0):4.2f})  rss {r['max_rss_gib']:.2f} GiB")
 
 
 def fits(rows) -> dict:
+    """Exponents k of t ~ nodes^k (from ``FIT_FROM`` nodes) per solver and start, and the
+    slope of the fine-mesh Newton iterations per doubling of the nodes."""
     out = {}
     for solver in ("amg", "direct"):
-        sel = [r for r in rows if r["solver"] == solver and r.get("variant") == "plain"
-               and r["nodes"] >= FIT_FROM]
-        if len(sel) >= 2:
-            x = np.log([r["nodes"] for r in sel])
-            for key in ("cpu_s", "wall_s"):
-                out[f"{solver}_{key}_exponent"] = float(np.polyfit(x, np.log([r[key] for r in sel]), 1)[0])
+        for variant, tag in (("plain", ""), ("nested", "_nested")):
+            sel = [r for r in rows if r["solver"] == solver and r.get("variant") == variant
+                   and r["nodes"] >= FIT_FROM]
+            if len(sel) >= 2:
+                x = np.log([r["nodes"] for r in sel])
+                for key in ("cpu_s", "wall_s"):
+                    out[f"{solver}{tag}_{key}_exponent"] = float(
+                        np.polyfit(x, np.log([r[key] for r in sel]), 1)[0])
+            sel = [r for r in rows if r["solver"] == solver and r.get("variant") == variant]
+            if len(sel) >= 2:
+                out[f"{solver}{tag}_newton_per_doubling"] = float(np.polyfit(
+                    np.log2([r["nodes"] for r in sel]), [r["newton_iterations"] for r in sel], 1)[0])
     return out
 
 
@@ -167,6 +181,7 @@ def benchmarks(quick: bool):
                 return {"nodes": int(mesh.n_dofs), "newton_its": h.iterations,
                         "krylov_per_newton": float(np.mean(k)) if k else 0.0,
                         "coarse_newton_its": sol.extras.get("coarse_newton_iterations"),
+                        "coarse_work": sol.extras.get("coarse_work", 0.0),
                         "p_max_Pa": float(np.max(sol.pressure))}
 
             out.append(Benchmark(

@@ -1,0 +1,167 @@
+"""The coupled film-structure Newton with a housing compliance: vectorised Jacobians and
+the modes it solves for (issue 8: running-in with the elastic connecting rod).
+
+The reference Jacobian here is the column-by-column one the coupling used before
+(one :func:`ehdfem.reynolds.gap_derivative_vector` per unknown, one asperity load per
+unknown and structural row); the vectorised one must reproduce it to round-off.
+"""
+
+import numpy as np
+import pytest
+
+import ehdfem as ef
+from ehdfem import elastic as elastic_mod
+from ehdfem.contact import ContactModel
+from ehdfem.ehd import BearingFilm, FilmCoupling, ehd_equilibrium
+from ehdfem.elastic import ElasticModel, StructureBlock, axial_stations
+from ehdfem.reynolds import couette_vector, gap_derivative_vector
+from ehdfem.transient import LoadCycle, run_load_cycle
+
+C = 24e-6
+
+
+@pytest.fixture(scope="module")
+def bearing():
+    geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=C,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=0.007)
+    mesh = ef.film_mesh(geom, 24, 6, axial_grading=0.6)
+    return geom, oil, mesh
+
+
+def smooth_compliance(mesh, rank, scale=6e-13):
+    """A symmetric positive semi-definite compliance of the given rank on the film dofs,
+    m/N: smooth circumferential and axial shapes, its full eigen-decomposition (the rest
+    of the eigenvalues are round-off, as for a housing seen through few bore nodes)."""
+    phi, z = mesh.phi, mesh.z / mesh.width
+    shapes = []
+    for k in range(rank):
+        f = np.cos((k // 2) * phi) if k % 2 == 0 else np.sin((k // 2 + 1) * phi)
+        shapes.append(f * (1.0 + (k % 3) * z**2))
+    B = np.array(shapes).T
+    A = B @ np.diag(1.0 / (1.0 + np.arange(rank))) @ B.T
+    lam, V = np.linalg.eigh(A * scale / np.abs(A).max() * mesh.n_dofs)
+    return V, lam
+
+
+def reference_jacobians(cpl, prob, p, s):
+    """The coupling's Jacobian blocks column by column (the former implementation)."""
+    film, st, blk = cpl.film, cpl.state_of(prob), cpl.struct
+    ops, c = film.mesh.ops, cpl.c
+    cols_n = list(cpl.dgap_n) + list(blk.shaft_fields_n) + [c * v for v in blk.V.T]
+    cols_q = list(cpl.dgap_q) + list(blk.shaft_fields_q) + [c * ops.interpolate(v) for v in blk.V.T]
+    m = len(cols_n)
+    dR = np.empty((p.size, m))
+    for k, (dn, dq) in enumerate(zip(cols_n, cols_q, strict=True)):
+        dfq = dq if st.dfilm_q is None else dq * st.dfilm_q
+        dfn = dn if st.dfilm_n is None else dn * st.dfilm_n
+        dk = None if st.dphix_q is None else st.dphix_q * dq
+        dsrc = None if st.dphis_q is None else couette_vector(film.mesh, film.u_slide, st.dphis_q * dq)
+        dR[:, k] = gap_derivative_vector(film.mesh, prob, p, s, film.u_sum, st.eta_q, st.gap_q, dfq, dfn,
+                                         dk_extra=dk, dsource=dsrc)
+    dQdq = np.zeros((m, m))
+    dQdq[2:, 2:] = np.eye(m - 2)
+    dx = ops.dx
+    for k in range(m):
+        d = st.dpc_q * cols_q[k]
+        dQdq[:2, k] -= np.array([np.sum(d * n * dx) for n in film.n_q]) / cpl.scale
+        fx, fy, fr = ops.load(d * blk.cq), ops.load(d * blk.sq), ops.load(d)
+        dQdq[2:, k] += np.concatenate([blk.Cs @ (blk.S @ fx) / c, blk.Cs @ (blk.S @ fy) / c,
+                                       -blk.lam * (blk.V.T @ fr) / c])
+    dQdp = np.vstack([cpl.f / cpl.scale, blk.Ap])
+    return dR, dQdp, dQdq
+
+
+class _Previous:
+    def __init__(self, content):
+        self.film_content_nodal = content
+
+
+@pytest.mark.parametrize("flow_factors", [False, True])
+def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_factors):
+    geom, oil, mesh = bearing
+    n = mesh.n_dofs
+    zs, _ = axial_stations(mesh)
+    Cs = 1e-10 * np.exp(-np.abs(zs[:, None] - zs[None, :]) / 0.01)  # m/N, a smooth SPD kernel
+    V, lam = smooth_compliance(mesh, 10)
+    el = ElasticModel(shaft_compliance=Cs, housing_modes=V[:, -10:], housing_values=lam[-10:])
+    contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33,
+                                         flow_factors=flow_factors)
+    rng = np.random.default_rng(3)
+    # a transient film deep in contact at the bottom (eccentricity ratio 1.02), with the
+    # structure displaced, a pressure field and a partly cavitated void fraction
+    film = BearingFilm(mesh, geom, oil, speed=300.0, contact=contact,
+                       previous=_Previous(np.full(n, 1e-13)), dt=1e-4)
+    cpl = FilmCoupling(film, (0.0, -1.02 * C), load=(0.0, 2e4), elastic=el)
+    q = cpl.q0 + np.concatenate([[0.0, 0.0], 1e-2 * rng.standard_normal(cpl.ms)])
+    p = 1e7 * rng.random(n)
+    s = np.where(rng.random(n) < 0.3, 0.5 * rng.random(n), 0.0)
+    prob = cpl.problem(q, p)
+    assert np.abs(cpl.state_of(prob).dpc_q).max() > 1e10  # contact (Pa/m): the asperity blocks count
+    dR, dQdp, dQds, dQdq = cpl.jacobians(prob, p, s, q)
+    rR, rQdp, rQdq = reference_jacobians(cpl, prob, p, s)
+    # round-off: the sums run in another order (tolerance relative to each block's size)
+    np.testing.assert_allclose(dR, rR, rtol=0, atol=1e-11 * np.abs(rR).max())
+    np.testing.assert_allclose(dQdp, rQdp, rtol=0, atol=1e-13 * np.abs(rQdp).max())
+    np.testing.assert_allclose(dQdq, rQdq, rtol=0, atol=1e-11 * np.abs(rQdq).max())
+    assert not np.any(dQds)
+
+
+def test_round_off_modes_are_dropped_and_the_answer_is_unchanged(bearing, monkeypatch):
+    """A compliance of rank 12 on 168 dofs: Newton solves for 12 modes instead of 168, with
+    the same answer as with every mode (to the Newton tolerance)."""
+    geom, oil, mesh = bearing
+    V, lam = smooth_compliance(mesh, 12)
+    el = ElasticModel(housing_modes=V, housing_values=lam)
+    blk = StructureBlock(mesh, el, C)
+    assert blk.n_modes == 12 and blk.n_modes_model == mesh.n_dofs
+    contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33)
+    om, W = 3000 * np.pi / 30, (0.0, 40e3)
+    fast = ehd_equilibrium(mesh, geom, oil, W, om, el, contact=contact)
+    monkeypatch.setattr(elastic_mod, "MODE_RTOL", -1.0)  # keep every mode
+    assert StructureBlock(mesh, el, C).n_modes == mesh.n_dofs
+    full = ehd_equilibrium(mesh, geom, oil, W, om, el, contact=contact)
+    assert fast.structural_unknowns.shape == full.structural_unknowns.shape == (mesh.n_dofs,)
+    dropped = np.setdiff1d(np.arange(mesh.n_dofs), blk.mode_index)
+    assert not np.any(fast.structural_unknowns[dropped])
+    # the housing deforms by micrometres here (the test is not about a negligible structure)
+    assert np.abs(full.displacement).max() > 1e-6
+    # Newton tolerance 1e-9 on the scaled residuals: agreement far inside 1e-7
+    np.testing.assert_allclose(fast.solution.pressure, full.solution.pressure, rtol=0,
+                               atol=1e-7 * full.solution.p_max)
+    np.testing.assert_allclose(fast.displacement, full.displacement, rtol=0,
+                               atol=1e-7 * np.abs(full.displacement).max())
+    np.testing.assert_allclose(fast.eccentricity, full.eccentricity, rtol=0, atol=1e-9 * C)
+    np.testing.assert_allclose(fast.structural_unknowns, full.structural_unknowns, rtol=0,
+                               atol=1e-7 * np.abs(full.structural_unknowns).max())
+
+
+def test_structure_block_cache_and_unknown_shapes(bearing):
+    geom, oil, mesh = bearing
+    V, lam = smooth_compliance(mesh, 6)
+    el = ElasticModel(housing_modes=V, housing_values=lam)
+    blk = StructureBlock.cached(mesh, el, C)
+    assert StructureBlock.cached(mesh, el, C) is blk
+    other = ef.film_mesh(geom, 24, 6, axial_grading=0.6)
+    assert StructureBlock.cached(other, el, C) is not blk
+    y = np.arange(1.0, blk.m + 1)
+    full = blk.expand(y)
+    assert full.shape == (mesh.n_dofs,) and np.array_equal(blk.reduce(full), y)
+    assert np.array_equal(blk.reduce(y), y)
+    with pytest.raises(ValueError, match=r"shape \(5,\)"):
+        blk.reduce(np.zeros(5))
+
+
+def test_load_cycle_with_a_housing_compliance_warm_starts_every_step(bearing):
+    """Four time steps with the housing: every step's Newton starts from the last and
+    converges in a few iterations, and the cycle's structure stays in the full shape."""
+    geom, oil, mesh = bearing
+    V, lam = smooth_compliance(mesh, 12)
+    el = ElasticModel(housing_modes=V, housing_values=lam)
+    contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33)
+    cyc = LoadCycle.pulsating(40e3, 4e3, 80.0, 3000 * np.pi / 30)
+    res = run_load_cycle(mesh, geom, oil, cyc, n_steps=4, max_cycles=1, require_periodic=False,
+                         elastic=el, contact=contact)
+    assert np.all(res.newton_iterations[1:] <= 12)  # measured 3 to 6
+    assert res.final.extras["structural"].shape == (mesh.n_dofs,)
+

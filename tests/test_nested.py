@@ -1,0 +1,98 @@
+"""The nested start (grid sequencing) of the steady film solve and its P1 interpolation."""
+
+import numpy as np
+import pytest
+
+import ehdfem as ef
+from ehdfem._prolong import prolongate
+from ehdfem.ehd import NESTED_AUTO_DOFS, _coarse_mesh
+
+OMEGA = 3000 * 2 * np.pi / 60
+
+
+@pytest.fixture(scope="module")
+def rig():
+    geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    return geom, ef.Lubricant.newtonian(viscosity=0.008)
+
+
+def _shape(mesh):
+    _, n_c, n_a, _, _ = mesh._ops["spec"]
+    return n_c + 1, n_a + 1
+
+
+def test_prolongation_exact_for_linear_fields(rig):
+    # P1 interpolation reproduces a field linear in z (and periodic in x) exactly at
+    # every fine node, the ones snapped onto the hole circle included: round-off only
+    geom, _ = rig
+    fine = ef.film_mesh(geom, 120, 30, axial_grading=0.6)
+    coarse = _coarse_mesh(fine)
+    f = prolongate(coarse, fine, (1.0 + 3.0 * coarse.z / geom.width)[:, None], _shape(coarse))
+    assert np.max(np.abs(f[:, 0] - (1.0 + 3.0 * fine.z / geom.width))) < 1e-12
+
+
+def test_prolongation_second_order(rig):
+    # a smooth periodic field: the nodal interpolation error of P1 falls as h^2
+    # (second order)
+    geom, _ = rig
+    errs = []
+    for n in [(96, 24), (192, 48), (384, 96)]:
+        fine = ef.film_mesh(geom, *n)
+        coarse = _coarse_mesh(fine)
+
+        def field(m):
+            return np.cos(m.x / geom.radius) * np.sin(np.pi * m.z / geom.width)
+
+        f = prolongate(coarse, fine, field(coarse)[:, None], _shape(coarse))
+        errs.append(np.max(np.abs(f[:, 0] - field(fine))))
+    # observed order over the two halvings (the max-norm ratios per halving are
+    # uneven, 2.9 and 5.8, because the grid lines moved onto the hole edges sit at
+    # different relative positions on each mesh): 2.04 measured
+    order = np.log(errs[0] / errs[2]) / np.log(4.0)
+    assert 1.8 < order < 2.3, errs
+
+
+def test_fine_iterations_independent_of_the_mesh(rig):
+    # the test rig's cold start needs 4, 7, 9 Newton iterations at 1e3, 3.7e3, 1.5e4
+    # dofs (the free boundary creeps a few rows per active-set step); from the nested
+    # start the fine mesh needs 3 to 5 at every size (measured 4, 4, 4), and the
+    # coarse levels cost at most 2 fine iterations (measured 1.0 and 1.3)
+    geom, oil = rig
+    cold, nested = [], []
+    for n in [(120, 30), (240, 60)]:
+        mesh = ef.film_mesh(geom, *n)
+        kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
+        a = ef.solve_film(mesh, geom, oil, nested=False, **kw)
+        b = ef.solve_film(mesh, geom, oil, **kw)  # default: nested from NESTED_AUTO_DOFS
+        assert mesh.n_dofs >= NESTED_AUTO_DOFS
+        # the same discrete solution, both to the Newton tolerance 1e-10
+        assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
+        cold.append(a.history.iterations)
+        nested.append(b.history.iterations)
+        assert b.extras["coarse_newton_iterations"] > 0
+        assert 0.0 < b.extras["coarse_work"] < 2.0
+    assert cold[1] > cold[0]          # the cold count grows with the mesh
+    assert max(nested) <= 5 and nested[1] <= nested[0] + 1
+    assert nested[1] < cold[1]
+
+
+def test_coarse_meshes_cached_and_small_meshes_not_nested(rig):
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)
+    c1 = _coarse_mesh(mesh)
+    assert _coarse_mesh(mesh) is c1 and c1.n_dofs < mesh.n_dofs / 3
+    small = ef.film_mesh(geom, 40, 10)
+    assert _coarse_mesh(small) is None
+    sol = ef.solve_film(small, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=True)
+    assert sol.extras["coarse_newton_iterations"] == 0
+
+
+def test_nested_not_used_for_warm_or_transient_solves(rig):
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
+    first = ef.solve_film(mesh, geom, oil, **kw)
+    again = ef.solve_film(mesh, geom, oil, initial=first, **kw)
+    assert again.extras["coarse_newton_iterations"] == 0
+    assert again.history.iterations <= 1

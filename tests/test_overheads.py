@@ -1,0 +1,209 @@
+"""The per-call caches and cheaper linear algebra of the film solve (docs/performance.md,
+"Performance problems found", items 3-5) change no result, and are invalidated when
+what they depend on changes."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import ehdfem as ef
+from ehdfem import cavitation
+from ehdfem import mesh as mesh_mod
+from ehdfem.ehd import BearingFilm, force_functionals
+from ehdfem.film import JournalPosition, bearing_gap, quadrature_trig, rigid_gap
+from ehdfem.reynolds import assemble, solve_reynolds, upwind_convection_matrix
+
+R_OMEGA = 23.9e-3 * 3000 * 2 * np.pi / 60  # journal surface speed at 3000 rpm, m/s
+ETA = 8e-3
+
+
+def rig(n=(48, 12)):
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    return geom, ef.film_mesh(geom, *n)
+
+
+class _Gap:
+    def __init__(self, g):
+        self.nodal, self.quad = g
+
+
+def _solves():
+    geom, fm = rig()
+    c = geom.radial_clearance
+    g1 = _Gap(bearing_gap(fm, geom, JournalPosition(eccentricity=(0.2 * c, 0.6 * c))))
+    g2 = _Gap(bearing_gap(fm, geom, JournalPosition(eccentricity=(0.2 * c, 0.65 * c))))
+    bc = {"z0": 0.0, "z1": 0.0}
+    out = {cav: solve_reynolds(fm, g1, R_OMEGA, ETA, bc, cavitation=cav)
+           for cav in ("jfo", "reynolds", "none")}
+    out["transient"] = solve_reynolds(fm, g2, R_OMEGA, ETA, bc, cavitation="jfo", previous=out["jfo"],
+                                      dt=1e-4, initial=out["jfo"])
+    return out
+
+
+# (p_max, sum p, |p|_2, sum s) of the solves above, recorded from the code before the
+# caches and the symmetric-mode LU (commit c7d1a98), Pa and 1
+RECORDED = {
+    "jfo": [2480776.097010007, 184671488.7831269, 15831349.451743355, 136.70308451373276],
+    "reynolds": [2480792.8488595714, 188546643.7313736, 15851613.312111352, 0.0],
+    "none": [2451042.795521146, 8880147.930293012, 21537144.488459818, 0.0],
+    "transient": [58355343.88307126, 2922526774.932153, 312500053.0387786, 132.6554224371596],
+}
+
+
+def test_solves_unchanged_against_recorded_values():
+    """Same iterates up to round-off: the recorded run agreed to 2e-15; 1e-12 leaves room
+    for a different BLAS or SuperLU build, far below the Newton tolerance (1e-10)."""
+    for key, sol in _solves().items():
+        p, s = sol.pressure, 1.0 - sol.fill_fraction
+        pmax, psum, pnorm, ssum = RECORDED[key]
+        assert abs(p.max() - pmax) <= 1e-12 * pmax, key
+        assert abs(p.sum() - psum) <= 1e-12 * np.abs(p).sum(), key
+        assert abs(np.sqrt((p**2).sum()) - pnorm) <= 1e-12 * pnorm, key
+        assert abs(s.sum() - ssum) <= 1e-12 * s.size, key
+
+
+def test_symmetric_mode_lu_matches_colamd_on_k():
+    """The linear start (symmetric-mode LU of K_ff) against SuperLU's default COLAMD LU."""
+    geom, fm = rig((60, 16))
+    film = BearingFilm(fm, geom, ef.Lubricant.newtonian(viscosity=ETA), speed=R_OMEGA / geom.radius)
+    prob = film.state(np.array([0.0, 0.8 * geom.radial_clearance])).prob
+    free = cavitation._split(prob, prob.K.shape[0])
+    p = cavitation._linear(prob, free)
+    p_ref = np.zeros_like(p)
+    p_ref[prob.dirichlet] = prob.p_dirichlet
+    Kff = prob.K[free][:, free]
+    p_ref[free] = spla.splu(Kff.tocsc()).solve(-prob.residual(p_ref, np.zeros_like(p))[free])
+    assert np.abs(p - p_ref).max() <= 1e-12 * np.abs(p_ref).max()
+    nnz = prob.K.nnz
+    cavitation._factorize(prob.K[free][:, free], symmetric=True)
+    assert prob.K.nnz == nnz  # the zeros are dropped on a copy only
+
+
+def test_symmetric_mode_falls_back_to_colamd(monkeypatch):
+    """If the symmetric-mode LU fails (raises, or gives a non-finite x), COLAMD solves."""
+    A = sp.csr_matrix(np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]]))
+    b = np.array([1.0, 2.0, 3.0])
+    x_ref = np.linalg.solve(A.toarray(), b)
+    real = spla.splu
+    used = []
+
+    class NaNLU:
+        def solve(self, b):
+            return np.full_like(b, np.nan)
+
+    for failure in ("raise", "nan"):
+        def fake(M, *args, failure=failure, **kwargs):
+            symmetric = kwargs.get("options", {}).get("SymmetricMode", False)
+            used.append(symmetric)
+            if symmetric and failure == "raise":
+                raise RuntimeError("Factor is exactly singular")
+            if symmetric:
+                return NaNLU()
+            return real(M, *args, **kwargs)
+
+        monkeypatch.setattr(cavitation.spla, "splu", fake)
+        used.clear()
+        x = cavitation._linear_solve(A, b, symmetric=True)
+        assert used == [True, False], failure
+        assert np.allclose(x, x_ref, rtol=1e-14, atol=0), failure
+
+
+def test_upwind_matrix_cached_per_speed():
+    _, fm = rig()
+    a = upwind_convection_matrix(fm, 10.0)
+    assert upwind_convection_matrix(fm, 10.0) is a
+    b = upwind_convection_matrix(fm, 20.0)
+    assert b is not a
+    # linear in the speed: a stale matrix would fail this by a factor of 2
+    assert abs(b - 2.0 * a).max() <= 1e-14 * abs(b).max()
+    # a new BearingFilm at another speed on the same mesh assembles the right one
+    geom, _ = rig()
+    oil = ef.Lubricant.newtonian(viscosity=ETA)
+    e = np.array([0.0, 0.5 * geom.radial_clearance])
+    for omega in (100.0, 250.0):
+        prob = BearingFilm(fm, geom, oil, speed=omega).state(e).prob
+        _, fresh = rig()
+        ref = upwind_convection_matrix(fresh, geom.radius * omega)
+        assert abs(prob.C_up - ref).max() <= 1e-14 * abs(ref).max()
+
+
+def test_gap_recomputed_for_every_position():
+    """The cached cos/sin serve every position, deflection and profile: rigid_gap directly."""
+    geom, fm = rig()
+    c = geom.radial_clearance
+    prof = ef.BearingGeometry(diameter=geom.diameter, width=geom.width, radial_clearance=c,
+                              supply=geom.supply,
+                              profile=lambda phi, z: 1e-6 * np.cos(2 * phi) * (1 + z / 0.02))
+
+    def defl(z):
+        return 1e-6 * (z / 0.01) ** 2, -2e-6 * (z / 0.01) ** 2
+
+    xq, zq = fm.quadrature_points()
+    for g in (geom, prof):
+        for e, t, w in (((0.1 * c, 0.5 * c), (0.0, 0.0), None), ((-0.3 * c, 0.2 * c), (1e-4, -2e-4), defl),
+                        ((0.0, 0.7 * c), (0.0, 0.0), defl)):
+            pos = JournalPosition(eccentricity=e, tilt=t)
+            gn, gq = bearing_gap(fm, g, pos, deflection=w)
+            rn = rigid_gap(g, fm.phi, fm.z, pos, w)
+            rq = rigid_gap(g, xq / fm.radius, zq, pos, w)
+            assert np.abs(gn - rn).max() <= 1e-15 * c
+            assert np.abs(gq - rq).max() <= 1e-15 * c
+
+
+def test_cached_arrays_are_read_only_and_right():
+    geom, fm = rig()
+    f2 = force_functionals(fm)
+    f4 = force_functionals(fm, moments=True)
+    assert f2.shape == (2, fm.n_dofs) and f4.shape == (4, fm.n_dofs)
+    assert np.array_equal(f4[:2], f2)
+    with pytest.raises(ValueError):
+        f2[0, 0] = 1.0
+    phi, cq, sq = quadrature_trig(fm)
+    xq, _ = fm.quadrature_points()
+    assert np.array_equal(phi, xq / fm.radius) and np.array_equal(cq, np.cos(phi))
+    with pytest.raises(ValueError):
+        cq[0, 0] = 0.0
+    # the post-processed force and moment against the force functionals (another path)
+    sol = _solves()["jfo"]
+    fm_sol = sol.mesh
+    F = force_functionals(fm_sol, moments=True) @ sol.pressure
+    assert np.allclose(sol.hydrodynamic_force, F[:2], rtol=0, atol=1e-12 * np.abs(F[:2]).max())
+    assert np.allclose(sol.moment, F[2:], rtol=0, atol=1e-12 * np.abs(F[:2]).max() * geom.width)
+
+
+def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
+    geom, _ = rig()
+    calls = []
+    real = mesh_mod.Basis
+
+    def counting(*args, **kwargs):
+        calls.append(args[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mesh_mod, "Basis", counting)
+    fm = ef.film_mesh(geom, 48, 12)
+    assert len(calls) == 1
+    assert fm.basis.mesh is fm.mesh  # the basis of the mesh with the nodes on the hole
+    r = geom.supply[0].diameter / 2
+    hole = fm.supply[0].dofs
+    dx = (fm.x[hole] - fm.radius * geom.supply[0].angle + fm.length / 2) % fm.length - fm.length / 2
+    assert np.any(np.isclose(np.hypot(dx, fm.z[hole] - geom.supply[0].z), r, rtol=1e-12))
+    # and the quadrature weights integrate the area of the film
+    assert np.isclose(np.asarray(fm.basis.dx).sum(), fm.length * fm.width, rtol=1e-12)
+
+
+def test_assembly_reuses_nothing_stale_across_gaps():
+    """Two gaps on one mesh: K and the void Jacobian follow the gap."""
+    geom, fm = rig()
+    c = geom.radial_clearance
+    for ey in (0.3, 0.6):
+        g = _Gap(bearing_gap(fm, geom, JournalPosition(eccentricity=(0.0, ey * c))))
+        prob, _, _ = assemble(fm, g, R_OMEGA, ETA, {"z0": 0.0, "z1": 0.0})
+        Js = prob.jacobian_s()
+        ref = -(prob.C_up @ sp.diags(prob.gap))
+        assert abs(Js - ref).max() <= 1e-15 * abs(ref).max()
+        _, fresh = rig()
+        K = assemble(fresh, g, R_OMEGA, ETA, {"z0": 0.0, "z1": 0.0})[0].K
+        assert abs(prob.K - K).max() <= 1e-15 * abs(K).max()
