@@ -71,10 +71,10 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
     best_lam = np.full((3, n), np.nan)
     best_min = np.full(n, -np.inf)
 
-    def consider(idx, cell):
-        nonlocal best_tri, best_lam, best_min
+    def consider(idx, cell, xs=None):
+        """Keep, per point, the triangle of ``cell`` (either half) it lies deepest in."""
         for tri in (cell, cell + ncell):
-            lam = _barycentric(p, t, tri, x[idx], z[idx])
+            lam = _barycentric(p, t, tri, x[idx] if xs is None else xs, z[idx])
             mn = lam.min(axis=0)
             better = mn > best_min[idx]
             sel = idx[better]
@@ -107,15 +107,7 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
                 for di in (-1, 0, 1):
                     iw = np.clip(ii + di, 0, nx - 2)
                     for dj in (-1, 0, 1):
-                        jj = np.clip(cj[still] + dj, 0, nz - 2)
-                        for tri in (iw * (nz - 1) + jj, iw * (nz - 1) + jj + ncell):
-                            lam = _barycentric(p, t, tri, xs, z[still])
-                            mn = lam.min(axis=0)
-                            better = mn > best_min[still]
-                            sel = still[better]
-                            best_min[sel] = mn[better]
-                            best_tri[sel] = tri[better]
-                            best_lam[:, sel] = lam[:, better]
+                        consider(still, iw * (nz - 1) + np.clip(cj[still] + dj, 0, nz - 2), xs)
     if np.any(best_min < -1e-6):  # outside the coarse film: no reliable start
         return None
     lam = np.clip(best_lam, 0.0, None)

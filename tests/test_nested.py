@@ -96,3 +96,30 @@ def test_nested_not_used_for_warm_or_transient_solves(rig):
     again = ef.solve_film(mesh, geom, oil, initial=first, **kw)
     assert again.extras["coarse_newton_iterations"] == 0
     assert again.history.iterations <= 1
+
+
+def test_failed_nested_start_falls_back_to_the_linear_start(rig, monkeypatch, caplog):
+    # a fine solve that does not converge from the interpolated start is repeated from the
+    # linear start, with a warning, and gives the cold solution
+    import ehdfem.ehd as ehd
+    from ehdfem.cavitation import NewtonHistory
+
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
+    cold = ef.solve_film(mesh, geom, oil, nested=False, **kw)
+    real = ehd.solve_film_problem
+
+    def failing_from_warm_start(prob, cavitation, **k):
+        if k.get("initial") is not None and prob.K.shape[0] == mesh.n_dofs:
+            raise ef.ConvergenceError("forced", history=NewtonHistory(residuals=(1.0,), steps=(),
+                                                                      converged=False))
+        return real(prob, cavitation, **k)
+
+    monkeypatch.setattr(ehd, "solve_film_problem", failing_from_warm_start)
+    with caplog.at_level("WARNING", logger="ehdfem.ehd"):
+        sol = ef.solve_film(mesh, geom, oil, **kw)
+    assert "nested start" in caplog.text
+    assert sol.extras["coarse_newton_iterations"] == 0
+    assert sol.history.iterations == cold.history.iterations
+    assert np.max(np.abs(sol.pressure - cold.pressure)) < 1e-12 * cold.p_max

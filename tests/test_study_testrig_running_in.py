@@ -30,7 +30,8 @@ def study_module():
 
 @pytest.fixture(scope="module")
 def tiny(study_module):
-    return study_module.Settings(n_circumferential=32, n_axial=8, n_steps=8, max_steps=2,
+    # the rigid housing: the study's machinery, fast (the rod's path: test_rod_study_runs)
+    return study_module.Settings(housing=False, n_circumferential=32, n_axial=8, n_steps=8, max_steps=2,
                                  baseline=(2000.0, 100.0, 1.0), speeds_rpm=(2000.0, 6000.0),
                                  temperatures_C=(100.0,), roughness_factors=(1.0,), label="tiny")
 
@@ -109,3 +110,27 @@ def test_a_second_run_resumes_everything(run, study_module, tiny):
     assert again["timing"]["stage2_reused"] == 4
     assert again["stage2"]["worn"]["n6000_T100_r1"]["peak_asperity_pressure"] == \
         first["stage2"]["worn"]["n6000_T100_r1"]["peak_asperity_pressure"]
+
+
+def test_rod_study_runs(study_module, run, tmp_path):
+    """The study's default path, the elastic connecting rod in both stages, on the tiny grid:
+    the rod's local compliance spreads the edge peak of the film pressure that the rigid
+    shell concentrates (measured on 48 x 12: 0.33 GPa against 3.0 GPa; a factor 1.5 is far
+    inside that), and the edges still wear first."""
+    _, rigid = run
+    # 16 steps per cycle: 23 s (with 8 the rod-coupled steps converge slowly: 99 s)
+    s = study_module.Settings(n_circumferential=32, n_axial=8, n_steps=16, max_steps=1,
+                              baseline=(2000.0, 100.0, 1.0), speeds_rpm=(2000.0,),
+                              temperatures_C=(100.0,), roughness_factors=(1.0,), label="tiny_rod")
+    assert s.housing  # the default
+    res = study_module.run(s, tmp_path)
+    assert res["case"]["housing"]  # the rod's section reached the case
+    s1 = res["stage1"]
+    assert s1["steps"] == 1
+    assert s1["p_max_first"] * 1.5 < rigid["stage1"]["p_max_first"]
+    half = 0.5 * res["case"]["geometry"]["width"]
+    assert abs(s1["max_wear_location"][1]) == pytest.approx(half, rel=1e-9)
+    worn = res["stage2"]["worn"]["n2000_T100_r1"]
+    assert worn["converged"]
+    report = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "full compliance is solved with the film" in report

@@ -49,7 +49,7 @@ def test_coarse_testrig_running_in(tmp_path):
 
 @pytest.mark.slow
 def test_testrig_running_in_with_the_connecting_rod(tmp_path):
-    """With the rod's compliance (13 min): wear only at the edges, nothing in the middle,
+    """With the rod's compliance (about 70 s): wear only at the edges, nothing in the middle,
     as the paper reports."""
     s, x, z, wear = run_case("running_in_housing.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)

@@ -438,9 +438,12 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     t4 = time.perf_counter()
     if sym_err > 1e-6:
         logger.warning("compliance asymmetry %.2e exceeds 1e-6", sym_err)
-    # a film-route C on more film dofs than bore nodes is singular by construction
-    deficient = route == "film" and n_film > n_bore
-    if not lam_min > (-1e-10 * lam_max if deficient else 0.0):
+    # a C that is singular on some directions (a film-route C on more film dofs than bore
+    # nodes by construction; film dofs that see the same bore displacements on a coarse
+    # film) has eigenvalues of round-off size there, either sign (measured -3.9e-22 m/N
+    # against 1e-9 on a 32 x 8 film of the rod): only a negative eigenvalue above
+    # round-off of the largest means a wrong housing
+    if not lam_min > -1e-10 * lam_max:
         raise ValueError(f"the compliance is not positive definite (smallest eigenvalue "
                          f"{lam_min!r} m/N): check the supports")
     info = BuildInfo(n_dofs=housing.n_dofs, n_bore_nodes=n_bore, n_film_dofs=n_film,

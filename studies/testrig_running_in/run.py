@@ -3,15 +3,17 @@
 Stage 1 runs the test-rig bearing in until its asperity contact is insignificant;
 stage 2 runs one load cycle on the new and on the worn shell for a range of shaft
 speeds, oil temperatures and roughnesses. Writes ``report.md``, ``results.json``
-and the PNGs into ``--out`` (default ``studies/testrig_running_in/results/``);
+and the PNGs into ``--out`` (default ``studies/testrig_running_in/results/``, with
+``--fine`` ``results_fine/``, with ``--rigid`` ``results_rigid/``);
 the bulky files (stage 1's checkpoint and outputs, one JSON per stage-2 cycle)
 go to ``--work`` (default ``studies/testrig_running_in/output/``, not committed).
 A killed run started again resumes: the running-in from its checkpoint, the
 finished stage-2 cycles from their JSON files.
 
-Options: ``--fine`` (the elastic connecting rod in both stages, 36 steps per
-cycle: hours), ``--housing`` (the rod with the default resolution),
-``--progress`` (progress bars on stderr).
+The default runs the elastic connecting rod in both stages on a 48 x 12 film with
+24 steps per load cycle. Options: ``--fine`` (96 x 24 film, 48 steps per cycle),
+``--rigid`` (a rigid housing instead of the rod), ``--progress`` (progress bars
+on stderr); ``--housing`` (the rod) is accepted for older scripts: it is the default.
 """
 
 from __future__ import annotations
@@ -32,17 +34,25 @@ import running_in_study as study  # noqa: E402 - the study module beside this sc
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fine", action="store_true", help="elastic rod, 36 steps per cycle (slow)")
-    ap.add_argument("--housing", action="store_true", help="elastic rod at the default resolution")
+    ap.add_argument("--fine", action="store_true", help="96 x 24 film, 48 steps per cycle")
+    ap.add_argument("--rigid", action="store_true", help="rigid housing instead of the elastic rod")
+    ap.add_argument("--housing", action="store_true", help="the elastic rod (the default)")
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the bulky files")
     ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if args.rigid and args.housing:
+        ap.error("--rigid and --housing exclude each other")
     settings = study.FINE if args.fine else study.DEFAULT
-    if args.housing and not args.fine:
-        settings = dataclasses.replace(settings, housing=True, label="housing")
-    study.run(settings, args.out, args.work, progress=args.progress)
+    if args.rigid:
+        settings = study.RIGID if not args.fine else dataclasses.replace(
+            settings, housing=False, label="fine_rigid")
+    out = args.out
+    if out is None and (args.fine or args.rigid):  # the default results stay the default run's
+        out = study.HERE / ("results_" + "_".join(
+            k for k, on in (("fine", args.fine), ("rigid", args.rigid)) if on))
+    study.run(settings, out, args.work, progress=args.progress)
     return 0
 
 

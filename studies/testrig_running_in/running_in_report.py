@@ -204,7 +204,8 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
         "roughness",
         "",
         "Written by `python studies/testrig_running_in/run.py"
-        + (" --fine" if settings.label == "fine" else "") + "` (settings "
+        + (" --fine" if settings.n_circumferential > 48 else "")
+        + (" --rigid" if not settings.housing else "") + "` (settings "
         f"`{settings.label}`); every number below comes from that run. The study after Sander "
         "et al. (2016), *Edge loading and running-in wear in dynamically loaded journal "
         "bearings*: stage 1 runs the new shell in by the iterative EHD + Archard approach until "
@@ -223,15 +224,19 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
         "",
         *_setup(results, settings),
         "",
-        "Why the default has the rigid housing: with the connecting rod's full compliance every "
-        "time step of every load cycle solves for the rod's deformation modes with the film, "
-        "about 13 times slower (the running-in alone about 13 min, the sensitivity cycles "
-        "proportionally more), which does not fit the default run's 15-20 min on a shared "
-        "2-core machine. The rigid housing keeps the mechanism of the paper (the bending shaft "
-        "loads the shell edges, the edges wear first) but puts the higher edge film pressure "
-        "of a rigid shell and, once the edges are worn, a little wear across the whole width; "
-        "`--fine` runs both stages with the elastic rod, which keeps the wear at the edges as "
-        "on the rig (see `studies/testrig/README.md`).",
+        ("The connecting rod's full compliance is solved with the film in every time step of "
+         "every load cycle (its modes above round-off are global unknowns of the film Newton). "
+         "The rod's local compliance spreads the edge peak of the film pressure and keeps the "
+         "wear at the edges as on the rig; `--rigid` runs the same study with a rigid housing, "
+         "which keeps the mechanism of the paper (the bending shaft loads the shell edges, the "
+         "edges wear first) but puts the higher edge film pressure of a rigid shell and, once the "
+         "edges are worn, a little wear across the whole width (see `studies/testrig/README.md`)."
+         if settings.housing else
+         "This run has a rigid housing (`--rigid`): it keeps the mechanism of the paper (the "
+         "bending shaft loads the shell edges, the edges wear first) but puts the higher edge "
+         "film pressure of a rigid shell and, once the edges are worn, a little wear across the "
+         "whole width; the default runs both stages with the elastic rod, which keeps the wear "
+         "at the edges as on the rig (see `studies/testrig/README.md`)."),
         "",
         "## Stage 1: running-in to the adapted profile",
         "",
@@ -373,8 +378,8 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
            f"{_f(mid / s1['max_wear_depth'], 100)} % of the deepest)"
            + (": once the edges are open, the whole width of the rigid shell runs in mixed "
               "lubrication at the peak load; the paper's measured profile is worn at the edges "
-              "only, which the elastic rod (`--fine`, or `studies/testrig/running_in_housing.toml`)"
-              " reproduces." if not settings.housing else ".")
+              "only, which the elastic rod (the default without `--rigid`, or "
+              "`studies/testrig/running_in_housing.toml`) reproduces." if not settings.housing else ".")
            if mid > 0 else "The mid-plane does not wear, as on the rig."))
     off = [f"{lab}" for lab, e in stage2.get("worn", {}).items()
            if e["converged"] and e["wear_rate_max"] > 0
@@ -384,7 +389,11 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
             f"- **Where the worn shell wears on**: in {len(off)} of {len(stage2['worn'])} "
             f"stage-2 cases on the worn shell ({', '.join(off)}) the deepest wear rate is no "
             "longer at an edge but inside the width: with the edges opened by running-in, the "
-            "remaining, much weaker contact of the rigid shell lies across the loaded zone. "
+            "remaining, much weaker contact " + ("of the rigid shell " if not settings.housing else "")
+            + "peaks inside the width, "
+            + ", ".join(f"{(half - abs(stage2['worn'][lab]['wear_rate_max_z'])) * 1e3:.2f} mm"
+                        for lab in off)
+            + " in from the nearer edge. "
             + ("The rigid housing makes this likelier than on the rig (see Edge wear)."
                if not settings.housing else ""))
     neg = sorted(f"{e['profile']} shell at {lab}" for cases in stage2.values()

@@ -52,7 +52,8 @@ class Settings:
     ----------
     housing : bool
         The elastic connecting rod (``meshes/rod_coarse.msh``, full compliance) in
-        both stages; False: rigid housing (about 13 times faster).
+        both stages (the default); False: rigid housing (``--rigid``: about as fast
+        since the coupling's Jacobians were vectorised, and a worse model of the rig).
     n_circumferential, n_axial : int
         Film mesh intervals (the base case's axial grading is kept).
     n_steps : int
@@ -68,7 +69,7 @@ class Settings:
         Names the work folders (a different label never meets another's checkpoint).
     """
 
-    housing: bool = False
+    housing: bool = True
     n_circumferential: int = 48
     n_axial: int = 12
     n_steps: int = 24
@@ -80,10 +81,13 @@ class Settings:
     label: str = "default"
 
 
-#: the default run (rigid housing, coarse: about 10 min on 2 shared cores)
-DEFAULT = Settings()
-#: ``--fine``: the elastic rod in both stages and 36 steps per cycle (hours)
-FINE = Settings(housing=True, n_steps=36, label="fine")
+#: the default run (elastic rod, 48 x 12 film, 24 steps per cycle: minutes on 2 cores)
+DEFAULT = Settings(label="rod")
+#: ``--fine``: twice the resolution in space and time (96 x 24 film, 48 steps per cycle)
+FINE = Settings(n_circumferential=96, n_axial=24, n_steps=48, label="fine")
+#: ``--rigid``: the default with a rigid housing (the study's default before the rod
+#: became cheap: the same mechanism, but wear across the whole width once the edges open)
+RIGID = Settings(housing=False, label="default")
 
 #: stage-2 parameters: name -> (Settings field, heading, unit)
 PARAMETERS = {
