@@ -9,7 +9,10 @@
 * ``running_in_study`` (full suite only): the whole default study,
   ``ehdfem run studies/testrig/running_in.toml --out <fresh temporary folder>``,
   in a subprocess (its CPU time is the child's), once and without warm-up: a
-  repeat on the same folder would resume from the checkpoint.
+  repeat on the same folder would resume from the checkpoint. The same for the
+  elastic connecting rod, ``running_in_housing.toml`` (48 x 12, 24 steps per
+  cycle), and the fine study with the rod, ``running_in_fine_housing.toml``
+  (96 x 24, 48 steps per cycle: about 6 min).
 
 Part of ``run_all.py`` (protocol in ``harness.py``); on its own::
 
@@ -28,6 +31,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 CASE = REPO / "studies" / "testrig" / "running_in.toml"
+#: the whole studies of the full suite: (case label, case file)
+STUDIES = [("running_in.toml", CASE),
+           ("running_in_housing.toml", REPO / "studies" / "testrig" / "running_in_housing.toml"),
+           ("running_in_fine_housing.toml",
+            REPO / "studies" / "testrig" / "running_in_fine_housing.toml")]
 if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
@@ -64,9 +72,9 @@ def _step_run(s):
             "max_wear_depth_m": float(rec.max_wear_depth), "p_max_Pa": float(rec.p_max)}
 
 
-def _study_run(_state):
+def _study_run(case_file):
     with tempfile.TemporaryDirectory(prefix="ehdfem_bench_ri_") as tmp:
-        proc = subprocess.run([sys.executable, "-m", "ehdfem", "run", str(CASE), "--out", tmp],
+        proc = subprocess.run([sys.executable, "-m", "ehdfem", "run", str(case_file), "--out", tmp],
                               cwd=REPO, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"ehdfem run failed ({proc.returncode}): {proc.stderr[-2000:]}")
@@ -88,11 +96,12 @@ def benchmarks(quick: bool):
                      note="first step of ehdfem.running_in.running_in (cold: static start, "
                           "cycles to periodic, wear); case built in setup")]
     if not quick:
-        out.append(Benchmark("running_in_study", "ehdfem run studies/testrig/running_in.toml",
-                             _study_run, warmup=False, repeats=1,
-                             show=("steps", "max_wear_depth_m"),
-                             note="whole default study in a subprocess (CPU = child), fresh output "
-                                  "folder, no warm-up (a repeat would resume the checkpoint)"))
+        for label, case_file in STUDIES:
+            out.append(Benchmark("running_in_study", f"ehdfem run studies/testrig/{label}",
+                                 _study_run, setup=lambda f=case_file: f, warmup=False, repeats=1,
+                                 show=("steps", "max_wear_depth_m"),
+                                 note="whole study in a subprocess (CPU = child), fresh output "
+                                      "folder, no warm-up (a repeat would resume the checkpoint)"))
     return out
 
 
