@@ -466,8 +466,8 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
         ``studies/testrig_running_in/results``).
     work : path
         Folder of the bulky files: stage 1's outputs and checkpoint, the stage-2
-        case files (default ``studies/testrig_running_in/output`` for the default
-        results folder, else ``<out>/work``).
+        case files (default ``studies/testrig_running_in/output`` for the study's
+        own ``results*`` folders, else ``<out>/work``).
 
     Returns
     -------
@@ -478,7 +478,10 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
 
     out = HERE / "results" if out is None else Path(out)
     if work is None:
-        work = HERE / "output" if out.resolve() == (HERE / "results").resolve() else out / "work"
+        # the study's own results folders (results, results_fine, ...) share output/: the
+        # settings' labels keep their checkpoints and case files apart
+        own = out.resolve().parent == HERE.resolve() and out.name.startswith("results")
+        work = HERE / "output" if own else out / "work"
     work = Path(work)
     out.mkdir(parents=True, exist_ok=True)
     work.mkdir(parents=True, exist_ok=True)
