@@ -61,7 +61,8 @@ def _setup(results: dict, settings) -> list[str]:
                              f"share below {c['criteria']['asperity_load_share']:g}"),
         ("resolution", f"{c['mesh']['n_circumferential']} x {c['mesh']['n_axial']} film (axial "
                        f"grading {c['mesh']['axial_grading']:g}), {settings.n_steps} steps per "
-                       "load cycle: coarse"),
+                       "load cycle: " + ("coarse" if c['mesh']['n_circumferential'] <= 48 else
+                                         "twice the default's resolution in space and time")),
     ]
     out = ["| item | value |", "|---|---|"]
     out += [f"| {a} | {b} |" for a, b in rows]
@@ -425,9 +426,15 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
         "roughness; a rougher shell would run in to a different profile.",
         "- The wear coefficient (1e-17 m^2/N) is assumed: the wear depths per hour scale with "
         "it, the profiles after running-in do not (with no fixed durations).",
-        "- The film mesh is coarse: the first step's peak asperity pressure changes by a factor "
-        "of several with the mesh (`studies/testrig/README.md`); the trends, the edge location "
-        "and the fall over the running-in steps are robust, the absolute peaks are not.",
+        ("- The film mesh is coarse: the first step's peak asperity pressure changes by a factor "
+         "of several with the mesh (`studies/testrig/README.md`); the trends, the edge location "
+         "and the fall over the running-in steps are robust, the absolute peaks are not."
+         if settings.n_circumferential <= 48 else
+         "- The film mesh has twice the default's resolution in both directions and in time: "
+         "the new shell's edge contact, the sharpest feature, still changes with it (compare the "
+         "first step's peak asperity pressure with the default run's `results/report.md`), so "
+         "the absolute peaks are not converged; the trends, the edge location and the fall over "
+         "the running-in steps do not depend on the grid."),
         "- The paper's text available to this project (abstract, introduction and test method) "
         "gives the findings qualitatively; its figures of the worn profile and of the parameter "
         "study are not in it, so the comparison here is of trends and locations, not numbers.",
