@@ -122,9 +122,9 @@ def test_rod_study_runs(study_module, run, tmp_path):
     s = study_module.Settings(n_circumferential=32, n_axial=8, n_steps=16, max_steps=1,
                               baseline=(2000.0, 100.0, 1.0), speeds_rpm=(2000.0,),
                               temperatures_C=(100.0,), roughness_factors=(1.0,), label="tiny_rod")
-    assert s.housing  # the default
+    assert s.housing is True  # the default
     res = study_module.run(s, tmp_path)
-    assert res["case"]["housing"]  # the rod's section reached the case
+    assert res["case"]["housing"]["mesh"].endswith("rod_coarse.msh")  # the rod reached the case
     s1 = res["stage1"]
     assert s1["steps"] == 1
     assert s1["p_max_first"] * 1.5 < rigid["stage1"]["p_max_first"]
