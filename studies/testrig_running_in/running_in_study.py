@@ -338,6 +338,16 @@ def series(stage2: dict, profile: str, name: str, settings: Settings) -> list[di
 # figures
 
 
+def _save_figure(fig, path: Path) -> Path:
+    """Lay out, write (85 dpi) and close a study figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=85)
+    plt.close(fig)
+    return path
+
+
 def plot_sensitivity(stage2: dict, settings: Settings, path: Path) -> Path:
     """Trends of the stage-2 outputs against each parameter, new and worn shell."""
     import matplotlib
@@ -379,10 +389,7 @@ def plot_sensitivity(stage2: dict, settings: Settings, path: Path) -> Path:
     s0, t0, r0 = settings.baseline
     fig.suptitle(f"One load cycle (4-80 kN, 80 Hz) on the new and the worn shell; baseline "
                  f"{s0:g} rpm, {t0:g} degC, roughness x{r0:g}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=85)
-    plt.close(fig)
-    return path
+    return _save_figure(fig, path)
 
 
 def plot_baseline_cycle(stage2: dict, settings: Settings, path: Path) -> Path | None:
@@ -415,10 +422,7 @@ def plot_baseline_cycle(stage2: dict, settings: Settings, path: Path) -> Path | 
     axes[1].legend(fontsize=8)
     fig.suptitle(f"Baseline load cycle ({settings.baseline[0]:g} rpm, "
                  f"{settings.baseline[1]:g} degC)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=85)
-    plt.close(fig)
-    return path
+    return _save_figure(fig, path)
 
 
 # ---------------------------------------------------------------------------------------------
