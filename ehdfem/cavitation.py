@@ -157,8 +157,77 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False):
         return None
 
 
-def _amg_hierarchy(A: sp.csr_matrix):
-    """A Ruge-Stuben (classical) AMG hierarchy of A.
+#: a row is "weak" when its diagonal is below this fraction of its absolute row sum:
+#: the cavity rows at the rupture boundary, whose own unknown (s) has only the O(h)
+#: transport coefficient while their pressure couplings to the full film are O(1)
+WEAK_DIAG = 0.05
+#: the weak rows are widened by this many rings of matrix neighbours into the block
+#: that the preconditioner solves exactly (docs/linear_solvers.md: 1 ring left most of
+#: the gain, 3 rings halved the BiCGStab iterations at 2e5 nodes)
+WEAK_RINGS = 3
+#: the exact block is skipped when it would exceed this fraction of the dofs
+WEAK_MAX_FRACTION = 0.1
+
+
+class _Preconditioner:
+    """A Ruge-Stuben V-cycle with an exact solve on the rupture-boundary strip.
+
+    The slowest modes of the AMG-preconditioned Newton matrix sit on the cavity rows at
+    the rupture boundary (measured: the 6 largest eigenvalues of ``I - M A`` on 240 x 60,
+    |lambda| 0.54 to 0.71, all on 9 such nodes). Their diagonal is O(h) against their
+    off-diagonals, so point smoothers and classical interpolation miss them, and the
+    BiCGStab iterations grew like 1/h (6, 9, 14, 27 from 3.5e3 to 2.1e5 dofs). The
+    strip of :data:`WEAK_RINGS` rings around them is solved exactly (one sparse LU of a
+    few thousand dofs) before and after the V-cycle: multiplicative Schwarz.
+
+    Attributes
+    ----------
+    ml : pyamg MultilevelSolver
+    strip : ndarray of int
+        The dofs solved exactly (empty: plain V-cycle).
+    """
+
+    def __init__(self, A: sp.csr_matrix, ml):
+        self.ml, self.shape, self.dtype = ml, A.shape, np.dtype(float)
+        self._cycle = ml.aspreconditioner(cycle="V")
+        absA = abs(A).tocsr()
+        weak = np.abs(A.diagonal()) < WEAK_DIAG * np.asarray(absA.sum(axis=1)).ravel()
+        strip = weak
+        if np.any(weak):
+            G = (absA + absA.T).tocsr()
+            for _ in range(WEAK_RINGS):
+                strip = strip | (G @ strip.astype(float) > 0)
+        idx = np.flatnonzero(strip)
+        self.strip, self._lu = np.zeros(0, dtype=np.int64), None
+        if 0 < idx.size <= WEAK_MAX_FRACTION * A.shape[0]:
+            try:
+                self._lu = spla.splu(A[idx][:, idx].tocsc())
+                self.strip = idx
+            except RuntimeError:  # an exactly singular strip: the plain V-cycle
+                logger.debug("rupture-strip block singular; plain AMG V-cycle")
+        if self._lu is not None:
+            self._rows = A[idx].tocsr()  # the strip's rows, for its residuals
+            self._cols = A[:, idx].tocsc()
+
+    def matvec(self, r):
+        r = np.asarray(r, dtype=float).ravel()
+        if self._lu is None:
+            return self._cycle @ r
+        idx = self.strip
+        x = np.zeros_like(r)
+        x[idx] = self._lu.solve(r[idx])
+        x += self._cycle @ (r - self._cols @ x[idx])
+        x[idx] += self._lu.solve(r[idx] - self._rows @ x)
+        return x
+
+    __matmul__ = matvec
+
+    def __mul__(self, r):
+        return self.matvec(r)
+
+
+def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:
+    """A Ruge-Stuben (classical) AMG hierarchy of A, with the rupture strip solved exactly.
 
     Chosen by measurement on the film's Newton matrices (docs/linear_solvers.md):
     smoothed aggregation, also in its nonsymmetric variant, and AIR need more time
@@ -169,13 +238,13 @@ def _amg_hierarchy(A: sp.csr_matrix):
     import pyamg
 
     ml = pyamg.ruge_stuben_solver(A, strength=("classical", {"theta": 0.5}), max_coarse=500)
-    if all(np.all(np.isfinite(lev.P.data)) for lev in ml.levels[:-1]):
-        return ml
-    # classical direct interpolation divides by the diagonal plus the weak connections,
-    # which vanish on some Swift-Stieber rows (da e_i + db dR_i/dp): aggregation has no
-    # such division
-    logger.debug("Ruge-Stuben interpolation not finite; smoothed aggregation instead")
-    return pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+    if not all(np.all(np.isfinite(lev.P.data)) for lev in ml.levels[:-1]):
+        # classical direct interpolation divides by the diagonal plus the weak connections,
+        # which vanish on some Swift-Stieber rows (da e_i + db dR_i/dp): aggregation has no
+        # such division
+        logger.debug("Ruge-Stuben interpolation not finite; smoothed aggregation instead")
+        ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+    return _Preconditioner(A, ml)
 
 
 def _bicgstab(A, b, M, rtol, maxiter):
@@ -313,7 +382,7 @@ class LinearSolver:
                 if reused:  # iterations grow like log(rtol): scale the fresh solve's count
                     ratio = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5)))
                     limit = min(self.maxiter, max(int(REUSE_SLACK * ratio * self.ml_its), 4))
-                x, hist, ok = _bicgstab(A, B[:, k], ml.aspreconditioner(cycle="V"), rtol, limit)
+                x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit)
                 its += len(hist) - 2 if len(hist) > 1 else 0
                 if ok:
                     X[:, k] = x
@@ -685,6 +754,9 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             repeats += 1
             if not solver.iterative or repeats > 3:
                 break
+        if active is not None:
+            logger.debug("active-set step %d: %d nodes changed, residual %.2e", len(steps),
+                         int(np.count_nonzero(new_active != active)), res_hist[-1])
         active = new_active
         d_a, d_s, dq = newton_direction(stm, forcing())
         try:

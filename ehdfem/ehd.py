@@ -430,6 +430,10 @@ NESTED_MIN_DOFS = 2000
 #: about 4e3 dofs (docs/performance.md, "Nested iteration"), with 3 to 5 Newton iterations
 #: on the fine mesh at every size where the cold start needs 4 to 13 (test rig)
 NESTED_AUTO_DOFS = 3000
+#: the coarse levels' Newton tolerance (at most): their answer only starts the next level,
+#: whose interpolation error (scaled residual about 2e-3 on the test rig) is far above
+#: it; with "amg" this saves every coarse level's tight last Krylov solve
+NESTED_COARSE_TOL = 1e-6
 
 
 def _coarse_mesh(mesh):
@@ -474,8 +478,9 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solv
         film = BearingFilm(coarse, geom, oil, **kw)
         # the coarse levels with "amg": SuperLU below AMG_MIN_DOFS, where it is faster
         coarse_solver = "auto" if linear_solver == "amg" else linear_solver
-        p, s, hist, c_its, c_work, _ = _steady_film(film, coarse, geom, oil, e, cavitation, tol,
-                                                    max_iter, None, True, kw, coarse_solver)
+        p, s, hist, c_its, c_work, _ = _steady_film(film, coarse, geom, oil, e, cavitation,
+                                                    max(tol, NESTED_COARSE_TOL), max_iter, None, True,
+                                                    kw, coarse_solver)
     except (ConvergenceError, ValueError):
         return None, 0, 0.0
     _, n_c, n_a, _, _ = coarse._ops["spec"]

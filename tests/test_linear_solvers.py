@@ -12,6 +12,7 @@ import logging
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import ehdfem as ef
 from ehdfem import cavitation as cav
@@ -169,3 +170,73 @@ def test_hierarchy_reuse_and_rebuild():
     assert (ls.builds, ls.reuses) == (2, 1)
     for x in (x1, x2, x3):
         assert np.linalg.norm(A @ x - b) <= 1e-10 * np.linalg.norm(b)
+
+
+@pytest.fixture(scope="module")
+def newton_matrix():
+    """A Newton matrix of the test rig's JFO film at 480 x 110 (5.2e4 free dofs), as the
+    AMG path sees it (the cavity columns' sign flipped), with its right-hand side and the
+    unknown every node kept (True: p)."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=8e-3)
+    mesh = ef.film_mesh(geom, 480, 110)
+    caught = []
+    solve = cav.LinearSolver.solve
+
+    def spy(self, A, b, **kw):
+        if kw.get("pattern") is not None and A.shape[0] > 40_000:
+            caught.append((A.tocsr(), np.array(b), np.array(kw["pattern"])))
+        return solve(self, A, b, **kw)
+
+    cav.LinearSolver.solve = spy
+    try:
+        ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, linear_solver="amg")
+    finally:
+        cav.LinearSolver.solve = solve
+    A, b, keep = caught[1]  # an active-set step: the free boundary still moving
+    sign = np.where(A.diagonal() < 0, -1.0, 1.0)
+    return (A @ sp.diags(sign)).tocsr(), b, keep
+
+
+def test_weak_rows_are_the_rupture_boundary(newton_matrix):
+    """The rows the preconditioner solves exactly are cavity rows next to the full film,
+    a thin strip: about 3 rings around a few hundred nodes of 5e4."""
+    A, _, keep = newton_matrix
+    M = cav._amg_hierarchy(A)
+    absA = abs(A).tocsr()
+    weak = np.abs(A.diagonal()) < cav.WEAK_DIAG * np.asarray(absA.sum(axis=1)).ravel()
+    assert 20 <= np.count_nonzero(weak) <= 0.01 * A.shape[0]
+    assert not np.any(keep[weak])  # every weak row keeps s (a cavity node) ...
+    coo = A.tocoo()
+    near_film = np.zeros(A.shape[0], dtype=bool)
+    near_film[coo.row[keep[coo.col]]] = True
+    assert np.all(near_film[weak])  # ... with a full-film neighbour
+    assert np.all(np.isin(np.flatnonzero(weak), M.strip))
+    assert M.strip.size <= 10 * np.count_nonzero(weak)
+
+
+def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_matrix):
+    """Multiplicative Schwarz ends with the strip solve, so the residual of M r vanishes
+    on the strip rows (to round-off, 1e-10 of |r|). The iterations to 1e-6: measured 14
+    with the plain V-cycle and 7 with the strip; asserted at most 3/4 of the plain count."""
+    A, b, _ = newton_matrix
+    M = cav._amg_hierarchy(A)
+    r = np.random.default_rng(0).standard_normal(A.shape[0])
+    z = M.matvec(r)
+    assert np.abs((r - A @ z)[M.strip]).max() <= 1e-10 * np.abs(r).max()
+    _, h_plain, ok_plain = cav._bicgstab(A, b, M.ml.aspreconditioner(cycle="V"), 1e-6, 200)
+    _, h_strip, ok_strip = cav._bicgstab(A, b, M, 1e-6, 200)
+    assert ok_plain and ok_strip
+    assert len(h_strip) - 2 <= 0.75 * (len(h_plain) - 2)
+
+
+def test_no_weak_rows_is_the_plain_v_cycle():
+    """A Poisson matrix has no weak rows: the preconditioner is the V-cycle itself."""
+    from pyamg.gallery import poisson
+
+    A = poisson((40, 40), format="csr")
+    M = cav._amg_hierarchy(A)
+    r = np.random.default_rng(1).standard_normal(A.shape[0])
+    assert M.strip.size == 0
+    assert np.array_equal(M.matvec(r), M.ml.aspreconditioner(cycle="V") @ r)

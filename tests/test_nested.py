@@ -123,3 +123,31 @@ def test_failed_nested_start_falls_back_to_the_linear_start(rig, monkeypatch, ca
     assert sol.extras["coarse_newton_iterations"] == 0
     assert sol.history.iterations == cold.history.iterations
     assert np.max(np.abs(sol.pressure - cold.pressure)) < 1e-12 * cold.p_max
+
+
+def test_coarse_levels_use_the_loose_tolerance(rig, monkeypatch):
+    # every coarse level is solved to NESTED_COARSE_TOL (1e-6), the fine mesh to the
+    # tolerance asked for; the answer is still the cold one to 1e-9 of p_max, because
+    # the fine level's own Newton iterations reach 1e-10 whatever the start
+    import ehdfem.ehd as ehd
+
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 240, 60)  # two coarse levels: 120 x 30 and 60 x 15
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
+    cold = ef.solve_film(mesh, geom, oil, nested=False, **kw)
+    real = ehd.solve_film_problem
+    seen = []
+
+    def spy(prob, cavitation, **k):
+        out = real(prob, cavitation, **k)
+        seen.append((prob.K.shape[0], k["tol"], out[2].residuals[-1]))
+        return out
+
+    monkeypatch.setattr(ehd, "solve_film_problem", spy)
+    sol = ef.solve_film(mesh, geom, oil, tol=1e-10, **kw)
+    sizes = [n for n, _, _ in seen]
+    assert sizes == sorted(sizes) and sizes[-1] == mesh.n_dofs and len(sizes) == 3
+    for _n, tol, res in seen[:-1]:
+        assert tol == ehd.NESTED_COARSE_TOL and res < tol
+    assert seen[-1][1] == 1e-10 and seen[-1][2] < 1e-10
+    assert np.max(np.abs(sol.pressure - cold.pressure)) < 1e-9 * cold.p_max
