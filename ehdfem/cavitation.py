@@ -162,8 +162,8 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False):
 #: transport coefficient while their pressure couplings to the full film are O(1)
 WEAK_DIAG = 0.05
 #: the weak rows are widened by this many rings of matrix neighbours into the block
-#: that the preconditioner solves exactly (docs/linear_solvers.md: 1 ring left most of
-#: the gain, 3 rings halved the BiCGStab iterations at 2e5 nodes)
+#: that the preconditioner solves exactly (docs/linear_solvers.md: 3 rings halved the
+#: BiCGStab iterations at 2.1e5 dofs, 27 -> 12; 1 ring cut them only 13 -> 10 at 5.2e4)
 WEAK_RINGS = 3
 #: the exact block is skipped when it would exceed this fraction of the dofs
 WEAK_MAX_FRACTION = 0.1
@@ -472,10 +472,11 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         ``jacobians(prob, p, s, q)`` returning ``(dR_dq (n, m), dQ_dp (m, n),
         dQ_ds (m, n), dQ_dq (m, m))``. Then ``prob`` may be None.
     linear_solver : {"direct", "amg", "auto"}
-        The Newton systems' solver: SuperLU; Ruge-Stuben AMG preconditioning
-        BiCGStab, with Eisenstat-Walker (inexact Newton) tolerances and the hierarchy
-        reused across steps while the matrix changes little; or "amg" from
-        :data:`AMG_MIN_DOFS` free dofs up and "direct" below (docs/linear_solvers.md).
+        The Newton systems' solver: SuperLU; Ruge-Stuben AMG, with the rupture-boundary
+        strip solved exactly (``_Preconditioner``), preconditioning BiCGStab, with
+        Eisenstat-Walker (inexact Newton) tolerances and the hierarchy reused across
+        steps while the matrix changes little; or "amg" from :data:`AMG_MIN_DOFS` free
+        dofs up and "direct" below (docs/linear_solvers.md).
         With global unknowns the Schur complement costs m + 1 Krylov solves per
         Newton step, on one hierarchy.
     krylov_maxiter : int
