@@ -190,24 +190,29 @@ class _Preconditioner:
     def __init__(self, A: sp.csr_matrix, ml):
         self.ml, self.shape, self.dtype = ml, A.shape, np.dtype(float)
         self._cycle = ml.aspreconditioner(cycle="V")
-        absA = abs(A).tocsr()
-        weak = np.abs(A.diagonal()) < WEAK_DIAG * np.asarray(absA.sum(axis=1)).ravel()
-        strip = weak
-        if np.any(weak):
-            G = (absA + absA.T).tocsr()
-            for _ in range(WEAK_RINGS):
-                strip = strip | (G @ strip.astype(float) > 0)
-        idx = np.flatnonzero(strip)
         self.strip, self._lu = np.zeros(0, dtype=np.int64), None
-        if 0 < idx.size <= WEAK_MAX_FRACTION * A.shape[0]:
-            try:
-                self._lu = spla.splu(A[idx][:, idx].tocsc())
-                self.strip = idx
-            except RuntimeError:  # an exactly singular strip: the plain V-cycle
-                logger.debug("rupture-strip block singular; plain AMG V-cycle")
-        if self._lu is not None:
-            self._rows = A[idx].tocsr()  # the strip's rows, for its residuals
-            self._cols = A[:, idx].tocsc()
+        n = A.shape[0]
+        # |A| on A's own pattern: row sums and the ring growth by matrix-vector products
+        absA = sp.csr_matrix((np.abs(A.data), A.indices, A.indptr), shape=A.shape)
+        weak = np.abs(A.diagonal()) < WEAK_DIAG * (absA @ np.ones(n))
+        if not np.any(weak):
+            return
+        strip = weak.astype(float)
+        for _ in range(WEAK_RINGS):  # both directions: the pattern need not be symmetric
+            strip = ((strip + absA @ strip + absA.T @ strip) > 0).astype(float)
+        idx = np.flatnonzero(strip)
+        if idx.size > WEAK_MAX_FRACTION * n:
+            return
+        rows = A[idx]  # the strip's rows (CSR row slicing: O(their nonzeros))
+        try:
+            self._lu = spla.splu(rows[:, idx].tocsc())
+        except RuntimeError:  # an exactly singular strip: the plain V-cycle
+            logger.debug("rupture-strip block singular; plain AMG V-cycle")
+            return
+        self.strip, self._rows = idx, rows.tocsr()
+        # the strip's columns live only in the rows that touch them
+        touch = np.flatnonzero(absA @ strip > 0)
+        self._touch, self._cols = touch, A[touch][:, idx].tocsr()
 
     def matvec(self, r):
         r = np.asarray(r, dtype=float).ravel()
@@ -216,7 +221,9 @@ class _Preconditioner:
         idx = self.strip
         x = np.zeros_like(r)
         x[idx] = self._lu.solve(r[idx])
-        x += self._cycle @ (r - self._cols @ x[idx])
+        t = r.copy()
+        t[self._touch] -= self._cols @ x[idx]
+        x += self._cycle @ t
         x[idx] += self._lu.solve(r[idx] - self._rows @ x)
         return x
 
