@@ -227,10 +227,7 @@ class _Preconditioner:
         x[idx] += self._lu.solve(r[idx] - self._rows @ x)
         return x
 
-    __matmul__ = matvec
-
-    def __mul__(self, r):
-        return self.matvec(r)
+    __matmul__ = __mul__ = matvec
 
 
 def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:

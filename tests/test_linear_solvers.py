@@ -225,9 +225,9 @@ def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_m
     r = np.random.default_rng(0).standard_normal(A.shape[0])
     z = M.matvec(r)
     assert np.abs((r - A @ z)[M.strip]).max() <= 1e-10 * np.abs(r).max()
-    _, h_plain, ok_plain = cav._bicgstab(A, b, M.ml.aspreconditioner(cycle="V"), 1e-6, 200)
-    _, h_strip, ok_strip = cav._bicgstab(A, b, M, 1e-6, 200)
-    assert ok_plain and ok_strip
+    _, h_plain, _ = cav._bicgstab(A, b, M.ml.aspreconditioner(cycle="V"), 1e-6, 200)
+    _, h_strip, _ = cav._bicgstab(A, b, M, 1e-6, 200)
+    assert h_plain[-1] <= 1e-6 and h_strip[-1] <= 1e-6  # the true relative residuals
     assert len(h_strip) - 2 <= 0.75 * (len(h_plain) - 2)
 
 
