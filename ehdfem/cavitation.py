@@ -134,27 +134,83 @@ class KrylovHistory:
         return max(len(self.residuals) - 2, 0)
 
 
-def _factorize(A: sp.spmatrix, *, symmetric: bool = False):
-    """SuperLU factorisation of A (COLAMD ordering, partial pivoting).
+def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | None = None):
+    """SuperLU factorisation of A.
+
+    ``order`` (the film mesh's nested dissection restricted to A's dofs,
+    :func:`free_order`; for the nonsymmetric Newton matrices): A is factorised as
+    ``A[order][:, order]`` in that order, with diagonal pivots preferred (threshold
+    :data:`ORDERED_PIVOT_THRESHOLD`, so the order's fill survives); the returned
+    object's ``solve`` takes and returns the original numbering. On the test rig's
+    Newton matrices this is 1.33 times faster than COLAMD at 3.5e3 dofs and 2.0
+    times at 2.1e5 (docs/linear_solvers.md, "The elimination order of the direct
+    solves"). Without an
+    order: COLAMD and partial pivoting.
 
     ``symmetric=True`` (for the symmetric positive definite Poiseuille block K_ff
-    only): stored zeros dropped, the minimum-degree ordering of A^T + A and the
-    diagonal pivots (SuperLU's symmetric mode). On the test rig at 720 x 160 its LU
-    has 7.0 M instead of 18.6 M nonzeros and takes 0.49 instead of 1.82 s CPU
-    (docs/performance.md). Returns None if that factorisation fails, so the caller
-    falls back to the default one; the nonsymmetric Newton matrices keep COLAMD,
-    which is fastest for them.
+    only; ``order`` is not used): stored zeros dropped, the minimum-degree ordering
+    of A^T + A and the diagonal pivots (SuperLU's symmetric mode). On the test rig at
+    720 x 160 its LU has 7.0 M instead of 18.6 M nonzeros and takes 0.49 instead of
+    1.82 s CPU (docs/performance.md); it has 30 % less fill than the nested
+    dissection and is as fast up to 5e4 dofs. Returns None if that factorisation
+    fails, so the caller falls back to the default one.
     """
-    if not symmetric:
+    if symmetric:
+        Ac = sp.csc_matrix(A, copy=True)  # a copy: the caller's pattern stays as it is
+        Ac.eliminate_zeros()
+        try:
+            return spla.splu(Ac, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                             options={"SymmetricMode": True})
+        except RuntimeError as err:  # an exactly singular diagonal pivot
+            logger.debug("symmetric-mode LU failed (%s); COLAMD with partial pivoting instead", err)
+            return None
+    if order is None:
         return spla.splu(A.tocsc())
-    Ac = sp.csc_matrix(A, copy=True)  # a copy: the caller's pattern stays as it is
-    Ac.eliminate_zeros()
+    order = np.asarray(order)
+    if order.shape != (A.shape[0],):
+        raise ValueError(f"order: {order.shape[0]} entries for a {A.shape[0]}-dof matrix")
+    inv = np.empty_like(order)
+    inv[order] = np.arange(order.size)
+    Ar = sp.csr_matrix(A)[order]  # rows permuted; then the columns relabelled
+    Ap = sp.csr_matrix((Ar.data, inv[Ar.indices], Ar.indptr), shape=A.shape)
     try:
-        return spla.splu(Ac, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                         options={"SymmetricMode": True})
-    except RuntimeError as err:  # an exactly singular diagonal pivot
-        logger.debug("symmetric-mode LU failed (%s); COLAMD with partial pivoting instead", err)
+        lu = spla.splu(Ap.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=ORDERED_PIVOT_THRESHOLD,
+                       options={"SymmetricMode": True})
+    except RuntimeError as err:  # an exactly singular pivot
+        logger.debug("LU in the mesh order failed (%s); COLAMD with partial pivoting instead", err)
+        return spla.splu(A.tocsc())
+    return _OrderedLU(lu, order)
+
+
+#: SuperLU's diagonal pivot threshold in the mesh order: a diagonal entry is taken
+#: as pivot while it is at least this fraction of its column's largest; 0.1 and
+#: 0.01 gave the same fill and residuals below 1e-14 on the film's Newton matrices,
+#: whose rupture-boundary rows have diagonals of 0.002 of their row sums
+ORDERED_PIVOT_THRESHOLD = 0.1
+
+
+class _OrderedLU:
+    """SuperLU factors of ``A[order][:, order]``; :meth:`solve` in A's numbering."""
+
+    def __init__(self, lu, order):
+        self.lu, self.order = lu, order
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        y = self.lu.solve(np.ascontiguousarray(np.asarray(b, dtype=float)[self.order]))
+        x = np.empty_like(y)
+        x[self.order] = y
+        return x
+
+
+def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:
+    """An elimination order of all dofs restricted to the dofs ``free`` (sorted), as
+    positions in ``free``; None stays None."""
+    if order is None:
         return None
+    order = np.asarray(order)
+    rank = np.empty(order.size, dtype=np.int64)
+    rank[order] = np.arange(order.size)
+    return np.argsort(rank[free], kind="stable")
 
 
 #: a row is "weak" when its diagonal is below this fraction of its absolute row sum:
@@ -301,6 +357,9 @@ class LinearSolver:
         Krylov iterations per right-hand side.
     reuse : bool
         Reuse the AMG hierarchy across Newton steps (see :meth:`solve`).
+    order : ndarray of int or callable, optional
+        Elimination order of the n dofs for SuperLU (see :func:`_factorize`), or a
+        function returning it, called on the first direct solve.
 
     Notes
     -----
@@ -310,13 +369,15 @@ class LinearSolver:
     ``"auto"`` it logs a warning and solves that system with SuperLU instead.
     """
 
-    def __init__(self, kind: str, n: int, *, maxiter: int = KRYLOV_MAXITER, reuse: bool = True):
+    def __init__(self, kind: str, n: int, *, maxiter: int = KRYLOV_MAXITER, reuse: bool = True,
+                 order: np.ndarray | None = None):
         if kind not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {kind!r}")
         self.requested = kind
         self.kind = kind if kind != "auto" else ("amg" if n >= AMG_MIN_DOFS else "direct")
         self.maxiter = int(maxiter)
         self.reuse = reuse
+        self._order = order
         self.ml = None
         self.ml_pattern = None
         self.ml_matrix = None
@@ -329,6 +390,13 @@ class LinearSolver:
     @property
     def iterative(self) -> bool:
         return self.kind == "amg"
+
+    @property
+    def order(self) -> np.ndarray | None:
+        """The elimination order of the direct solves (evaluated on first use)."""
+        if callable(self._order):
+            self._order = self._order()
+        return self._order
 
     def solve(self, A: sp.spmatrix, b: np.ndarray, *, rtol: float = 1e-12, pattern=None,
               keep: bool = True) -> tuple[np.ndarray, int]:
@@ -359,7 +427,7 @@ class LinearSolver:
         if A.shape[0] == 0:
             return np.zeros_like(b, dtype=float), 0
         if not self.iterative:
-            return _factorize(A).solve(np.asarray(b, dtype=float)), 0
+            return _factorize(A, order=self.order).solve(np.asarray(b, dtype=float)), 0
         # the cavity's columns (s kept) have a negative diagonal and positive
         # off-diagonals: flipping their sign, y = sign * y', gives classical AMG the
         # M-matrix-like operator its strength measure expects
@@ -404,7 +472,7 @@ class LinearSolver:
                     raise ConvergenceError(msg + "; use linear_solver='direct' or 'auto'", history=history)
                 logger.warning("%s; solving this system with SuperLU instead", msg)
                 self.fallbacks += 1
-                X[:, k] = _factorize(A).solve(B[:, k])
+                X[:, k] = _factorize(A, order=self.order).solve(B[:, k])
                 break
             if not reused and k == 0:
                 self.ml_its, self.ml_rtol = max(len(hist) - 2, 1), float(rtol)
@@ -418,9 +486,11 @@ class LinearSolver:
         return (sign[:, None] * X).reshape(np.shape(b)), its
 
 
-def _linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False) -> np.ndarray:
-    """x = A^-1 b with SuperLU; ``symmetric``: try the symmetric-mode factorisation of
-    :func:`_factorize` first and fall back to COLAMD if it fails or x is not finite."""
+def _linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False,
+                  order: np.ndarray | None = None) -> np.ndarray:
+    """x = A^-1 b with SuperLU (in ``order``, see :func:`_factorize`); ``symmetric``: try
+    the symmetric-mode factorisation first and fall back to COLAMD if it fails or x is
+    not finite."""
     if symmetric:
         lu = _factorize(A, symmetric=True)
         if lu is not None:
@@ -429,7 +499,7 @@ def _linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False) -> 
             if np.all(np.isfinite(x)):
                 return x
             logger.debug("symmetric-mode LU gave a non-finite solution; COLAMD instead")
-    return _factorize(A).solve(b)
+    return _factorize(A, order=order).solve(b)
 
 
 def _split(prob, n):
@@ -514,7 +584,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     n = prob.K.shape[0]
     free = _split(prob, n)
     s = np.zeros(n)
-    solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter)
+    solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter,
+                          order=lambda: free_order(prob.elimination_order(), free))
     if cavitation == "none" and coupling is None:
         # the linear solve to a relative residual of tol (AMG)
         p = _linear(prob, free, solver, rtol=min(tol, 1e-6))
@@ -677,7 +748,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                 y, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
                 kry.append(its)
             else:
-                y = _linear_solve(A, rhs)
+                y = _linear_solve(A, rhs, order=solver.order)
             return Da * y + ca, Ds * y + cs, None
         dRdq, dQdp, dQds, dQdq = coupling.jacobians(st.prob, st.p, st.s, st.q)
         B = (dRdq[free] / D[free, None])

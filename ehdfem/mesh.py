@@ -116,6 +116,18 @@ class FilmMesh:
         """Integral of each dof's shape function, m^2."""
         return self.ops.lumped_mass.copy()
 
+    @property
+    def elimination_order(self) -> np.ndarray:
+        """Nested-dissection order of the dofs for the sparse direct solves (built on
+        first use, then kept; :func:`ehdfem.ordering.nested_dissection` on the P1
+        pattern and the dof coordinates)."""
+        if "elimination_order" not in self._ops:
+            from .ordering import nested_dissection
+
+            self._ops["elimination_order"] = nested_dissection(self.ops._pattern,
+                                                               np.column_stack([self.x, self.z]))
+        return self._ops["elimination_order"]
+
 
 class P1Operators:
     """Vectorised assembly of P1 forms on the dofs of a film mesh.

@@ -23,7 +23,8 @@ A dof's outflow through the boundary is -R_i (its reaction).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -144,6 +145,12 @@ class FilmProblem:
         Time step, s (None: steady).
     content_old : ndarray or None
         Film content Mg - M s g of the previous step, m^3.
+    order : ndarray of int, callable or None
+        Elimination order of the dofs for the sparse direct solves, or a function
+        that returns it (``assemble`` passes the mesh's nested dissection,
+        :attr:`FilmMesh.elimination_order`, built only when a direct solve needs it:
+        1.4 s at 1e6 dofs, which an AMG solve would not use); None: SuperLU's COLAMD.
+        :meth:`elimination_order` gives the array.
     """
 
     K: sp.csr_matrix
@@ -156,6 +163,11 @@ class FilmProblem:
     p_dirichlet: np.ndarray
     dt: float | None = None
     content_old: np.ndarray | None = None
+    order: np.ndarray | None = field(default=None, repr=False)
+
+    def elimination_order(self) -> np.ndarray | None:
+        """The elimination order of the dofs (``order``, evaluated if it is a function)."""
+        return self.order() if callable(self.order) else self.order
 
     def residual(self, p: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Unconstrained mass residual R (m^3/s) of every dof."""
@@ -276,7 +288,7 @@ def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | Non
         if content_old.shape != (fm.n_dofs,):
             raise ValueError("previous solution does not belong to this mesh")
     prob = FilmProblem(K=K, G=G, C_up=C_up, gap=gn, M=M, Mg=Mg, dirichlet=d, p_dirichlet=v, dt=dt,
-                       content_old=content_old)
+                       content_old=content_old, order=functools.partial(getattr, fm, "elimination_order"))
     return prob, eta, gq
 
 

@@ -116,16 +116,38 @@ class Support:
             raise ValueError(f"Support.components must be a non-empty subset of 'xyz', got {c!r}")
 
 
-def splu_factorization(K: sp.spmatrix) -> Callable[[np.ndarray], np.ndarray]:
+def splu_factorization(K: sp.spmatrix, coords: np.ndarray | None = None
+                       ) -> Callable[[np.ndarray], np.ndarray]:
     """Factorise a sparse SPD matrix with SuperLU and return its solve function.
 
-    ``permc_spec="MMD_AT_PLUS_A"`` with symmetric mode and diagonal pivoting was
-    measured 4-13x faster than the default COLAMD ordering for elasticity
-    (DESIGN.md sections 12 and 13).
+    With ``coords`` (n, 3), the position of every row's node: SuperLU in the
+    nested-dissection order of K's graph (:func:`ehdfem.ordering.nested_dissection`),
+    diagonal pivots. On the test rig's connecting rod (P2, 6.4e4 dofs) it factorises
+    in 13.3 s against 43.5 s with the minimum-degree order (docs/structures.md).
+    Without: ``permc_spec="MMD_AT_PLUS_A"`` with symmetric mode and diagonal
+    pivoting, measured 4-13x faster than the default COLAMD ordering for
+    elasticity (DESIGN.md sections 12 and 13).
     """
-    lu = splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+    K = sp.csc_matrix(K)
+    if coords is None:
+        lu = splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        return lu.solve
+    from ..ordering import nested_dissection
+
+    coords = np.asarray(coords, dtype=float)
+    if coords.shape[0] != K.shape[0]:
+        raise ValueError(f"coords: {coords.shape[0]} rows for a {K.shape[0]}-dof matrix")
+    order = nested_dissection(K, coords)
+    lu = splu(K[order][:, order].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
               options={"SymmetricMode": True})
-    return lu.solve
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        y = lu.solve(np.ascontiguousarray(np.asarray(b, dtype=float)[order]))
+        x = np.empty_like(y)
+        x[order] = y
+        return x
+
+    return solve
 
 
 @contextlib.contextmanager
@@ -329,17 +351,20 @@ class Housing:
         ----------
         linear_solver : callable, optional
             ``linear_solver(K_csc) -> solve``, where ``solve(B)`` accepts a dense
-            (n, m) array; default :func:`splu_factorization`.
+            (n, m) array; default :func:`splu_factorization` in the nested-dissection
+            order of the free dofs' node positions.
         n_blas_threads : int or None
             BLAS threads during factorisation and solves (see :func:`blas_threads`);
             None leaves the process's setting.
         """
-        factor = splu_factorization if linear_solver is None else linear_solver
         held = np.union1d(self.fixed_dofs, self.anchor_dofs)
         free = np.setdiff1d(np.arange(self.n_dofs), held)
         K = self.stiffness[free][:, free].tocsc()
         with blas_threads(n_blas_threads):
-            solve = factor(K)
+            if linear_solver is None:  # nested dissection on the dofs' node positions
+                solve = splu_factorization(K, self.doflocs[:, free // 3].T)
+            else:
+                solve = linear_solver(K)
         return StaticSolver(housing=self, _solve=solve, _free=free, blas_threads=n_blas_threads)
 
     def fingerprint(self) -> str:

@@ -33,7 +33,7 @@ from harness import Result, measure, table, write_csv, write_json  # noqa: E402
 
 #: the suite in its order; other bench_*.py files with benchmarks() follow
 SUITE = ("bench_reynolds", "bench_ehd", "bench_load_cycle", "bench_running_in", "bench_compliance",
-         "bench_scaling", "bench_ross")
+         "bench_scaling", "bench_ordering", "bench_ross")
 DEFAULT_CSV = HERE / "output" / "benchmarks.csv"
 
 

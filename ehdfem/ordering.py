@@ -1,0 +1,175 @@
+"""Fill-reducing elimination orders for the sparse direct solves of the film.
+
+SuperLU's default column ordering (COLAMD) does not see the film's geometry. On the
+structured, circumferentially periodic film meshes a geometric nested dissection
+gives the Newton matrices 20 to 28 % less fill than COLAMD from 5e4 dofs, and
+factorisations 1.33 (3.5e3 dofs) to 2.0 (2.1e5 dofs) times faster
+(docs/linear_solvers.md, "The elimination order of the direct solves"). The 3-D
+housing stiffness factorises 3.3 times faster than with minimum degree at 6.4e4
+dofs (docs/structures.md).
+
+:func:`nested_dissection` is recursive coordinate bisection with vertex separators:
+every box of nodes is cut across its longer side (measured in edge lengths, so
+stretched cells are cut where the separator has the fewest nodes) at the median
+node; the nodes of the lower half that have a graph neighbour in the upper half
+form the separator; both halves are ordered recursively, the separator after them.
+Because the separator is read off the graph, it is a true vertex separator on any
+mesh, periodic ones included (the first cut of a periodic film separates both the
+middle and the seam). The order is a permutation only: any order gives the same
+solution, a poor one just more fill.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["nested_dissection", "fill_in"]
+
+#: boxes of at most this many nodes are not cut further (their nodes keep their
+#: numbering). On the test rig's Newton matrix at 2.1e5 dofs leaves of 16, 32 and 64
+#: gave LU factorisations of 0.75, 0.53 and 0.51 s (16 has the least fill but the
+#: smallest supernodes); at 5.2e4 and 4.6e3 dofs 32 and 64 were within the noise
+LEAF_SIZE = 64
+#: the bisection stops at this depth (the postorder key has base-3 digits in an int64)
+_MAX_DEPTH = 38
+
+
+def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int = LEAF_SIZE) -> np.ndarray:
+    """Nested-dissection elimination order of a mesh graph.
+
+    Parameters
+    ----------
+    graph : sparse (n, n)
+        Its pattern is the graph (a matrix on the nodes; values and the diagonal are
+        ignored, the pattern is symmetrised).
+    coords : ndarray, shape (n, d)
+        Node coordinates (d >= 1). Periodic coordinates are fine: the separators come
+        from the graph.
+    leaf_size : int
+        Boxes with at most this many nodes are not cut.
+
+    Returns
+    -------
+    order : ndarray of int, shape (n,)
+        ``order[k]`` is the node eliminated k-th: ``A[order][:, order]`` has the
+        nested-dissection structure (separators last, the first cut at the very end).
+    """
+    coords = np.asarray(coords, dtype=float)
+    if coords.ndim == 1:
+        coords = coords[:, None]
+    n = coords.shape[0]
+    if graph.shape != (n, n):
+        raise ValueError(f"graph: shape {graph.shape} does not match {n} node coordinates")
+    if not np.all(np.isfinite(coords)):
+        raise ValueError("coords: not finite")
+    if int(leaf_size) < 1:
+        raise ValueError(f"leaf_size must be at least 1, got {leaf_size!r}")
+    leaf_size = int(leaf_size)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    g = sp.csr_matrix(graph, dtype=float, copy=True)
+    g.data[:] = 1.0
+    g = (g + g.T).tocsr()  # symmetric pattern; the diagonal does not matter below
+    u = _grid_coordinates(g, coords)
+
+    # level by level: box b of this level has heap number heap[b] (root 1, children
+    # 2h and 2h + 1) and the bounds lo[b], hi[b] in grid coordinates
+    final = np.zeros(n, dtype=np.int64)  # the tree node each node is ordered with
+    active = np.arange(n)
+    box = np.zeros(n, dtype=np.int64)
+    heap = np.ones(1, dtype=np.int64)
+    lo, hi = u.min(axis=0)[None, :], u.max(axis=0)[None, :]
+    upper_f = np.zeros(n)
+    for depth in range(_MAX_DEPTH + 1):
+        counts = np.bincount(box[active], minlength=heap.size)
+        small = counts[box[active]] <= leaf_size
+        if depth == _MAX_DEPTH:
+            small[:] = True
+        final[active[small]] = heap[box[active[small]]]
+        active = active[~small]
+        if active.size == 0:
+            break
+        # cut every box across its longer side, at the middle
+        axis = np.argmax(hi - lo, axis=1)
+        cut = 0.5 * (lo[np.arange(heap.size), axis] + hi[np.arange(heap.size), axis])
+        b = box[active]
+        up = u[active, axis[b]] >= cut[b]
+        # the separator: lower-half nodes with an upper-half neighbour (nodes of other
+        # boxes are never neighbours of active ones: the separators in between are out)
+        upper_f[:] = 0.0
+        upper_f[active[up]] = 1.0
+        sep = ~up & ((g @ upper_f)[active] > 0.0)
+        final[active[sep]] = heap[b[sep]]
+        keep = ~sep
+        active, b, up = active[keep], b[keep], up[keep]
+        # the children: 2 b + up, renumbered to the boxes that still have nodes
+        child = 2 * b + up
+        used = np.zeros(2 * heap.size, dtype=bool)
+        used[child] = True
+        ids = np.cumsum(used) - 1
+        box[active] = ids[child]
+        kids = np.flatnonzero(used)
+        parent, is_up = kids // 2, kids % 2 == 1
+        ax = axis[parent]
+        lo, hi = lo[parent].copy(), hi[parent].copy()
+        k = np.arange(kids.size)
+        lo[k[is_up], ax[is_up]] = cut[parent[is_up]]
+        hi[k[~is_up], ax[~is_up]] = cut[parent[~is_up]]
+        heap = 2 * heap[parent] + is_up
+    return np.lexsort((np.arange(n), _postorder_key(final)))
+
+
+def _grid_coordinates(g: sp.csr_matrix, coords: np.ndarray) -> np.ndarray:
+    """Coordinates in which the boxes are cut: along every axis the empirical
+    distribution of the node coordinates (so a cut at the middle is a cut at the
+    median node) times the axis' length in typical edge lengths (so a box's extent
+    counts its cells). On a tensor-product grid, graded or not, these are the grid
+    line indices."""
+    n, d = coords.shape
+    gc = g.tocoo()
+    u = np.empty((n, d))
+    for k in range(d):
+        c = coords[:, k]
+        span = float(np.ptp(c))
+        if span == 0.0:
+            u[:, k] = 0.0
+            continue
+        vals, inv = np.unique(np.round((c - c.min()) / span, 9), return_inverse=True)
+        cdf = (inv.astype(float) + 0.5) / vals.size
+        de = np.abs(c[gc.row] - c[gc.col])
+        de = de[de > 1e-9 * span]
+        cells = span / np.median(de) if de.size else float(vals.size)
+        u[:, k] = cdf * cells
+    return u
+
+
+def _postorder_key(node: np.ndarray) -> np.ndarray:
+    """A sort key of heap-numbered tree nodes in postorder (left subtree, right
+    subtree, then the node): the path's bits as base-3 digits, closed by a 2."""
+    node = np.asarray(node, dtype=np.int64)
+    depth = np.zeros(node.shape, dtype=np.int64)
+    t = node.copy()
+    while np.any(t > 1):
+        depth += t > 1
+        t = np.where(t > 1, t >> 1, t)
+    key = np.zeros(node.shape, dtype=np.int64)
+    for k in range(_MAX_DEPTH + 1):
+        # digit k: the k-th branch of the path (0 left, 1 right) or 2 past its end
+        shift = depth - 1 - k
+        bit = np.where(shift >= 0, (node >> np.maximum(shift, 0)) & 1, 2)
+        key = key * 3 + bit
+    return key
+
+
+def fill_in(A: sp.spmatrix, order: np.ndarray | None = None, **splu_options) -> int:
+    """Nonzeros of SuperLU's L + U for A, in the given order (natural column order
+    then) or with SuperLU's own ordering (``order=None``): a measure of an order."""
+    from scipy.sparse.linalg import splu
+
+    if order is None:
+        lu = splu(sp.csc_matrix(A), **splu_options)
+    else:
+        order = np.asarray(order)
+        lu = splu(sp.csc_matrix(A)[order][:, order].tocsc(), permc_spec="NATURAL", **splu_options)
+    return int(lu.L.nnz + lu.U.nnz)

@@ -1,0 +1,168 @@
+"""The nested-dissection elimination order of the film's direct solves."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+import ehdfem as ef
+from ehdfem import cavitation as cav
+from ehdfem.ordering import fill_in, nested_dissection
+
+
+def grid_laplacian(n):
+    """5-point Laplacian on an n x n grid (Dirichlet), with its node coordinates."""
+    t = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+    eye = sp.identity(n)
+    A = (sp.kron(eye, t) + sp.kron(t, eye)).tocsr()
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    return A, np.column_stack([j.ravel(), i.ravel()]).astype(float)
+
+
+def test_order_is_a_permutation():
+    fm = ef.rectangle_mesh(1.0, 0.3, 37, 11)
+    order = fm.elimination_order
+    assert np.array_equal(np.sort(order), np.arange(fm.n_dofs))
+    assert fm.elimination_order is order  # kept on the mesh
+
+
+def test_first_cut_of_a_periodic_film_separates_it():
+    """On a periodic 120 x 40 film the first cut is across the circumference: the
+    last 2 x 41 dofs of the order (the middle column and the seam) cut the cylinder
+    into two halves (both separator columns come from the lower half: 58 and 60
+    columns)."""
+    geom = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4)
+    fm = ef.film_mesh(geom, 120, 40)
+    order = fm.elimination_order
+    g = fm.ops._pattern
+    sep = 2 * 41
+    rest = order[:-sep]
+    n_comp, labels = connected_components(g[rest][:, rest], directed=False)
+    assert n_comp == 2
+    assert np.array_equal(np.sort(np.bincount(labels)), [58 * 41, 60 * 41])
+    # the separator is two whole columns of nodes: the seam (column 0, next to 119)
+    # and the middle (column 59, next to 60)
+    cols = np.round(fm.x[order[-sep:]] / (2 * np.pi * 0.05 / 120))
+    assert np.array_equal(np.unique(cols), [0, 59])
+
+
+def test_fill_grows_like_n_log_n():
+    """George (1973): nested dissection of an n x n grid has O(N log N) fill
+    (N = n^2 unknowns), against N^1.5 for the banded (natural) order. Measured from
+    64^2 to 256^2: fill / (N log2 N) within 25 % of constant, the banded fill's
+    exponent above 1.45, and at 256^2 less than a third of the banded fill and less
+    than COLAMD's."""
+    fills, banded = [], []
+    sizes = [64, 128, 256]
+    for n in sizes:
+        A, xy = grid_laplacian(n)
+        fills.append(fill_in(A, nested_dissection(A, xy), diag_pivot_thresh=0.0))
+        banded.append(fill_in(A, np.arange(n * n), diag_pivot_thresh=0.0))
+    N = np.array(sizes, dtype=float) ** 2
+    ratio = np.array(fills) / (N * np.log2(N))
+    assert ratio.max() / ratio.min() < 1.25
+    assert np.log(banded[-1] / banded[0]) / np.log(N[-1] / N[0]) > 1.45
+    assert fills[-1] < banded[-1] / 3
+    A, _ = grid_laplacian(sizes[-1])
+    assert fills[-1] < fill_in(A)
+
+
+@pytest.fixture(scope="module")
+def newton_matrix():
+    """The last Newton matrix of a JFO solve at eps 0.8 on a 120 x 40 test-rig film."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=0.01)
+    fm = ef.film_mesh(geom, 120, 40)
+    caps = []
+    orig = cav._factorize
+
+    def spy(A, **kw):
+        caps.append((A.copy(), kw.get("order")))
+        return orig(A, **kw)
+
+    cav._factorize = spy
+    try:
+        sol = ef.solve_film(fm, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=300.0, nested=False)
+    finally:
+        cav._factorize = orig
+    A, order = caps[-1]
+    assert order is not None  # the solve used the mesh's order
+    return A, order, sol, (fm, geom, oil)
+
+
+def test_ordered_lu_solves_the_newton_system(newton_matrix):
+    """The ordered factorisation with its diagonal-preferring pivots is as exact as
+    COLAMD's partial pivoting on the JFO Newton matrix (cavity rows at the rupture
+    boundary have diagonals of 0.002 of their row sums): relative residual 1e-12."""
+    A, order, _, _ = newton_matrix
+    b = np.random.default_rng(1).standard_normal(A.shape[0])
+    for k in range(2):
+        B = b if k == 0 else np.column_stack([b, -2 * b])
+        x = cav._factorize(A, order=order).solve(B)
+        r = np.linalg.norm(A @ x - B) / np.linalg.norm(B)
+        assert r < 1e-12
+    assert fill_in(A, order, diag_pivot_thresh=cav.ORDERED_PIVOT_THRESHOLD,
+                   options={"SymmetricMode": True}) < 1.05 * fill_in(A)
+
+
+def test_the_order_does_not_change_the_answer(newton_matrix):
+    """Any elimination order solves the same systems: the film from COLAMD agrees
+    with the film from the mesh order to 1e-9 of p_max (Newton's tolerance 1e-10)."""
+    _, _, sol, (fm, geom, oil) = newton_matrix
+    film = ef.ehd.BearingFilm(fm, geom, oil, speed=300.0)
+    prob = film.state(np.array([0.0, 0.8 * 24e-6])).prob
+    assert prob.elimination_order() is fm.elimination_order
+    p1, s1, _ = cav.solve_film_problem(prob, "jfo")
+    p0, s0, _ = cav.solve_film_problem(dataclasses.replace(prob, order=None), "jfo")
+    scale = np.abs(p1).max()
+    assert np.abs(p1 - p0).max() < 1e-9 * scale
+    assert np.abs(p1 - np.asarray(sol.pressure)).max() < 1e-9 * scale
+    assert np.abs(s1 - s0).max() < 1e-9
+
+
+def test_bad_input():
+    A, xy = grid_laplacian(4)
+    with pytest.raises(ValueError, match="graph: shape"):
+        nested_dissection(A, xy[:-1])
+    with pytest.raises(ValueError, match="coords"):
+        nested_dissection(A, np.where(xy == 0, np.nan, xy))
+    with pytest.raises(ValueError, match="leaf_size"):
+        nested_dissection(A, xy, leaf_size=0)
+    with pytest.raises(ValueError, match="order"):
+        cav._factorize(A, order=np.arange(3))
+
+
+def test_housing_factorisation_in_the_order():
+    """The housing's stiffness factorised in the nested-dissection order of its node
+    positions (the default of Housing.factorize) solves as the minimum-degree LU
+    does, to 1e-10 relative (round-off of a 1e4-dof elasticity solve)."""
+    from pathlib import Path
+
+    from ehdfem.structure.housing import STEEL, load_housing, splu_factorization
+
+    h = load_housing(Path(__file__).parents[1] / "meshes" / "ring_coarse.msh", STEEL, order=2)
+    st = h.factorize()
+    free = st._free
+    K = h.stiffness[free][:, free].tocsc()
+    b = np.random.default_rng(2).standard_normal((free.size, 2))
+    x_nd = st._solve(b)
+    x_mmd = splu_factorization(K)(b)
+    assert np.linalg.norm(K @ x_nd - b) < 1e-10 * np.linalg.norm(b)
+    assert np.abs(x_nd - x_mmd).max() < 1e-10 * np.abs(x_mmd).max()
+    with pytest.raises(ValueError, match="coords"):
+        splu_factorization(K, h.doflocs.T[:10])
+
+
+def test_the_order_is_built_only_for_direct_solves():
+    """An AMG solve never builds the mesh's order (1.4 s at 1e6 dofs); the first
+    direct solve does, and keeps it on the mesh."""
+    geom = ef.BearingGeometry(diameter=0.1, width=0.05, radial_clearance=1e-4)
+    oil = ef.Lubricant.newtonian(viscosity=0.01)
+    fm = ef.film_mesh(geom, 48, 12)
+    ef.solve_film(fm, geom, oil, eccentricity=(6e-5, 0.0), speed=100.0, linear_solver="amg")
+    assert "elimination_order" not in fm._ops
+    ef.solve_film(fm, geom, oil, eccentricity=(6e-5, 0.0), speed=100.0)
+    assert fm._ops["elimination_order"].shape == (fm.n_dofs,)
