@@ -166,3 +166,23 @@ def test_the_order_is_built_only_for_direct_solves():
     assert "elimination_order" not in fm._ops
     ef.solve_film(fm, geom, oil, eccentricity=(6e-5, 0.0), speed=100.0)
     assert fm._ops["elimination_order"].shape == (fm.n_dofs,)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_order_of_irregular_graphs_is_a_permutation(seed):
+    """Random geometric graphs in 1 to 3 dimensions, with duplicated points and
+    isolated nodes: the order is always a permutation, and the LU in that order
+    solves the graph Laplacian (+ identity) to round-off."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 400))
+    d = 1 + seed % 3
+    xy = rng.random((n, d))
+    xy[: n // 5] = xy[0]  # duplicated coordinates
+    dist = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+    adj = sp.csr_matrix((dist < 0.15) & (dist > 0.0), dtype=float)
+    order = nested_dissection(adj, xy, leaf_size=int(rng.integers(1, 20)))
+    assert np.array_equal(np.sort(order), np.arange(n))
+    A = (sp.diags(np.asarray(adj.sum(axis=1)).ravel() + 1.0) - adj).tocsr()
+    b = rng.standard_normal(n)
+    x = cav._factorize(A, order=order).solve(b)
+    assert np.linalg.norm(A @ x - b) < 1e-10 * np.linalg.norm(b)

@@ -103,20 +103,20 @@ def benchmarks(quick: bool):
     for n in SIZES_QUICK if quick else SIZES:
         case = f"testrig {n[0]}x{n[1]}"
         reps = 3 if n[0] * n[1] > 50_000 else 5
-        for variant, use_order in (("colamd", False), ("nd", True)):
-            out.append(Benchmark(
-                "factor_J", f"{case} {variant}",
-                (lambda st, u=use_order: _factor(st[0], st[2] if u else None, False)),
-                setup=(lambda n=n: state(n)), repeats=reps, show=("dofs", "lu_nnz", "residual"),
-                note="SuperLU of the last Newton matrix: COLAMD + partial pivoting, or the mesh's "
-                     "nested dissection + diagonal-preferring pivots (threshold 0.1)"))
-        for variant, use_order in (("mmd", False), ("nd", True)):
-            out.append(Benchmark(
-                "factor_K", f"{case} {variant}",
-                (lambda st, u=use_order: _factor(st[1], st[2] if u else None, True)),
-                setup=(lambda n=n: state(n)), repeats=reps, show=("dofs", "lu_nnz", "residual"),
-                note="SuperLU of K_ff (s.p.d.), zeros dropped, diagonal pivots: MMD on K + K^T, "
-                     "or the mesh's nested dissection"))
+        groups = (
+            ("factor_J", 0, False, ("colamd", "nd"),
+             "SuperLU of the last Newton matrix: COLAMD + partial pivoting, or the mesh's "
+             "nested dissection + diagonal-preferring pivots (threshold 0.1)"),
+            ("factor_K", 1, True, ("mmd", "nd"),
+             "SuperLU of K_ff (s.p.d.), zeros dropped, diagonal pivots: MMD on K + K^T, "
+             "or the mesh's nested dissection"))
+        for name, k, symmetric, variants, note in groups:
+            for variant, use_order in zip(variants, (False, True), strict=True):
+                out.append(Benchmark(
+                    name, f"{case} {variant}",
+                    (lambda st, k=k, u=use_order, sym=symmetric: _factor(st[k], st[2] if u else None, sym)),
+                    setup=(lambda n=n: state(n)), repeats=reps, show=("dofs", "lu_nnz", "residual"),
+                    note=note))
 
         def nd_run(st):
             mesh = st[3]
