@@ -137,8 +137,9 @@ def test_bad_input():
 
 def test_housing_factorisation_in_the_order():
     """The housing's stiffness factorised in the nested-dissection order of its node
-    positions (the default of Housing.factorize) solves as the minimum-degree LU
-    does, to 1e-10 relative (round-off of a 1e4-dof elasticity solve)."""
+    positions (the default of Housing.factorize from ORDER_MIN_DOFS free dofs) solves
+    as the minimum-degree LU does, to 1e-10 relative (round-off of a 1e4-dof
+    elasticity solve)."""
     from pathlib import Path
 
     from ehdfem.structure.housing import STEEL, load_housing, splu_factorization
@@ -148,8 +149,8 @@ def test_housing_factorisation_in_the_order():
     free = st._free
     K = h.stiffness[free][:, free].tocsc()
     b = np.random.default_rng(2).standard_normal((free.size, 2))
-    x_nd = st._solve(b)
-    x_mmd = splu_factorization(K)(b)
+    x_nd = splu_factorization(K, h.doflocs[:, free // 3].T)(b)
+    x_mmd = st._solve(b)  # 7.7e3 dofs: below ORDER_MIN_DOFS, minimum degree
     assert np.linalg.norm(K @ x_nd - b) < 1e-10 * np.linalg.norm(b)
     assert np.abs(x_nd - x_mmd).max() < 1e-10 * np.abs(x_mmd).max()
     with pytest.raises(ValueError, match="coords"):

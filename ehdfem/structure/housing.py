@@ -116,6 +116,13 @@ class Support:
             raise ValueError(f"Support.components must be a non-empty subset of 'xyz', got {c!r}")
 
 
+#: ``Housing.factorize`` orders the stiffness by nested dissection from this many free
+#: dofs (below, minimum degree): measured factorisations 0.26 against 0.19 s on
+#: ring_coarse (7.7e3 dofs), 0.99 against 1.10 s on rod_coarse (1.7e4), 12.7 against
+#: 44.5 s on rod_fine (6.4e4; docs/structures.md)
+ORDER_MIN_DOFS = 12_000
+
+
 def splu_factorization(K: sp.spmatrix, coords: np.ndarray | None = None
                        ) -> Callable[[np.ndarray], np.ndarray]:
     """Factorise a sparse SPD matrix with SuperLU and return its solve function.
@@ -351,8 +358,8 @@ class Housing:
         ----------
         linear_solver : callable, optional
             ``linear_solver(K_csc) -> solve``, where ``solve(B)`` accepts a dense
-            (n, m) array; default :func:`splu_factorization` in the nested-dissection
-            order of the free dofs' node positions.
+            (n, m) array; default :func:`splu_factorization`, in the nested-dissection
+            order of the free dofs' node positions from :data:`ORDER_MIN_DOFS` free dofs.
         n_blas_threads : int or None
             BLAS threads during factorisation and solves (see :func:`blas_threads`);
             None leaves the process's setting.
@@ -362,7 +369,8 @@ class Housing:
         K = self.stiffness[free][:, free].tocsc()
         with blas_threads(n_blas_threads):
             if linear_solver is None:  # nested dissection on the dofs' node positions
-                solve = splu_factorization(K, self.doflocs[:, free // 3].T)
+                coords = self.doflocs[:, free // 3].T if free.size >= ORDER_MIN_DOFS else None
+                solve = splu_factorization(K, coords)
             else:
                 solve = linear_solver(K)
         return StaticSolver(housing=self, _solve=solve, _free=free, blas_threads=n_blas_threads)
