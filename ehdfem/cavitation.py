@@ -26,6 +26,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ._validation import ConvergenceError
+from .ordering import OrderedLU
 
 logger = logging.getLogger(__name__)
 
@@ -166,20 +167,11 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | N
             return None
     if order is None:
         return spla.splu(A.tocsc())
-    order = np.asarray(order)
-    if order.shape != (A.shape[0],):
-        raise ValueError(f"order: {order.shape[0]} entries for a {A.shape[0]}-dof matrix")
-    inv = np.empty_like(order)
-    inv[order] = np.arange(order.size)
-    Ar = sp.csr_matrix(A)[order]  # rows permuted; then the columns relabelled
-    Ap = sp.csr_matrix((Ar.data, inv[Ar.indices], Ar.indptr), shape=A.shape)
     try:
-        lu = spla.splu(Ap.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=ORDERED_PIVOT_THRESHOLD,
-                       options={"SymmetricMode": True})
+        return OrderedLU(A, order, diag_pivot_thresh=ORDERED_PIVOT_THRESHOLD)
     except RuntimeError as err:  # an exactly singular pivot
         logger.debug("LU in the mesh order failed (%s); COLAMD with partial pivoting instead", err)
         return spla.splu(A.tocsc())
-    return _OrderedLU(lu, order)
 
 
 #: SuperLU's diagonal pivot threshold in the mesh order: a diagonal entry is taken
@@ -187,19 +179,6 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | N
 #: 0.01 gave the same fill and residuals below 1e-14 on the film's Newton matrices,
 #: whose rupture-boundary rows have diagonals of 0.002 of their row sums
 ORDERED_PIVOT_THRESHOLD = 0.1
-
-
-class _OrderedLU:
-    """SuperLU factors of ``A[order][:, order]``; :meth:`solve` in A's numbering."""
-
-    def __init__(self, lu, order):
-        self.lu, self.order = lu, order
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        y = self.lu.solve(np.ascontiguousarray(np.asarray(b, dtype=float)[self.order]))
-        x = np.empty_like(y)
-        x[self.order] = y
-        return x
 
 
 def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["nested_dissection", "fill_in"]
+__all__ = ["nested_dissection", "OrderedLU", "fill_in"]
 
 #: boxes of at most this many nodes are not cut further (their nodes keep their
 #: numbering). On the test rig's Newton matrix at 2.1e5 dofs leaves of 16, 32 and 64
@@ -162,6 +162,61 @@ def _postorder_key(node: np.ndarray) -> np.ndarray:
     return key
 
 
+def permuted(A: sp.spmatrix, order: np.ndarray) -> sp.csc_matrix:
+    """``A[order][:, order]`` in CSC (rows permuted, columns relabelled: one pass)."""
+    order = np.asarray(order)
+    if order.shape != (A.shape[0],):
+        raise ValueError(f"order: {order.shape[0]} entries for a {A.shape[0]}-dof matrix")
+    inv = np.empty_like(order)
+    inv[order] = np.arange(order.size)
+    Ar = sp.csr_matrix(A)[order]
+    return sp.csr_matrix((Ar.data, inv[Ar.indices], Ar.indptr), shape=A.shape).tocsc()
+
+
+class OrderedLU:
+    """SuperLU factors of ``A[order][:, order]`` in SuperLU's natural column order, so
+    that the order's fill survives; :meth:`solve` takes and returns A's numbering.
+
+    Parameters
+    ----------
+    A : sparse (n, n)
+    order : ndarray of int, shape (n,)
+        E.g. :func:`nested_dissection`.
+    diag_pivot_thresh : float
+        SuperLU's threshold for keeping the diagonal pivot (0: always).
+    drop_zeros : bool
+        Drop stored zeros before factorising.
+
+    Raises
+    ------
+    RuntimeError
+        SuperLU's, for an exactly singular pivot.
+    """
+
+    def __init__(self, A: sp.spmatrix, order: np.ndarray, *, diag_pivot_thresh: float = 0.1,
+                 drop_zeros: bool = False):
+        from scipy.sparse.linalg import splu
+
+        Ap = permuted(A, order)
+        if drop_zeros:
+            Ap.eliminate_zeros()
+        self.order = np.asarray(order)
+        self.lu = splu(Ap, permc_spec="NATURAL", diag_pivot_thresh=diag_pivot_thresh,
+                       options={"SymmetricMode": True})
+
+    @property
+    def nnz(self) -> int:
+        """Nonzeros of L + U."""
+        return int(self.lu.L.nnz + self.lu.U.nnz)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x = A^-1 b for b of shape (n,) or (n, k)."""
+        y = self.lu.solve(np.ascontiguousarray(np.asarray(b, dtype=float)[self.order]))
+        x = np.empty_like(y)
+        x[self.order] = y
+        return x
+
+
 def fill_in(A: sp.spmatrix, order: np.ndarray | None = None, **splu_options) -> int:
     """Nonzeros of SuperLU's L + U for A, in the given order (natural column order
     then) or with SuperLU's own ordering (``order=None``): a measure of an order."""
@@ -170,6 +225,5 @@ def fill_in(A: sp.spmatrix, order: np.ndarray | None = None, **splu_options) -> 
     if order is None:
         lu = splu(sp.csc_matrix(A), **splu_options)
     else:
-        order = np.asarray(order)
-        lu = splu(sp.csc_matrix(A)[order][:, order].tocsc(), permc_spec="NATURAL", **splu_options)
+        lu = splu(permuted(A, order), permc_spec="NATURAL", **splu_options)
     return int(lu.L.nnz + lu.U.nnz)

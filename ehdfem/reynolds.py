@@ -24,6 +24,7 @@ A dof's outflow through the boundary is -R_i (its reaction).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -163,7 +164,7 @@ class FilmProblem:
     p_dirichlet: np.ndarray
     dt: float | None = None
     content_old: np.ndarray | None = None
-    order: np.ndarray | None = field(default=None, repr=False)
+    order: np.ndarray | Callable[[], np.ndarray] | None = field(default=None, repr=False)
 
     def elimination_order(self) -> np.ndarray | None:
         """The elimination order of the dofs (``order``, evaluated if it is a function)."""

@@ -139,22 +139,12 @@ def splu_factorization(K: sp.spmatrix, coords: np.ndarray | None = None
     if coords is None:
         lu = splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         return lu.solve
-    from ..ordering import nested_dissection
+    from ..ordering import OrderedLU, nested_dissection
 
     coords = np.asarray(coords, dtype=float)
     if coords.shape[0] != K.shape[0]:
         raise ValueError(f"coords: {coords.shape[0]} rows for a {K.shape[0]}-dof matrix")
-    order = nested_dissection(K, coords)
-    lu = splu(K[order][:, order].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
-              options={"SymmetricMode": True})
-
-    def solve(b: np.ndarray) -> np.ndarray:
-        y = lu.solve(np.ascontiguousarray(np.asarray(b, dtype=float)[order]))
-        x = np.empty_like(y)
-        x[order] = y
-        return x
-
-    return solve
+    return OrderedLU(K, nested_dissection(K, coords), diag_pivot_thresh=0.0).solve
 
 
 @contextlib.contextmanager

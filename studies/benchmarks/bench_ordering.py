@@ -67,23 +67,20 @@ def _factor(A, order, symmetric):
     import scipy.sparse.linalg as spla
 
     from ehdfem import cavitation as cav
+    from ehdfem.ordering import OrderedLU
 
     if order is None:
         lu = cav._factorize(A, symmetric=True) if symmetric else spla.splu(A.tocsc())
+        nnz = int(lu.L.nnz + lu.U.nnz)
     elif symmetric:  # what the package does not do: K_ff in the mesh order, diagonal pivots
-        Ap = A.tocsc()[order][:, order].tocsc()
-        Ap.eliminate_zeros()
-        lu = spla.splu(Ap, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        inner = lu
-        b = np.random.default_rng(0).standard_normal(A.shape[0])
-        res = float(np.linalg.norm(Ap @ lu.solve(b[order]) - b[order]) / np.linalg.norm(b))
-        return {"lu_nnz": int(inner.L.nnz + inner.U.nnz), "residual": res, "dofs": int(A.shape[0])}
+        lu = OrderedLU(A, order, diag_pivot_thresh=0.0, drop_zeros=True)
+        nnz = lu.nnz
     else:
         lu = cav._factorize(A, order=order)
-    inner = getattr(lu, "lu", lu)
+        nnz = lu.nnz
     b = np.random.default_rng(0).standard_normal(A.shape[0])
     res = float(np.linalg.norm(A @ lu.solve(b) - b) / np.linalg.norm(b))
-    return {"lu_nnz": int(inner.L.nnz + inner.U.nnz), "residual": res, "dofs": int(A.shape[0])}
+    return {"lu_nnz": nnz, "residual": res, "dofs": int(A.shape[0])}
 
 
 def benchmarks(quick: bool):
