@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .film import quadrature_trig
 from .friction import boundary_shear, couette_shear, dissipated_power, poiseuille_shear
 from .mesh import FilmMesh
 
@@ -180,10 +181,10 @@ def _force_weights(fm: FilmMesh) -> np.ndarray:
     """Rows (cos phi, sin phi, z cos phi, z sin phi) dx over the flattened quadrature
     points, kept on the mesh (recomputing the trigonometry was 8 % of a load-cycle step)."""
     if "force_weights" not in fm._ops:
-        xq, zq = fm.quadrature_points()
-        phi_q = xq / fm.radius
+        _, zq = fm.quadrature_points()
+        _, cq, sq = quadrature_trig(fm)  # the trigonometry the gap already needed
         dx = np.asarray(fm.basis.dx)
-        c, s = np.cos(phi_q) * dx, np.sin(phi_q) * dx
+        c, s = cq * dx, sq * dx
         W = np.array([c.ravel(), s.ravel(), (zq * c).ravel(), (zq * s).ravel()])
         W.flags.writeable = False
         fm._ops["force_weights"] = W
