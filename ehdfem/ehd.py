@@ -160,8 +160,7 @@ class BearingFilm:
                     "for mixed lubrication)")
             gfq, gfn = gq, gn
         else:
-            pc = np.asarray(self.contact.pressure(gq), dtype=float)
-            dpc = np.asarray(self.contact.pressure_derivative(gq), dtype=float)
+            pc, dpc = (np.asarray(a, dtype=float) for a in self.contact.pressure_and_derivative(gq))
             gfq, dfq = self.contact.film_gap(gq)
             gfn, dfn = self.contact.film_gap(gn)
         eta, _ = self.viscosity(gfq, p if self.pressure_dependent else None)

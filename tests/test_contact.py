@@ -279,6 +279,42 @@ def test_asperity_pressure_derivative_by_finite_differences():
     np.testing.assert_allclose(dp, fd, rtol=1e-7, atol=0.0)
 
 
+def test_pressure_and_derivative_is_one_pass_of_the_two():
+    # ContactModel.pressure_and_derivative (F_{3/2} and F_{5/2} from one recurrence or
+    # continued fraction) against asperity_pressure and its derivative evaluated apart, on
+    # every branch: deep interpenetration, the recurrence (lam < 2), both continued-
+    # fraction bands (edge at 4.5), the underflow (lam >= 40) and NaN. rtol 1e-14: F_{3/2}
+    # now comes from the chain aimed at F_{5/2} instead of its own, a few roundings apart;
+    # the derivative is compared down to 1e-280, below which F_{3/2} is subnormal (at
+    # lam > 35) and loses its last digits in either chain.
+    model = contact.ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33)
+    sig = model.roughness.sigma
+    lam = np.concatenate([[-2e4, -5.0, -0.3, 0.0, 1e-31, 1.0, 1.999999, 2.0, 3.0, 4.499999, 4.5,
+                           4.500001, 10.0, 39.9, 40.0, 60.0, np.nan],
+                          np.linspace(-1.0, 45.0, 301)]).reshape(2, -1)
+    pc, dpc = model.pressure_and_derivative(lam * sig)
+    assert pc.shape == lam.shape and dpc.shape == lam.shape
+    np.testing.assert_allclose(pc, model.pressure(lam * sig), rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(dpc, model.pressure_derivative(lam * sig), rtol=1e-14, atol=1e-280)
+    assert np.isnan(pc[0, 16]) and np.isnan(dpc[0, 16])
+    # the film gap's F_1 and F_0 from one pass: the same numbers as the two calls
+    h, dh = model.film_gap(lam * sig)
+    np.testing.assert_allclose(h, sig * (contact.greenwood_tripp_F(1, -lam) + 1e-6), rtol=1e-15)
+    np.testing.assert_allclose(dh, contact.greenwood_tripp_F(0, -lam), rtol=1e-15)
+
+
+@pytest.mark.parametrize("n", [1.5, 2.5, 3])
+def test_F_across_the_continued_fraction_band_edge(n):
+    # the continued fraction runs in two bands with their own depths (edge lam = 4.5):
+    # both sides against quadrature (rtol 1e-11 as above), and the two sides of the edge
+    # continuous to the function's own slope (F changes by |F'| 1e-6 across the gap)
+    lams = np.array([4.4, 4.499999, 4.5, 4.500001, 4.6])
+    got = contact.greenwood_tripp_F(n, lams)
+    np.testing.assert_allclose(got, [F_quad(n, x) for x in lams], rtol=1e-11, atol=0.0)
+    slope = n * contact.greenwood_tripp_F(n - 1, 4.5)
+    assert abs(got[1] - got[3]) == pytest.approx(2e-6 * slope, rel=1e-4)
+
+
 # -------------------------------------------------------------------- validation
 
 
