@@ -50,6 +50,10 @@ class NewtonHistory:
     hierarchy_builds, hierarchy_reuses : int
         With "amg": AMG hierarchies built, and Newton steps that reused the
         previous step's hierarchy.
+    local_solves : int
+        Active-set corrections solved on a band around the nodes that changed
+        (:data:`LOCAL_RINGS`), between the active-set phase's Newton steps; not
+        counted in ``steps``.
     """
 
     residuals: tuple
@@ -59,6 +63,7 @@ class NewtonHistory:
     krylov_iterations: tuple = ()
     hierarchy_builds: int = 0
     hierarchy_reuses: int = 0
+    local_solves: int = 0
 
     @property
     def iterations(self) -> int:
@@ -91,8 +96,10 @@ def min_function(a, b):
 
 LINEAR_SOLVERS = ("direct", "amg", "auto")
 #: "auto" takes the AMG path from this many free dofs up (measured crossover of the
-#: steady JFO solve, docs/linear_solvers.md)
-AMG_MIN_DOFS = 30_000
+#: steady JFO solve, docs/linear_solvers.md): with the local active-set rounds SuperLU
+#: is 1.2 to 1.6 times faster than AMG from 5e4 to 4.6e5 dofs, AMG faster at 1e6
+#: (was 30 000 before the rounds)
+AMG_MIN_DOFS = 500_000
 #: Krylov iterations allowed per right-hand side
 KRYLOV_MAXITER = 200
 #: Eisenstat-Walker forcing terms (choice 2): ``eta = GAMMA (|F_k| / |F_k-1|)^2``, at most ETA_MAX
@@ -191,6 +198,22 @@ def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:
     rank[order] = np.arange(order.size)
     return np.argsort(rank[free], kind="stable")
 
+
+#: Local active-set rounds (JFO without global unknowns, SuperLU): after each full Newton step of
+#: the active-set phase, the nodes whose active set changed are widened by LOCAL_RINGS
+#: rings of matrix neighbours and the step's linear model is solved again on that band
+#: alone (SuperLU), everything else held, until the band's active set stops changing
+#: (at most LOCAL_MAX_ROUNDS rounds, and only while the band has at most
+#: LOCAL_MAX_FRACTION of the free dofs). From the nested start the active set shrinks by
+#: about half per global step (2.1e5 dofs: 420, 154, 60, 22, 4, 0 changed nodes, 6 steps);
+#: the local rounds settle it between steps, and 3 global steps remain
+#: (docs/linear_solvers.md, "Local active-set rounds"). Not with AMG, whose inexact
+#: early steps switch more nodes and whose later steps then need more Krylov
+#: iterations (measured: no gain at 2.1e5 and 1e6 dofs). LOCAL_MAX_ROUNDS = 0 switches
+#: them off.
+LOCAL_RINGS = 4
+LOCAL_MAX_ROUNDS = 10
+LOCAL_MAX_FRACTION = 0.1
 
 #: a row is "weak" when its diagonal is below this fraction of its absolute row sum:
 #: the cavity rows at the rupture boundary, whose own unknown (s) has only the O(h)
@@ -757,6 +780,73 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         y = y0 - YB @ dq
         return Da * y + ca, Ds * y + cs, dq
 
+    local = {"solves": 0, "graph": None}
+
+    def local_rounds(st, used):
+        """The active-set phase's corrections on a band around the nodes whose active
+        set (``used``: the one of the last step) changed; returns the new state."""
+        if graph_free() is None:
+            return st
+        for _ in range(LOCAL_MAX_ROUNDS):
+            stm = State(st.prob, st.p, st.s, st.q, ncp=min_function)
+            now = stm.da > 0.5
+            changed = now != used
+            if not np.any(changed):
+                break
+            band = changed.astype(float)
+            for _ in range(LOCAL_RINGS):
+                band = (band + local["graph"] @ band > 0).astype(float)
+            idx = np.flatnonzero(band)
+            if idx.size > LOCAL_MAX_FRACTION * free.size:
+                break
+            d_a, d_s = local_direction(stm, idx)
+            if d_a is None:
+                break
+            try:
+                st_t = trial(st, 1.0, d_a, d_s, None)
+            except ValueError:
+                break
+            if not np.isfinite(st_t.norm()):
+                break
+            st, used = st_t, now
+            local["solves"] += 1
+        return st
+
+    def graph_free():
+        """|K| + |dR/ds| on the free dofs, symmetrised (the band's rings), built once."""
+        if local["graph"] is None:
+            Ja = free_block("K", st0.prob.K, lambda: st0.prob.K, dinv, P)
+            Jsd = free_block("Js", st0.prob, st0.prob.jacobian_s, dinv)
+            G = abs(Ja) + abs(Jsd)
+            local["graph"] = (G + G.T).tocsr()
+        return local["graph"]
+
+    def local_direction(stm, idx):
+        """The min-function Newton step restricted to the rows and kept unknowns of
+        ``idx`` (the rest unchanged): (dp / P, ds) on the free dofs, or (None, None)."""
+        Ja = free_block("K", stm.prob.K, lambda: stm.prob.K, dinv, P)
+        Jsd = free_block("Js", stm.prob, stm.prob.jacobian_s, dinv)
+        keep_a = stm.db >= stm.da
+        Da = np.where(keep_a, 1.0, -stm.db / np.where(keep_a, 1.0, stm.da))
+        ca = np.where(keep_a, 0.0, -stm.fb / np.where(keep_a, 1.0, stm.da))
+        Ds = np.where(keep_a, -stm.da / np.where(keep_a, stm.db, 1.0), 1.0)
+        cs = np.where(keep_a, -stm.fb / np.where(keep_a, stm.db, 1.0), 0.0)
+        inside = np.zeros(free.size, dtype=bool)
+        inside[idx] = True
+        ca, cs = np.where(inside, ca, 0.0), np.where(inside, cs, 0.0)
+        A = (col_scaled(Ja[idx], Da) + col_scaled(Jsd[idx], Ds)).tocsc()[:, idx]
+        rhs = (-stm.R - Ja @ ca - Jsd @ cs)[idx]
+        try:
+            y = spla.splu(A).solve(rhs)
+        except RuntimeError:  # a singular band: leave it to the global steps
+            return None, None
+        if not np.all(np.isfinite(y)):
+            return None, None
+        d_a, d_s = ca.copy(), cs.copy()
+        d_a[idx] += Da[idx] * y
+        d_s[idx] += Ds[idx] * y
+        return d_a, d_s
+
     def trial(st, lam, d_a, d_s, dq, ncp=fischer_burmeister):
         p_t = st.p.copy()
         s_t = st.s.copy()
@@ -770,6 +860,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         return State(prob_t, p_t, s_t, q_t, ncp)
 
     st = State(prob, p, s, q)
+    st0 = st
     res_hist = [st.norm()]
     steps = []
     if warm is not None:  # count the warm start's iterations as this solve's
@@ -824,6 +915,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         steps.append(1.0)
         res_hist.append(st.norm())
         converged = res_hist[-1] < tol
+        if not converged and jfo and coupling is None and not solver.iterative and LOCAL_MAX_ROUNDS > 0:
+            st = local_rounds(st, active)
     # Phase 2: Fischer-Burmeister semismooth Newton with Armijo backtracking
     n0 = len(steps)
     while not converged and len(steps) - n0 < max_iter:
@@ -853,7 +946,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         solver.reuses += warm.hierarchy_reuses
     hist = NewtonHistory(residuals=tuple(res_hist), steps=tuple(steps), converged=converged,
                          linear_solver=solver.kind, krylov_iterations=tuple(kry),
-                         hierarchy_builds=solver.builds, hierarchy_reuses=solver.reuses)
+                         hierarchy_builds=solver.builds, hierarchy_reuses=solver.reuses,
+                         local_solves=local["solves"])
     if not converged:
         raise ConvergenceError(
             f"{cavitation} complementarity did not converge in {len(steps)} Newton iterations: "

@@ -606,12 +606,13 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         Cold start from the same film on coarser meshes (half the resolution,
         recursively, while a mesh has ``NESTED_MIN_DOFS`` (2000) dofs or more; the
         coarse meshes are cached on ``mesh``), interpolated level to level. It keeps
-        the fine-mesh Newton iterations at 3 to 5 at every size (test rig cold: 4 at
-        1e3 dofs to 12 at 5.3e4) and is 1.1 to 2.5 times faster from about 4e3 dofs
-        (docs/performance.md). None (default): on from ``NESTED_AUTO_DOFS`` (3000)
-        dofs. The coarse levels' iterations and their cost in fine-mesh iterations
-        are ``extras["coarse_newton_iterations"]`` and ``extras["coarse_work"]`` of
-        the solution. Only for cold steady solves (no ``initial``, ``previous``,
+        the fine-mesh Newton iterations at 2 to 4 at every size (test rig from the
+        cold start: 5 to 6 with the local active-set rounds, 4 at 1e3 dofs to 12 at
+        5.3e4 without them) and is faster from about 4e3 dofs (docs/performance.md).
+        None (default): on from ``NESTED_AUTO_DOFS`` (3000) dofs. The coarse levels'
+        iterations and their cost in fine-mesh iterations are
+        ``extras["coarse_newton_iterations"]`` and ``extras["coarse_work"]`` of the
+        solution. Only for cold steady solves (no ``initial``, ``previous``,
         profile, displacement, deflection or elastic structure); a fine solve that
         fails from the nested start is repeated from the linear start (logged).
     linear_solver : {"direct", "amg", "auto"}

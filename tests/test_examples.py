@@ -108,8 +108,9 @@ def test_ex10_vtu_paraview(tmp_path, monkeypatch):
 def test_ex11_nested_start():
     ex = load("ex11_nested_start")
     assert [r["dofs"] for r in ex.rows] == [3720, 14640, 53280]
-    assert ex.cold_its[-1] >= ex.cold_its[0] + 3   # measured 7 -> 12
-    assert max(ex.nested_its) <= 5                 # measured 4, 4, 5
+    assert ex.plain_its[-1] >= ex.plain_its[0] + 3             # no local rounds: 7 -> 12
+    assert max(r["cold_its"] for r in ex.rows) <= 6            # measured 6, 5, 5
+    assert max(r["nested_its"] for r in ex.rows) <= 4          # measured 4, 2, 3
 
 
 def test_every_example_is_tested():

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import ehdfem as ef
+from ehdfem import cavitation
 from ehdfem._prolong import prolongate
 from ehdfem.ehd import NESTED_AUTO_DOFS, _coarse_mesh
 
@@ -53,17 +54,20 @@ def test_prolongation_second_order(rig):
     assert 1.8 < order < 2.3, errs
 
 
-def test_fine_iterations_independent_of_the_mesh(rig):
-    # the test rig's cold start needs 4, 7, 9 Newton iterations at 1e3, 3.7e3, 1.5e4
-    # dofs (the free boundary creeps a few rows per active-set step); from the nested
-    # start the fine mesh needs 3 to 5 at every size (measured 4, 4, 4), and the
-    # coarse levels cost at most 2 fine iterations (measured 1.0 and 1.3)
+def test_fine_iterations_independent_of_the_mesh(rig, monkeypatch):
+    # the test rig's cold start without the local active-set rounds needs 7, 9 Newton
+    # iterations at 3.7e3, 1.5e4 dofs (the free boundary creeps a few rows per
+    # active-set step); from the nested start the fine mesh needs 2 to 5 at every size
+    # (measured 4, 2), and the coarse levels cost at most 2 fine iterations (measured 1.0
+    # and 1.3)
     geom, oil = rig
     cold, nested = [], []
     for n in [(120, 30), (240, 60)]:
         mesh = ef.film_mesh(geom, *n)
         kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
-        a = ef.solve_film(mesh, geom, oil, nested=False, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(cavitation, "LOCAL_MAX_ROUNDS", 0)
+            a = ef.solve_film(mesh, geom, oil, nested=False, **kw)
         b = ef.solve_film(mesh, geom, oil, **kw)  # default: nested from NESTED_AUTO_DOFS
         assert mesh.n_dofs >= NESTED_AUTO_DOFS
         # the same discrete solution, both to the Newton tolerance 1e-10
@@ -72,9 +76,54 @@ def test_fine_iterations_independent_of_the_mesh(rig):
         nested.append(b.history.iterations)
         assert b.extras["coarse_newton_iterations"] > 0
         assert 0.0 < b.extras["coarse_work"] < 2.0
-    assert cold[1] > cold[0]          # the cold count grows with the mesh
+    assert cold[1] > cold[0]          # the plain cold count grows with the mesh
     assert max(nested) <= 5 and nested[1] <= nested[0] + 1
     assert nested[1] < cold[1]
+
+
+def test_local_rounds_keep_the_cold_start_flat(rig, monkeypatch):
+    # The local active-set rounds (cavitation.LOCAL_MAX_ROUNDS, SuperLU): from the
+    # clipped linear start, without them the test rig takes 7, 9, 12 Newton iterations
+    # from 3.7e3 to 5.3e4 dofs; with them 6, 5, 5, with 2 to 17 band solves in between.
+    # The answer is the same discrete solution: both converge to the Newton tolerance
+    # 1e-10 (scaled residual), so the pressures agree to 1e-9 of p_max (measured 5e-15).
+    geom, oil = rig
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=False)
+    plain, local = [], []
+    for n in [(120, 30), (240, 60), (480, 110)]:
+        mesh = ef.film_mesh(geom, *n)
+        with monkeypatch.context() as m:
+            m.setattr(cavitation, "LOCAL_MAX_ROUNDS", 0)
+            a = ef.solve_film(mesh, geom, oil, **kw)
+        b = ef.solve_film(mesh, geom, oil, **kw)
+        assert a.history.local_solves == 0 and b.history.local_solves > 0
+        assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
+        plain.append(a.history.iterations)
+        local.append(b.history.iterations)
+    assert plain[-1] >= plain[0] + 3, plain       # measured 7 -> 12
+    assert max(local) <= 6 and local[-1] <= local[0], local  # measured 6, 5, 5
+
+
+def test_local_rounds_not_with_amg(rig):
+    # AMG's Newton does not use the rounds (no gain measured at 2.1e5 and 1e6 dofs)
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)
+    sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA,
+                        nested=False, linear_solver="amg")
+    assert sol.history.linear_solver == "amg" and sol.history.local_solves == 0
+
+
+def test_local_rounds_skip_a_band_too_large(rig, monkeypatch):
+    # a band above LOCAL_MAX_FRACTION of the free dofs is left to the global steps:
+    # with the fraction 0 no band is solved, and the answer is the same
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=False)
+    a = ef.solve_film(mesh, geom, oil, **kw)
+    monkeypatch.setattr(cavitation, "LOCAL_MAX_FRACTION", 0.0)
+    b = ef.solve_film(mesh, geom, oil, **kw)
+    assert a.history.local_solves > 0 and b.history.local_solves == 0
+    assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
 
 
 def test_coarse_meshes_cached_and_small_meshes_not_nested(rig):
