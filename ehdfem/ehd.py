@@ -618,7 +618,7 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
     linear_solver : {"direct", "amg", "auto"}
         Solver of the Newton systems (see :func:`ehdfem.cavitation.solve_film_problem`
         and docs/linear_solvers.md): SuperLU, AMG-preconditioned BiCGStab (faster
-        from about 5e4 dofs), or "auto" (AMG from ``cavitation.AMG_MIN_DOFS`` free dofs).
+        from about 5e5 dofs), or "auto" (AMG from ``cavitation.AMG_MIN_DOFS`` free dofs).
 
     Returns
     -------
