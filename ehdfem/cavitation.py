@@ -711,6 +711,17 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
 
     kry = []  # Krylov iterations of every Newton step (AMG)
 
+    def eliminated(st):
+        """The complementarity rows eliminated (JFO): per node, keep a = p/P where
+        db >= da (then ds = -(da da_ + fb)/db), else keep s; (keep_a, Da, ca, Ds, cs) with
+        da_ = Da y + ca and ds = Ds y + cs for the kept unknown y."""
+        keep_a = st.db >= st.da
+        Da = np.where(keep_a, 1.0, -st.db / np.where(keep_a, 1.0, st.da))
+        ca = np.where(keep_a, 0.0, -st.fb / np.where(keep_a, 1.0, st.da))
+        Ds = np.where(keep_a, -st.da / np.where(keep_a, st.db, 1.0), 1.0)
+        cs = np.where(keep_a, -st.fb / np.where(keep_a, st.db, 1.0), 0.0)
+        return keep_a, Da, ca, Ds, cs
+
     def newton_direction(st, eta=0.0):
         """(dp / P on free dofs, ds on free dofs, dq); eta: the inexact-Newton forcing term."""
         K = st.prob.K
@@ -721,12 +732,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         Ja = free_block("K", K, lambda: K, dinv, P)  # D^-1 K_ff P
         nf = free.size
         if jfo:
-            keep_a = st.db >= st.da
-            # keep a = p/P where db >= da (then ds = -(da da_ + fb)/db), else keep s
-            Da = np.where(keep_a, 1.0, -st.db / np.where(keep_a, 1.0, st.da))
-            ca = np.where(keep_a, 0.0, -st.fb / np.where(keep_a, 1.0, st.da))
-            Ds = np.where(keep_a, -st.da / np.where(keep_a, st.db, 1.0), 1.0)
-            cs = np.where(keep_a, -st.fb / np.where(keep_a, st.db, 1.0), 0.0)
+            keep_a, Da, ca, Ds, cs = eliminated(st)
             Jsd = free_block("Js", st.prob, st.prob.jacobian_s, dinv)  # D^-1 (dR/ds)_ff
             A = (col_scaled(Ja, Da) + col_scaled(Jsd, Ds)).tocsr()
             rhs = -st.R - Ja @ ca - Jsd @ cs
@@ -826,11 +832,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         ``idx`` (the rest unchanged): (dp / P, ds) on the free dofs, or (None, None)."""
         Ja = free_block("K", stm.prob.K, lambda: stm.prob.K, dinv, P)
         Jsd = free_block("Js", stm.prob, stm.prob.jacobian_s, dinv)
-        keep_a = stm.db >= stm.da
-        Da = np.where(keep_a, 1.0, -stm.db / np.where(keep_a, 1.0, stm.da))
-        ca = np.where(keep_a, 0.0, -stm.fb / np.where(keep_a, 1.0, stm.da))
-        Ds = np.where(keep_a, -stm.da / np.where(keep_a, stm.db, 1.0), 1.0)
-        cs = np.where(keep_a, -stm.fb / np.where(keep_a, stm.db, 1.0), 0.0)
+        _, Da, ca, Ds, cs = eliminated(stm)
         inside = np.zeros(free.size, dtype=bool)
         inside[idx] = True
         ca, cs = np.where(inside, ca, 0.0), np.where(inside, cs, 0.0)
