@@ -791,8 +791,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     def local_rounds(st, used):
         """The active-set phase's corrections on a band around the nodes whose active
         set (``used``: the one of the last step) changed; returns the new state."""
-        if graph_free() is None:
-            return st
+        graph = graph_free()
         for _ in range(LOCAL_MAX_ROUNDS):
             stm = State(st.prob, st.p, st.s, st.q, ncp=min_function)
             now = stm.da > 0.5
@@ -801,7 +800,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                 break
             band = changed.astype(float)
             for _ in range(LOCAL_RINGS):
-                band = (band + local["graph"] @ band > 0).astype(float)
+                band = ((band + graph @ band) > 0).astype(float)
             idx = np.flatnonzero(band)
             if idx.size > LOCAL_MAX_FRACTION * free.size:
                 break
