@@ -73,6 +73,7 @@ from ._validation import positive
 __all__ = [
     "Roughness",
     "asperity_pressure",
+    "asperity_pressure_and_derivative",
     "asperity_pressure_derivative",
     "composite_modulus",
     "contact_area_ratio",
@@ -522,6 +523,17 @@ def asperity_pressure_derivative(
     return greenwood_tripp_K(roughness) * modulus * dF / roughness.sigma
 
 
+def asperity_pressure_and_derivative(gap, roughness: Roughness, modulus: float) -> tuple:
+    """(:func:`asperity_pressure`, :func:`asperity_pressure_derivative`) from one
+    evaluation of F_{3/2} and F_{5/2} (the recurrence and the continued fraction give
+    both), Pa and Pa/m; the same numbers to a few roundings."""
+    modulus = positive("modulus", modulus)
+    lam = np.asarray(gap, dtype=float) / roughness.sigma
+    f32, f52 = _evaluate_pair(5, lam)
+    k = greenwood_tripp_K(roughness) * modulus
+    return k * f52, k * (-2.5 * f32) / roughness.sigma  # the operations of the two calls
+
+
 def contact_area_ratio(gap, roughness: Roughness) -> np.ndarray | np.float64:
     """Real-to-apparent contact area ratio A_c/A = pi^2 (eta beta sigma)^2 F_2(gap/sigma).
 
@@ -615,10 +627,7 @@ class ContactModel:
 
     def pressure_and_derivative(self, gap):
         """(p_c, d p_c / d gap) from one evaluation of F_{3/2} and F_{5/2}, Pa and Pa/m."""
-        lam = np.asarray(gap, dtype=float) / self.roughness.sigma
-        f32, f52 = _evaluate_pair(5, lam)
-        k = greenwood_tripp_K(self.roughness) * positive("modulus", self.modulus)
-        return k * f52, k * (-2.5 * f32) / self.roughness.sigma  # the operations of the two calls
+        return asperity_pressure_and_derivative(gap, self.roughness, self.modulus)
 
     def film_gap(self, gap):
         """(hydrodynamic gap, its derivative d g_film / d gap).

@@ -324,7 +324,7 @@ class StructureBlock:
                 for k in key:
                     if dirs[k] is not None:
                         w = w * dirs[k]
-                vals = np.einsum("eq,iq,jq->ije", w, ops.phi_q, ops.phi_q).ravel()
+                vals = ops.element_mass(w).ravel()
                 masses[key] = sp.csr_matrix((vals, (ri, ci)), shape=(dofs.size, dofs.size))
             return masses[key]
 

@@ -216,10 +216,14 @@ class P1Operators:
         vals = (self.grad[0] * vx + self.grad[1] * vz) * wf
         return np.bincount(self.dofs.ravel(), weights=vals.ravel(), minlength=self.n)
 
+    def element_mass(self, wdx_q: np.ndarray) -> np.ndarray:
+        """Element matrices int w phi_i phi_j, shape (3, 3, n), for ``wdx_q`` = w times
+        the quadrature weights ``dx`` of n elements, (n, n_quad)."""
+        return np.einsum("eq,iq,jq->ije", wdx_q, self.phi_q, self.phi_q)
+
     def mass(self, w_q: np.ndarray) -> sp.csr_matrix:
         """Weighted mass matrix int w phi_i phi_j for w at the quadrature points."""
-        vals = np.einsum("eq,iq,jq->ije", w_q * self.dx, self.phi_q, self.phi_q)
-        return self.matrix(vals)
+        return self.matrix(self.element_mass(w_q * self.dx))
 
     def flux_matrix(self, c_q: np.ndarray, v: np.ndarray) -> sp.csr_matrix:
         """M_ij = int c phi_j (v . grad phi_i) for c at the quadrature points and v

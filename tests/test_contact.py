@@ -297,6 +297,10 @@ def test_pressure_and_derivative_is_one_pass_of_the_two():
     np.testing.assert_allclose(pc, model.pressure(lam * sig), rtol=1e-14, atol=0.0)
     np.testing.assert_allclose(dpc, model.pressure_derivative(lam * sig), rtol=1e-14, atol=1e-280)
     assert np.isnan(pc[0, 16]) and np.isnan(dpc[0, 16])
+    # the module function behind the method: the same arrays
+    fpc, fdpc = contact.asperity_pressure_and_derivative(lam * sig, model.roughness, model.modulus)
+    np.testing.assert_array_equal(fpc, pc)
+    np.testing.assert_array_equal(fdpc, dpc)
     # the film gap's F_1 and F_0 from one pass: the same numbers as the two calls
     h, dh = model.film_gap(lam * sig)
     np.testing.assert_allclose(h, sig * (contact.greenwood_tripp_F(1, -lam) + 1e-6), rtol=1e-15)
