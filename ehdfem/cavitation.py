@@ -54,6 +54,10 @@ class NewtonHistory:
         Active-set corrections solved on a band around the nodes that changed
         (:data:`LOCAL_RINGS`), between the active-set phase's Newton steps; not
         counted in ``steps``.
+    factorizations, lu_updates : int
+        With "direct": the Newton steps' sparse LU factorisations, and the steps
+        solved instead with an earlier step's LU and a low-rank (Woodbury)
+        correction of the few columns that changed (:data:`LU_UPDATE_MAX_RANK`).
     """
 
     residuals: tuple
@@ -64,6 +68,8 @@ class NewtonHistory:
     hierarchy_builds: int = 0
     hierarchy_reuses: int = 0
     local_solves: int = 0
+    factorizations: int = 0
+    lu_updates: int = 0
 
     @property
     def iterations(self) -> int:
@@ -116,6 +122,19 @@ REUSE_SLACK = 2.0
 #: ... and while the matrix differs from the one the hierarchy was built on by at most
 #: this fraction of its largest entry (max norm)
 REUSE_CHANGE = 1e-2
+#: Direct solver: a Newton matrix that differs from the last factorised one in at most
+#: this many columns is solved with that LU and a Woodbury correction (k + 1 solves
+#: with the old factors and a k x k system) instead of a new factorisation. In the
+#: active-set phase consecutive matrices differ exactly in the columns of the nodes
+#: that switched between p and s: 2 to 12 columns in the last step of every level of
+#: the nested start (test rig and L/D = 1 tables, 1e3 to 7.6e4 dofs). One SuperLU
+#: solve costs 1/40 (1e4 dofs) to 1/20 (7.6e4) of a factorisation, so 16 columns cost
+#: at most 0.8 of the factorisation they replace. 0 switches the updates off.
+LU_UPDATE_MAX_RANK = 16
+#: ... accepted when the updated solution's normwise backward error
+#: ``|b - A x|_inf / (|A|_inf |x|_inf + |b|_inf)`` is below this (else: a new LU); SuperLU's
+#: own solutions of these matrices are at 1e-17 to 1e-16
+LU_UPDATE_TOL = 1e-13
 
 
 @dataclass(frozen=True)
@@ -388,6 +407,9 @@ class LinearSolver:
         self.builds = 0
         self.reuses = 0
         self.fallbacks = 0
+        self.lu = None  # (SuperLU factors, the CSR matrix they factorise) of the last direct solve
+        self.factorizations = 0
+        self.lu_updates = 0
 
     @property
     def iterative(self) -> bool:
@@ -429,7 +451,7 @@ class LinearSolver:
         if A.shape[0] == 0:
             return np.zeros_like(b, dtype=float), 0
         if not self.iterative:
-            return _factorize(A, order=self.order).solve(np.asarray(b, dtype=float)), 0
+            return self._direct(A, np.asarray(b, dtype=float), keep), 0
         # the cavity's columns (s kept) have a negative diagonal and positive
         # off-diagonals: flipping their sign, y = sign * y', gives classical AMG the
         # M-matrix-like operator its strength measure expects
@@ -486,6 +508,62 @@ class LinearSolver:
                 self.ml_pattern = None if pattern is None else np.array(pattern, copy=True)
                 self.ml_matrix = A
         return (sign[:, None] * X).reshape(np.shape(b)), its
+
+    def _direct(self, A: sp.spmatrix, B: np.ndarray, keep: bool) -> np.ndarray:
+        """SuperLU; a matrix close to the last factorised one (in at most
+        :data:`LU_UPDATE_MAX_RANK` columns) by that LU and a Woodbury correction."""
+        if keep and self.lu is not None and LU_UPDATE_MAX_RANK > 0:
+            x = low_rank_update_solve(*self.lu, A, B, LU_UPDATE_MAX_RANK, LU_UPDATE_TOL)
+            if x is not None:
+                self.lu_updates += 1
+                return x
+        lu = _factorize(A, order=self.order)
+        if keep:
+            self.factorizations += 1
+            self.lu = (lu, sp.csr_matrix(A, copy=True))
+        return lu.solve(B)
+
+
+def low_rank_update_solve(lu, A0: sp.spmatrix, A: sp.spmatrix, B: np.ndarray, max_rank: int,
+                          tol: float = LU_UPDATE_TOL) -> np.ndarray | None:
+    """x = A^-1 B from the factors ``lu`` of A0, when A differs from A0 in few columns.
+
+    With J the k columns where A - A0 is nonzero, U = (A - A0)[:, J] and E_J the
+    identity's columns J, A = A0 + U E_J^T and (Sherman-Morrison-Woodbury)
+
+        A^-1 B = Y - W (I_k + W[J])^-1 Y[J],   Y = A0^-1 B,  W = A0^-1 U,
+
+    k + 1 solves with the old factors (one for all of B's columns together) and one
+    k x k dense system. Returns None when A's shape differs, k exceeds ``max_rank``,
+    the k x k system is singular, or x's normwise backward error
+    ``|B - A x|_inf / (|A|_inf |x|_inf + |B|_inf)`` exceeds ``tol`` (the caller then
+    factorises A). k = 0 (A equal to A0) is one plain solve.
+    """
+    if A.shape != A0.shape:
+        return None
+    A = sp.csr_matrix(A)
+    dA = A - A0
+    cols = np.unique(dA.indices[dA.data != 0.0])
+    if cols.size > max_rank:
+        return None
+    Y = lu.solve(B)
+    if cols.size:
+        W = lu.solve(np.ascontiguousarray(dA[:, cols].toarray()))
+        cap = np.eye(cols.size) + W[cols]
+        try:
+            Y = Y - W @ np.linalg.solve(cap, Y[cols])
+        except np.linalg.LinAlgError:
+            return None
+    if not np.all(np.isfinite(Y)):
+        return None
+    scale = float(abs(A).sum(axis=1).max()) * float(np.abs(Y).max(initial=0.0)) + \
+        float(np.abs(B).max(initial=0.0))
+    err = float(np.abs(B - A @ Y).max(initial=0.0))
+    if err > tol * scale:
+        logger.debug("low-rank LU update of %d columns rejected: backward error %.1e", cols.size,
+                     err / max(scale, 1e-300))
+        return None
+    return Y
 
 
 def _linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False,
@@ -756,7 +834,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                 y, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
                 kry.append(its)
             else:
-                y = _linear_solve(A, rhs, order=solver.order)
+                y = solver.solve(A, rhs)[0]
             return Da * y + ca, Ds * y + cs, None
         dRdq, dQdp, dQds, dQdq = coupling.jacobians(st.prob, st.p, st.s, st.q)
         B = (dRdq[free] / D[free, None])
@@ -945,10 +1023,14 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         kry = list(warm.krylov_iterations) + kry
         solver.builds += warm.hierarchy_builds
         solver.reuses += warm.hierarchy_reuses
+    if warm is not None and not solver.iterative:
+        solver.factorizations += warm.factorizations
+        solver.lu_updates += warm.lu_updates
     hist = NewtonHistory(residuals=tuple(res_hist), steps=tuple(steps), converged=converged,
                          linear_solver=solver.kind, krylov_iterations=tuple(kry),
                          hierarchy_builds=solver.builds, hierarchy_reuses=solver.reuses,
-                         local_solves=local["solves"])
+                         local_solves=local["solves"], factorizations=solver.factorizations,
+                         lu_updates=solver.lu_updates)
     if not converged:
         raise ConvergenceError(
             f"{cavitation} complementarity did not converge in {len(steps)} Newton iterations: "

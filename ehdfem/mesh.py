@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, ElementTriP1, MeshTri1
+from skfem import Basis, CellBasis, ElementTriP1, MeshTri1
+from skfem.assembly.basis.abstract_basis import AbstractBasis
 
 from ._validation import positive
 from .geometry import BearingGeometry, SupplyGroove, SupplyHole
@@ -292,11 +293,58 @@ def _tensor_triangles(x, z) -> MeshTri1:
     return MeshTri1(p, np.hstack([t1, t2]))
 
 
+class _LazyCellBasis(CellBasis):
+    """scikit-fem's :class:`~skfem.CellBasis` whose shape functions at the quadrature
+    points (its ``basis`` list) are evaluated on first use.
+
+    Those values are the costly part of a basis (7.5 of 8.5 ms on a 180 x 60 film) and
+    the film solvers never read them: the P1 assembly (:class:`P1Operators`) needs only
+    ``X``, ``W`` and ``dx``. Everything else (``interpolate``, ``asm``, ``project``,
+    ...) reads ``basis`` and so gets exactly the eager basis's arrays (tested).
+    The constructor is :class:`~skfem.CellBasis`'s.
+    """
+
+    def __init__(self, mesh, elem, mapping=None, intorder=None, elements=None, quadrature=None,
+                 dofs=None, disable_doflocs=False):
+        AbstractBasis.__init__(self, mesh, elem, mapping, intorder, quadrature, mesh.refdom, dofs,
+                               disable_doflocs)
+        if elements is None:
+            self.tind = None
+            self.nelems = mesh.nelements
+        else:
+            self.tind = mesh.normalize_elements(elements)
+            self.nelems = len(self.tind)
+        self.dx = (np.abs(self.mapping.detDF(self.X, tind=self.tind))
+                   * np.broadcast_to(self.W, (self.nelems, self.W.shape[-1])))
+
+    @property
+    def basis(self):
+        b = self.__dict__.get("_basis_values")
+        if b is None:
+            b = [self.elem.gbasis(self.mapping, self.X, j, tind=self.tind) for j in range(self.Nbfun)]
+            self.__dict__["_basis_values"] = b
+        return b
+
+    @basis.setter
+    def basis(self, value):
+        self.__dict__["_basis_values"] = value
+
+
+def p1_basis(mesh: MeshTri1, intorder: int) -> CellBasis:
+    """The P1 basis of a film mesh, its shape-function values evaluated lazily
+    (:class:`_LazyCellBasis`); an eager :class:`~skfem.CellBasis` where this
+    scikit-fem's internals differ from the ones it was written for (12.x)."""
+    try:
+        return _LazyCellBasis(mesh, ElementTriP1(), intorder=intorder)
+    except TypeError:  # AbstractBasis.__init__'s signature changed
+        return Basis(mesh, ElementTriP1(), intorder=intorder)
+
+
 def _build(x, z, intorder, periodic, radius=None, with_basis=True):
     """(mesh, basis, T); ``with_basis=False`` leaves the basis (None) to the caller, who
     moves nodes first (building a basis is the costly part of a mesh)."""
     mesh = _tensor_triangles(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
-    basis = Basis(mesh, ElementTriP1(), intorder=intorder) if with_basis else None
+    basis = p1_basis(mesh, intorder) if with_basis else None
     n = mesh.p.shape[1]
     L = x[-1] - x[0]
     if periodic:
@@ -434,7 +482,7 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
         mesh = MeshTri1(p, mesh.t)
         if np.any(np.sign(_signed_areas(mesh)) != sign0):
             raise RuntimeError("snapping nodes to a supply hole inverted elements; refine the mesh")
-        basis = Basis(mesh, ElementTriP1(), intorder=intorder)  # the only basis of this mesh
+        basis = p1_basis(mesh, intorder)  # the only basis of this mesh
     tol = 1e-12 * max(L, B)
     b = {
         "z0": _dofs_where(mesh, T, np.abs(mesh.p[1] + B / 2) < tol),

@@ -117,7 +117,9 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
         lo[k[is_up], ax[is_up]] = cut[parent[is_up]]
         hi[k[~is_up], ax[~is_up]] = cut[parent[~is_up]]
         heap = 2 * heap[parent] + is_up
-    return np.lexsort((np.arange(n), _postorder_key(final)))
+    # the key of every tree node once (a few hundred), not of every mesh node
+    tree, which = np.unique(final, return_inverse=True)
+    return np.lexsort((np.arange(n), _postorder_key(tree)[which.ravel()]))
 
 
 def _grid_coordinates(g: sp.csr_matrix, coords: np.ndarray) -> np.ndarray:

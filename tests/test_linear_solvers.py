@@ -240,3 +240,71 @@ def test_no_weak_rows_is_the_plain_v_cycle():
     r = np.random.default_rng(1).standard_normal(A.shape[0])
     assert M.strip.size == 0
     assert np.array_equal(M.matvec(r), M.ml.aspreconditioner(cycle="V") @ r)
+
+
+# --- low-rank (Woodbury) updates of the last LU (direct solver) -------------------------
+#: the updated solve's agreement with a fresh factorisation: both are backward stable to
+#: about 1e-16 on these well-conditioned matrices, times the condition number of the
+#: k x k capacitance (measured below 1e3 here): 1e-11 relative is far above round-off
+#: and far below any wrong column (which gives O(1) errors)
+LU_RTOL = 1e-11
+
+
+def _random_system(n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    A = sp.random(n, n, density=0.01, random_state=rng, format="csr") + sp.diags(4.0 + rng.random(n))
+    return A.tocsr(), rng
+
+
+@pytest.mark.parametrize("k", [0, 1, 5, cav.LU_UPDATE_MAX_RANK])
+def test_low_rank_update_equals_fresh_solve(k):
+    A0, rng = _random_system()
+    lu = sp.linalg.splu(A0.tocsc())
+    A = A0.tolil()
+    cols = rng.choice(A0.shape[0], size=k, replace=False)
+    for c in cols:  # replace whole columns, as an active-set switch does
+        A[:, c] = 0.0
+        A[rng.choice(A0.shape[0], size=5, replace=False), c] = rng.standard_normal(5)
+        A[c, c] = 3.0 + rng.random()
+    A = A.tocsr()
+    B = rng.standard_normal((A0.shape[0], 3))
+    x = cav.low_rank_update_solve(lu, A0, A, B, cav.LU_UPDATE_MAX_RANK)
+    ref = sp.linalg.spsolve(A.tocsc(), B)
+    assert x is not None
+    assert np.abs(x - ref).max() <= LU_RTOL * np.abs(ref).max()
+
+
+def test_low_rank_update_refuses_too_many_columns_and_wrong_shapes():
+    A0, rng = _random_system()
+    lu = sp.linalg.splu(A0.tocsc())
+    A = (A0 + sp.diags(np.r_[np.ones(cav.LU_UPDATE_MAX_RANK + 1), np.zeros(A0.shape[0] - 17)])).tocsr()
+    b = rng.standard_normal(A0.shape[0])
+    assert cav.low_rank_update_solve(lu, A0, A, b, cav.LU_UPDATE_MAX_RANK) is None
+    assert cav.low_rank_update_solve(lu, A0, A[:-1, :-1], b[:-1], cav.LU_UPDATE_MAX_RANK) is None
+
+
+def test_low_rank_update_refuses_a_singular_update():
+    # zeroing a column makes A singular: the capacitance is singular (or the backward
+    # error huge) and the caller must factorise (and fail) instead
+    A0, rng = _random_system()
+    lu = sp.linalg.splu(A0.tocsc())
+    A = A0.tolil()
+    A[:, 7] = 0.0
+    b = rng.standard_normal(A0.shape[0])
+    assert cav.low_rank_update_solve(lu, A0, A.tocsr(), b, cav.LU_UPDATE_MAX_RANK) is None
+
+
+def test_jfo_steps_reuse_the_lu_with_the_same_answer(rig, monkeypatch):
+    # the active-set phase's last step switches 2 to 12 nodes: solved by the update,
+    # with the film of fresh factorisations (Newton exactness unchanged)
+    geom, oil, mesh = rig
+    e = (0.0, 0.8 * geom.radial_clearance)
+    new = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, nested=False)
+    monkeypatch.setattr(cav, "LU_UPDATE_MAX_RANK", 0)
+    old = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, nested=False)
+    assert old.history.lu_updates == 0
+    assert old.history.factorizations == old.history.iterations
+    assert new.history.lu_updates >= 1
+    assert new.history.factorizations + new.history.lu_updates == new.history.iterations
+    assert new.history.iterations == old.history.iterations
+    assert np.abs(new.pressure - old.pressure).max() <= 1e-12 * old.pressure.max()

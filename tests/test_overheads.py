@@ -176,13 +176,13 @@ def test_cached_arrays_are_read_only_and_right():
 def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
     geom, _ = rig()
     calls = []
-    real = mesh_mod.Basis
+    real = mesh_mod.p1_basis
 
     def counting(*args, **kwargs):
         calls.append(args[0])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(mesh_mod, "Basis", counting)
+    monkeypatch.setattr(mesh_mod, "p1_basis", counting)
     fm = ef.film_mesh(geom, 48, 12)
     assert len(calls) == 1
     assert fm.basis.mesh is fm.mesh  # the basis of the mesh with the nodes on the hole
@@ -192,6 +192,39 @@ def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
     assert np.any(np.isclose(np.hypot(dx, fm.z[hole] - geom.supply[0].z), r, rtol=1e-12))
     # and the quadrature weights integrate the area of the film
     assert np.isclose(np.asarray(fm.basis.dx).sum(), fm.length * fm.width, rtol=1e-12)
+
+
+def test_lazy_basis_is_the_eager_basis():
+    """The film mesh's basis evaluates its shape functions on first use only; then it
+    is scikit-fem's basis to the bit (same quadrature, same arrays, same assembly)."""
+    from skfem import Basis, BilinearForm, ElementTriP1, asm
+    from skfem.helpers import dot, grad
+
+    geom, fm = rig()
+    lazy = fm.basis
+    assert isinstance(lazy, Basis)
+    assert "_basis_values" not in lazy.__dict__  # a film solve never needs them
+    u = np.cos(fm.mesh.p[0] / fm.radius) * (1.0 + fm.mesh.p[1])
+    fm.ops  # the P1 assembly reads only X, W and dx
+    ef.solve_film(fm, geom, ef.Lubricant.newtonian(viscosity=ETA), eccentricity=(0.0, 12e-6), speed=300.0)
+    assert "_basis_values" not in lazy.__dict__
+    eager = Basis(fm.mesh, ElementTriP1(), intorder=4)
+    assert np.array_equal(lazy.X, eager.X) and np.array_equal(lazy.W, eager.W)
+    assert np.array_equal(np.asarray(lazy.dx), np.asarray(eager.dx))
+    assert np.array_equal(np.asarray(lazy.global_coordinates()), np.asarray(eager.global_coordinates()))
+    assert np.array_equal(lazy.doflocs, eager.doflocs)
+    for a, b in zip(lazy.basis, eager.basis, strict=True):
+        assert np.array_equal(np.asarray(a[0]), np.asarray(b[0]))
+        assert np.array_equal(np.asarray(a[0].grad), np.asarray(b[0].grad))
+    ui, ue = lazy.interpolate(u), eager.interpolate(u)
+    assert np.array_equal(np.asarray(ui), np.asarray(ue))
+    assert np.array_equal(np.asarray(ui.grad), np.asarray(ue.grad))
+
+    @BilinearForm
+    def laplace(a, b, _):
+        return dot(grad(a), grad(b))
+
+    assert (asm(laplace, lazy) != asm(laplace, eager)).nnz == 0
 
 
 def test_assembly_reuses_nothing_stale_across_gaps():
