@@ -205,7 +205,7 @@ def test_lazy_basis_is_the_eager_basis():
     assert isinstance(lazy, Basis)
     assert "_basis_values" not in lazy.__dict__  # a film solve never needs them
     u = np.cos(fm.mesh.p[0] / fm.radius) * (1.0 + fm.mesh.p[1])
-    fm.ops  # the P1 assembly reads only X, W and dx
+    assert fm.ops.dx.shape == np.shape(lazy.dx)  # the P1 assembly reads only X, W and dx
     ef.solve_film(fm, geom, ef.Lubricant.newtonian(viscosity=ETA), eccentricity=(0.0, 12e-6), speed=300.0)
     assert "_basis_values" not in lazy.__dict__
     eager = Basis(fm.mesh, ElementTriP1(), intorder=4)
