@@ -218,7 +218,7 @@ def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:
     return np.argsort(rank[free], kind="stable")
 
 
-#: Local active-set rounds (JFO without global unknowns, SuperLU): after each full Newton step of
+#: Local active-set rounds (JFO without global unknowns): after each full Newton step of
 #: the active-set phase, the nodes whose active set changed are widened by LOCAL_RINGS
 #: rings of matrix neighbours and the step's linear model is solved again on that band
 #: alone (SuperLU), everything else held, until the band's active set stops changing
@@ -226,13 +226,17 @@ def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:
 #: LOCAL_MAX_FRACTION of the free dofs). From the nested start the active set shrinks by
 #: about half per global step (2.1e5 dofs: 420, 154, 60, 22, 4, 0 changed nodes, 6 steps);
 #: the local rounds settle it between steps, and 3 global steps remain
-#: (docs/linear_solvers.md, "Local active-set rounds"). Not with AMG, whose inexact
-#: early steps switch more nodes and whose later steps then need more Krylov
-#: iterations (measured: no gain at 2.1e5 and 1e6 dofs). LOCAL_MAX_ROUNDS = 0 switches
+#: (docs/linear_solvers.md, "Local active-set rounds"). LOCAL_MAX_ROUNDS = 0 switches
 #: them off.
 LOCAL_RINGS = 4
 LOCAL_MAX_ROUNDS = 10
 LOCAL_MAX_FRACTION = 0.1
+#: ... also between the AMG solver's Newton steps. Measured on the test rig, nested start,
+#: CPU s without -> with, the same process (docs/linear_solvers.md, "With AMG"): 5.3e4
+#: dofs 0.96 -> 0.74, 2.1e5 4.53 -> 4.53, 4.6e5 14.4 -> 10.1, 1.04e6 40.0 -> 34.9; fine
+#: Newton steps 6, 7, 10, 10 -> 4, 5, 5, 6. (They were SuperLU only while a round still
+#: worked on the whole film: 0.28 s per round at 1e6 dofs then, 0.17 now.)
+LOCAL_ROUNDS_AMG = True
 
 #: a row is "weak" when its diagonal is below this fraction of its absolute row sum:
 #: the cavity rows at the rupture boundary, whose own unknown (s) has only the O(h)
@@ -244,6 +248,36 @@ WEAK_DIAG = 0.05
 WEAK_RINGS = 3
 #: the exact block is skipped when it would exceed this fraction of the dofs
 WEAK_MAX_FRACTION = 0.1
+
+
+def _rings(graph: sp.csr_matrix, seeds: np.ndarray, rings: int) -> np.ndarray:
+    """The nodes within ``rings`` graph steps of the nodes ``seeds`` (bool mask), sorted;
+    breadth first over the rows of the front only (not a product with the whole graph)."""
+    band = np.array(seeds, dtype=bool)
+    front = np.flatnonzero(band)
+    for _ in range(rings):
+        if front.size == 0:
+            break
+        nb = np.unique(graph[front].indices)
+        front = nb[~band[nb]]
+        band[front] = True
+    return np.flatnonzero(band)
+
+
+def _principal(B: sp.csr_matrix, idx: np.ndarray) -> sp.csc_matrix:
+    """The columns ``idx`` of B = X[idx] (rows already the band's): X[idx][:, idx] in CSC,
+    without a column index over the whole film."""
+    pos = np.full(B.shape[1], -1, dtype=np.int64)
+    pos[idx] = np.arange(idx.size)
+    col = pos[B.indices]
+    keep = col >= 0
+    rows = np.repeat(np.arange(B.shape[0]), np.diff(B.indptr))
+    return sp.csc_matrix((B.data[keep], (rows[keep], col[keep])), shape=(B.shape[0], idx.size))
+
+
+def _col_scaled_csc(B: sp.csc_matrix, v: np.ndarray) -> sp.csc_matrix:
+    """B diag(v) for a CSC B (a new matrix)."""
+    return sp.csc_matrix((B.data * np.repeat(v, np.diff(B.indptr)), B.indices, B.indptr), shape=B.shape)
 
 
 class _Preconditioner:
@@ -775,6 +809,20 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             self.Q = coupling.residual(prob, p, s, q) if m else np.zeros(0)
             self.Q = np.asarray(self.Q, dtype=float)
 
+        def with_ncp(self, ncp):
+            """The same iterate under another NCP function: R and Q (the costly part,
+            sparse products over the whole film) are shared, not recomputed."""
+            other = object.__new__(State)
+            other.prob, other.p, other.s, other.q = self.prob, self.p, self.s, self.q
+            other.R, other.Q = self.R, self.Q
+            if jfo:
+                other.fb, other.da, other.db = ncp(self.p[free] / P, self.s[free])
+            elif linear:
+                other.fb = np.zeros(0)
+            else:
+                other.fb, other.da, other.db = ncp(self.p[free] / P, self.R)
+            return other
+
         def norm(self):
             parts = [np.abs(self.fb).max(initial=0.0), np.abs(self.Q).max(initial=0.0)]
             if jfo or linear:
@@ -789,15 +837,17 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
 
     kry = []  # Krylov iterations of every Newton step (AMG)
 
-    def eliminated(st):
+    def eliminated(st, idx=None):
         """The complementarity rows eliminated (JFO): per node, keep a = p/P where
         db >= da (then ds = -(da da_ + fb)/db), else keep s; (keep_a, Da, ca, Ds, cs) with
-        da_ = Da y + ca and ds = Ds y + cs for the kept unknown y."""
-        keep_a = st.db >= st.da
-        Da = np.where(keep_a, 1.0, -st.db / np.where(keep_a, 1.0, st.da))
-        ca = np.where(keep_a, 0.0, -st.fb / np.where(keep_a, 1.0, st.da))
-        Ds = np.where(keep_a, -st.da / np.where(keep_a, st.db, 1.0), 1.0)
-        cs = np.where(keep_a, -st.fb / np.where(keep_a, st.db, 1.0), 0.0)
+        da_ = Da y + ca and ds = Ds y + cs for the kept unknown y. On the free dofs
+        ``idx`` only, if given."""
+        fb, da, db = (st.fb, st.da, st.db) if idx is None else (st.fb[idx], st.da[idx], st.db[idx])
+        keep_a = db >= da
+        Da = np.where(keep_a, 1.0, -db / np.where(keep_a, 1.0, da))
+        ca = np.where(keep_a, 0.0, -fb / np.where(keep_a, 1.0, da))
+        Ds = np.where(keep_a, -da / np.where(keep_a, db, 1.0), 1.0)
+        cs = np.where(keep_a, -fb / np.where(keep_a, db, 1.0), 0.0)
         return keep_a, Da, ca, Ds, cs
 
     def newton_direction(st, eta=0.0):
@@ -871,15 +921,12 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         set (``used``: the one of the last step) changed; returns the new state."""
         graph = graph_free()
         for _ in range(LOCAL_MAX_ROUNDS):
-            stm = State(st.prob, st.p, st.s, st.q, ncp=min_function)
+            stm = st.with_ncp(min_function)
             now = stm.da > 0.5
             changed = now != used
             if not np.any(changed):
                 break
-            band = changed.astype(float)
-            for _ in range(LOCAL_RINGS):
-                band = ((band + graph @ band) > 0).astype(float)
-            idx = np.flatnonzero(band)
+            idx = _rings(graph, changed, LOCAL_RINGS)
             if idx.size > LOCAL_MAX_FRACTION * free.size:
                 break
             d_a, d_s = local_direction(stm, idx)
@@ -901,7 +948,9 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             Ja = free_block("K", st0.prob.K, lambda: st0.prob.K, dinv, P)
             Jsd = free_block("Js", st0.prob, st0.prob.jacobian_s, dinv)
             G = abs(Ja) + abs(Jsd)
-            local["graph"] = (G + G.T).tocsr()
+            G = (G + G.T).tocsr()
+            G.eliminate_zeros()  # the rings follow the nonzero couplings only
+            local["graph"] = G
         return local["graph"]
 
     def local_direction(stm, idx):
@@ -909,21 +958,19 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         ``idx`` (the rest unchanged): (dp / P, ds) on the free dofs, or (None, None)."""
         Ja = free_block("K", stm.prob.K, lambda: stm.prob.K, dinv, P)
         Jsd = free_block("Js", stm.prob, stm.prob.jacobian_s, dinv)
-        _, Da, ca, Ds, cs = eliminated(stm)
-        inside = np.zeros(free.size, dtype=bool)
-        inside[idx] = True
-        ca, cs = np.where(inside, ca, 0.0), np.where(inside, cs, 0.0)
-        A = (col_scaled(Ja[idx], Da) + col_scaled(Jsd[idx], Ds)).tocsc()[:, idx]
-        rhs = (-stm.R - Ja @ ca - Jsd @ cs)[idx]
+        _, Da, ca, Ds, cs = eliminated(stm, idx)  # on the band only
+        Ja_b, Jsd_b = _principal(Ja[idx], idx), _principal(Jsd[idx], idx)
+        A = _col_scaled_csc(Ja_b, Da) + _col_scaled_csc(Jsd_b, Ds)
+        rhs = -stm.R[idx] - Ja_b @ ca - Jsd_b @ cs
         try:
             y = spla.splu(A).solve(rhs)
         except RuntimeError:  # a singular band: leave it to the global steps
             return None, None
         if not np.all(np.isfinite(y)):
             return None, None
-        d_a, d_s = ca.copy(), cs.copy()
-        d_a[idx] += Da[idx] * y
-        d_s[idx] += Ds[idx] * y
+        d_a, d_s = np.zeros(free.size), np.zeros(free.size)
+        d_a[idx] = ca + Da * y
+        d_s[idx] = cs + Ds * y
         return d_a, d_s
 
     def trial(st, lam, d_a, d_s, dq, ncp=fischer_burmeister):
@@ -973,7 +1020,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     for _ in range(0 if linear else min(max_iter, n_active_set)):  # noqa: B007
         if converged:
             break
-        stm = State(st.prob, st.p, st.s, st.q, ncp=min_function)
+        stm = st.with_ncp(min_function)
         new_active = stm.da > 0.5
         if active is not None and np.array_equal(new_active, active):
             repeats += 1
@@ -994,7 +1041,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         steps.append(1.0)
         res_hist.append(st.norm())
         converged = res_hist[-1] < tol
-        if not converged and jfo and coupling is None and not solver.iterative and LOCAL_MAX_ROUNDS > 0:
+        if not converged and jfo and coupling is None and LOCAL_MAX_ROUNDS > 0 and \
+                (LOCAL_ROUNDS_AMG or not solver.iterative):
             st = local_rounds(st, active)
     # Phase 2: Fischer-Burmeister semismooth Newton with Armijo backtracking
     n0 = len(steps)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import ehdfem as ef
 from ehdfem import cavitation
@@ -104,13 +105,21 @@ def test_local_rounds_keep_the_cold_start_flat(rig, monkeypatch):
     assert max(local) <= 6 and local[-1] <= local[0], local  # measured 6, 5, 5
 
 
-def test_local_rounds_not_with_amg(rig):
-    # AMG's Newton does not use the rounds (no gain measured at 2.1e5 and 1e6 dofs)
+def test_local_rounds_with_amg(rig, monkeypatch):
+    # AMG's Newton takes the rounds too (cavitation.LOCAL_ROUNDS_AMG): fewer fine steps,
+    # the same film. Both solves end at the Newton tolerance 1e-10, with inexact Krylov
+    # steps, so the pressures agree to the conditioning times it (test_linear_solvers:
+    # measured below 4e-12 of p_max; here 2.7e-10 of p_max; asserted 1e-8)
     geom, oil = rig
-    mesh = ef.film_mesh(geom, 120, 30)
-    sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA,
-                        nested=False, linear_solver="amg")
-    assert sol.history.linear_solver == "amg" and sol.history.local_solves == 0
+    mesh = ef.film_mesh(geom, 240, 60)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=False, linear_solver="amg")
+    on = ef.solve_film(mesh, geom, oil, **kw)
+    monkeypatch.setattr(cavitation, "LOCAL_ROUNDS_AMG", False)
+    off = ef.solve_film(mesh, geom, oil, **kw)
+    assert on.history.linear_solver == "amg" and on.history.local_solves > 0
+    assert off.history.local_solves == 0
+    assert on.history.iterations < off.history.iterations  # measured 5 against 10
+    assert np.max(np.abs(on.pressure - off.pressure)) < 1e-8 * off.p_max
 
 
 def test_local_rounds_skip_a_band_too_large(rig, monkeypatch):
@@ -200,3 +209,22 @@ def test_coarse_levels_use_the_loose_tolerance(rig, monkeypatch):
         assert tol == ehd.NESTED_COARSE_TOL and res < tol
     assert seen[-1][1] == 1e-10 and seen[-1][2] < 1e-10
     assert np.max(np.abs(sol.pressure - cold.pressure)) < 1e-9 * cold.p_max
+
+
+def test_band_rings_and_block_match_the_dense_formulation():
+    # cavitation._rings (breadth first over the front's rows) is the band of the
+    # repeated products ``band + G @ band > 0``; cavitation._principal is X[idx][:, idx]
+    rng = np.random.default_rng(3)
+    G = sp.random(300, 300, density=0.01, random_state=rng, format="csr")
+    G = (abs(G) + abs(G).T + sp.identity(300)).tocsr()
+    seeds = np.zeros(300, dtype=bool)
+    seeds[rng.choice(300, 4, replace=False)] = True
+    band = seeds.astype(float)
+    for rings in range(4):
+        assert np.array_equal(cavitation._rings(G, seeds, rings), np.flatnonzero(band))
+        band = ((band + G @ band) > 0).astype(float)
+    X = sp.random(300, 300, density=0.05, random_state=rng, format="csr")
+    idx = np.flatnonzero(band)
+    B = cavitation._principal(X[idx], idx)
+    assert B.format == "csc" and B.shape == (idx.size, idx.size)
+    assert np.array_equal(B.toarray(), X[idx][:, idx].toarray())
