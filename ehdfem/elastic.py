@@ -312,6 +312,12 @@ class StructureBlock:
         local = local.reshape(edofs.shape)
         ri = np.broadcast_to(local[:, None, :], (3, 3, te.size)).ravel()
         ci = np.broadcast_to(local[None, :, :], (3, 3, te.size)).ravel()
+        # the summed pattern once, shared by the (up to six) weighted matrices: each is
+        # then one bincount into it (a COO -> CSR conversion each was 35 % of this call)
+        nd = dofs.size
+        keys, slot = np.unique(ri.astype(np.int64) * nd + ci, return_inverse=True)
+        rows_u, cols_u = np.divmod(keys, nd)
+        indptr = np.concatenate(([0], np.cumsum(np.bincount(rows_u, minlength=nd))))
         wq = dpc_q[te] * ops.dx[te]
         dirs = {"cos": self.cq[te], "sin": self.sq[te], "one": None}
         Ss = self.S[:, dofs] if self.n_shaft else None
@@ -324,8 +330,8 @@ class StructureBlock:
                 for k in key:
                     if dirs[k] is not None:
                         w = w * dirs[k]
-                vals = ops.element_mass(w).ravel()
-                masses[key] = sp.csr_matrix((vals, (ri, ci)), shape=(dofs.size, dofs.size))
+                vals = np.bincount(slot.ravel(), weights=ops.element_mass(w).ravel(), minlength=keys.size)
+                masses[key] = sp.csr_matrix((vals, cols_u, indptr), shape=(nd, nd))
             return masses[key]
 
         for name, cols, G in groups:
