@@ -800,14 +800,17 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         def __init__(self, prob, p, s, q, ncp=fischer_burmeister):
             self.prob, self.p, self.s, self.q = prob, p, s, q
             self.R = prob.residual(p, s)[free] / D[free]
+            self.Q = coupling.residual(prob, p, s, q) if m else np.zeros(0)
+            self.Q = np.asarray(self.Q, dtype=float)
+            self._complementarity(ncp)
+
+        def _complementarity(self, ncp):
             if jfo:
-                self.fb, self.da, self.db = ncp(p[free] / P, s[free])
+                self.fb, self.da, self.db = ncp(self.p[free] / P, self.s[free])
             elif linear:
                 self.fb = np.zeros(0)
             else:
-                self.fb, self.da, self.db = ncp(p[free] / P, self.R)
-            self.Q = coupling.residual(prob, p, s, q) if m else np.zeros(0)
-            self.Q = np.asarray(self.Q, dtype=float)
+                self.fb, self.da, self.db = ncp(self.p[free] / P, self.R)
 
         def with_ncp(self, ncp):
             """The same iterate under another NCP function: R and Q (the costly part,
@@ -815,12 +818,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             other = object.__new__(State)
             other.prob, other.p, other.s, other.q = self.prob, self.p, self.s, self.q
             other.R, other.Q = self.R, self.Q
-            if jfo:
-                other.fb, other.da, other.db = ncp(self.p[free] / P, self.s[free])
-            elif linear:
-                other.fb = np.zeros(0)
-            else:
-                other.fb, other.da, other.db = ncp(self.p[free] / P, self.R)
+            other._complementarity(ncp)
             return other
 
         def norm(self):
