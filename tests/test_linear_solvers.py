@@ -245,8 +245,8 @@ def test_no_weak_rows_is_the_plain_v_cycle():
 # --- low-rank (Woodbury) updates of the last LU (direct solver) -------------------------
 #: the updated solve's agreement with a fresh factorisation: both are backward stable to
 #: about 1e-16 on these well-conditioned matrices, times the condition number of the
-#: k x k capacitance (measured below 1e3 here): 1e-11 relative is far above round-off
-#: and far below any wrong column (which gives O(1) errors)
+#: k x k capacitance (measured 1.0 to 1.4 here, errors 1e-15 to 2e-15): 1e-11 relative
+#: leaves room for harder matrices and is far below any wrong column (O(1) errors)
 LU_RTOL = 1e-11
 
 
