@@ -111,17 +111,35 @@ KRYLOV_MAXITER = 200
 #: Eisenstat-Walker forcing terms (choice 2): ``eta = GAMMA (|F_k| / |F_k-1|)^2``, at most ETA_MAX
 EW_GAMMA = 0.9
 ETA_MAX = 1e-2
-#: a hierarchy is reused while at most this fraction of the nodes changed their
-#: eliminated unknown (p or s) since it was built (negative: never); the reused solve
-#: may take at most REUSE_SLACK times the iterations of the fresh solve before the
-#: hierarchy is rebuilt. 0 (reuse only an unchanged active set) by measurement: on the
+#: a hierarchy is reused as it is while at most this fraction of the nodes changed their
+#: eliminated unknown (p or s) since its fine level's matrix (negative: never, and no
+#: refresh either, below); the reused solve may take at most REUSE_SLACK times the
+#: iterations of the fresh solve before it goes on or the hierarchy is rebuilt
+#: (REBUILD_ITERATIONS). 0 (reuse only an unchanged active set) by measurement: on the
 #: test rig a hierarchy reused after 2 to 50 of 5e4 nodes changed failed every time
 #: (10 -> 39+ iterations), so a tolerance only added wasted iterations (-25 % time)
 REUSE_FRACTION = 0.0
 REUSE_SLACK = 2.0
+#: The cost of building a hierarchy in BiCGStab iterations (each two V-cycles and two
+#: products): measured 1.5, 3.3 and 2.8 on the test rig's Newton matrices at 1.4e4,
+#: 5.2e4 and 2.1e5 dofs (2.5 at 1e6). A reused hierarchy that missed its iteration
+#: limit but still contracts goes on, from its iterate, while the iterations it still
+#: needs at its own rate are at most this plus those a fresh one would need; otherwise
+#: the hierarchy is rebuilt, and the fresh solve too starts from that iterate.
+REBUILD_ITERATIONS = 3.0
 #: ... and while the matrix differs from the one the hierarchy was built on by at most
 #: this fraction of its largest entry (max norm)
 REUSE_CHANGE = 1e-2
+#: A hierarchy is refreshed instead of rebuilt while at most this fraction of the nodes
+#: switched between p and s since it was built (and elsewhere the matrix changed by at
+#: most REUSE_CHANGE): its fine level takes the new matrix (pyamg's
+#: ``change_solve_matrix``) and the rupture strip is found and factorised anew (a tenth
+#: of a build); the coarse levels stay. Measured on the test rig's fine Newton matrices
+#: (BiCGStab to 1e-6, fresh hierarchies 11 to 18 iterations): refreshed after 4 to 264
+#: switched nodes (up to 5.8e-4 of them) 9 to 15 iterations, after 392 to 813 (1.2e-3
+#: to 1.9e-3) 120 or more, or failed, at 2.1e5 and 4.6e5 dofs. A refresh that misses
+#: its limit is handled as a reuse: it goes on or is rebuilt from its iterate.
+REFRESH_FRACTION = 8e-4
 #: Direct solver: a Newton matrix that differs from the last factorised one in at most
 #: this many columns is solved with that LU and a Woodbury correction (k + 1 solves
 #: with the old factors and a k x k system) instead of a new factorisation. In the
@@ -362,18 +380,19 @@ def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:
     return _Preconditioner(A, ml)
 
 
-def _bicgstab(A, b, M, rtol, maxiter):
+def _bicgstab(A, b, M, rtol, maxiter, x0=None):
     """Right-preconditioned BiCGStab; returns (x, relative residual history, converged).
 
     Convergence is judged on the true residual |b - A x| <= rtol |b|, which is
     appended to the history; a recursive residual that drifted below it gets one
-    restart from the iterate.
+    restart from the iterate. ``x0``: the start (zero if None); the history's first
+    entry is its relative residual.
     """
     import pyamg
 
     nb = float(np.linalg.norm(b))
     hist = []
-    x = None
+    x = None if x0 is None else np.array(x0, dtype=float)
     left = maxiter
     true = np.inf
     for _ in range(2):
@@ -434,8 +453,10 @@ class LinearSolver:
         self.reuse = reuse
         self._order = order
         self.ml = None
-        self.ml_pattern = None
+        self.ml_pattern = None  # the pattern and matrix of the hierarchy's fine level
         self.ml_matrix = None
+        self.ml_built = None  # the pattern the hierarchy was built on
+        self.refreshes = 0
         self.ml_its = 0
         self.ml_rtol = 0.5
         self.builds = 0
@@ -493,33 +514,55 @@ class LinearSolver:
         A = (A @ sp.diags(sign)).tocsr() if np.any(sign < 0) else A.tocsr()
         B = np.asarray(b, dtype=float).reshape(A.shape[0], -1)
         X = np.zeros_like(B)
-        ml, reused = None, False
+        ml, reused, refreshed = None, False, False
         if keep and self.reuse and self.ml is not None and pattern is not None \
                 and self.ml_pattern is not None and self.ml_pattern.shape == pattern.shape \
-                and np.count_nonzero(self.ml_pattern != pattern) <= REUSE_FRACTION * pattern.size:
-            dA = abs(A - self.ml_matrix).max() if self.ml_matrix.shape == A.shape else np.inf
-            if dA <= REUSE_CHANGE * abs(A).max():
-                ml, reused = self.ml, True
+                and self.ml_matrix.shape == A.shape:
+            switched = self.ml_pattern != pattern  # against the fine level's matrix
+            if np.count_nonzero(switched) <= REUSE_FRACTION * pattern.size:
+                if abs(A - self.ml_matrix).max() <= REUSE_CHANGE * abs(A).max():
+                    ml, reused = self.ml, True
+            elif REUSE_FRACTION >= 0 and \
+                    np.count_nonzero(self.ml_built != pattern) <= REFRESH_FRACTION * pattern.size:
+                # the switched columns differ anyway; elsewhere the matrix must be close
+                dA = ((A - self.ml_matrix) @ sp.diags((~switched).astype(float))).tocsr()
+                if abs(dA).max() <= REUSE_CHANGE * abs(A).max():
+                    self.ml.ml.change_solve_matrix(A)
+                    ml, reused, refreshed = _Preconditioner(A, self.ml.ml), True, True
+                    self.refreshes += 1
+                    logger.debug("AMG hierarchy refreshed after %d switched nodes",
+                                 int(np.count_nonzero(switched)))
         its = 0
         for k in range(B.shape[1]):
             if not np.any(B[:, k]):
                 continue
+            x0, limit, extended = None, None, False
             while True:
                 if ml is None:
                     ml, reused = _amg_hierarchy(A), False
                     self.builds += 1
-                limit = self.maxiter
-                if reused:  # iterations grow like log(rtol): scale the fresh solve's count
-                    ratio = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5)))
-                    limit = min(self.maxiter, max(int(REUSE_SLACK * ratio * self.ml_its), 4))
-                x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit)
-                its += len(hist) - 2 if len(hist) > 1 else 0
+                if limit is None:
+                    limit = self.maxiter
+                    if reused:  # iterations grow like log(rtol): scale the fresh solve's count
+                        ratio = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5)))
+                        limit = min(self.maxiter, max(int(REUSE_SLACK * ratio * self.ml_its), 4))
+                x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit, x0=x0)
+                n_its = len(hist) - 2 if len(hist) > 1 else 0
+                its += n_its
                 if ok:
                     X[:, k] = x
                     break
-                if reused:  # the old hierarchy no longer fits: rebuild and retry
+                if reused:  # the old hierarchy missed its limit: go on, or rebuild
+                    limit = self._extension(hist, rtol, n_its) if not extended else None
+                    if hist[-1] < hist[0]:  # progress: keep the iterate
+                        x0 = x
+                    if limit is not None:
+                        extended = True
+                        logger.debug("reused AMG hierarchy at residual %.1e after %d its: %d more",
+                                     hist[-1], n_its, limit)
+                        continue
                     logger.debug("reused AMG hierarchy failed (residual %.1e after %d its); rebuilding",
-                                 hist[-1], len(hist) - 2)
+                                 hist[-1], n_its)
                     ml = None
                     continue
                 history = KrylovHistory(residuals=tuple(hist), rtol=float(rtol), reused=False)
@@ -532,16 +575,34 @@ class LinearSolver:
                 self.fallbacks += 1
                 X[:, k] = _factorize(A, order=self.order).solve(B[:, k])
                 break
-            if not reused and k == 0:
-                self.ml_its, self.ml_rtol = max(len(hist) - 2, 1), float(rtol)
+            if not reused and k == 0:  # the fresh hierarchy's rate: its reduction and iterations
+                self.ml_its, self.ml_rtol = max(n_its, 1), float(min(rtol / max(hist[0], 1e-300), 0.5))
             if reused and k == 0:
                 self.reuses += 1
         if keep and ml is not None:
             self.ml = ml
-            if not reused:
+            if not reused or refreshed:  # the fine level's matrix and pattern
                 self.ml_pattern = None if pattern is None else np.array(pattern, copy=True)
                 self.ml_matrix = A
+            if not reused:
+                self.ml_built = self.ml_pattern
         return (sign[:, None] * X).reshape(np.shape(b)), its
+
+    def _extension(self, hist, rtol: float, n_its: int) -> int | None:
+        """More iterations for a reused hierarchy that missed its limit (``hist``: the
+        attempt's relative residuals, from its start to the true one), or None: rebuild.
+        It goes on while the iterations it still needs at its own rate are at most
+        :data:`REBUILD_ITERATIONS` plus those of a fresh hierarchy at the rate that the
+        last fresh one had."""
+        start, now = hist[0], hist[-1]
+        if not (np.isfinite(now) and 0.0 < now < start) or n_its < 1:
+            return None
+        rate = (now / start) ** (1.0 / n_its)
+        fresh = self.ml_rtol ** (1.0 / max(self.ml_its, 1))
+        need = np.log(rtol / now) / np.log(rate)
+        if need > REBUILD_ITERATIONS + np.log(rtol / now) / np.log(fresh):
+            return None
+        return max(2, int(np.ceil(1.5 * need - 1e-9)))
 
     def _direct(self, A: sp.spmatrix, B: np.ndarray, keep: bool) -> np.ndarray:
         """SuperLU; a matrix close to the last factorised one (in at most

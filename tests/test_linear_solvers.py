@@ -172,6 +172,105 @@ def test_hierarchy_reuse_and_rebuild():
         assert np.linalg.norm(A @ x - b) <= 1e-10 * np.linalg.norm(b)
 
 
+def test_reused_hierarchy_goes_on_or_rebuilds_from_its_iterate(monkeypatch):
+    """A reused hierarchy that misses its iteration limit while it still contracts goes
+    on from its iterate instead of being rebuilt (test rig at 1e6 dofs: the last Newton
+    step 17 -> 10 iterations, one build fewer); one that must be rebuilt hands the fresh
+    one its iterate, so the fresh solve needs fewer iterations than from zero."""
+    from pyamg.gallery import poisson
+
+    A = poisson((60, 60), format="csr")
+    n = A.shape[0]
+    keep = np.ones(n, dtype=bool)
+    b = np.ones(n)
+    tight = 1e-13  # 5 iterations from zero (measured), the fresh solve to 1e-2 takes 1
+    fresh = cav.LinearSolver("amg", n)
+    _, its_fresh = fresh.solve(A, b, rtol=tight, pattern=keep)
+    # REUSE_SLACK 0.1: the reused solve's limit is the minimum, 4 iterations, too few
+    monkeypatch.setattr(cav, "REUSE_SLACK", 0.1)
+    ls = cav.LinearSolver("amg", n)
+    ls.solve(A, b, rtol=1e-2, pattern=keep)
+    x, its = ls.solve(A, b, rtol=tight, pattern=keep)
+    assert its_fresh > 4
+    assert (ls.builds, ls.reuses) == (1, 1)  # went on: no rebuild
+    assert np.linalg.norm(A @ x - b) <= tight * np.linalg.norm(b)
+    assert its <= its_fresh + 2  # the same matrix: the reused hierarchy's rate is the fresh one's
+    monkeypatch.setattr(cav, "REBUILD_ITERATIONS", -1e9)  # a rebuild always "pays"
+    ls = cav.LinearSolver("amg", n)
+    ls.solve(A, b, rtol=1e-2, pattern=keep)
+    x, its = ls.solve(A, b, rtol=tight, pattern=keep)
+    assert (ls.builds, ls.reuses) == (2, 0)
+    assert np.linalg.norm(A @ x - b) <= tight * np.linalg.norm(b)
+    # 4 reused iterations, then the fresh hierarchy from their iterate: fewer than its
+    # own count from zero after them
+    assert its < 4 + its_fresh
+
+
+@pytest.fixture(scope="module")
+def newton_systems():
+    """The fine-level Newton systems (matrix, right-hand side, kept unknowns) of one AMG
+    JFO solve of the test rig at 480 x 110 (5.2e4 free dofs), as LinearSolver gets them."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=8e-3)
+    mesh = ef.film_mesh(geom, 480, 110)
+    caught = []
+    solve = cav.LinearSolver.solve
+
+    def spy(self, A, b, **kw):
+        if kw.get("pattern") is not None and A.shape[0] > 40_000:
+            caught.append((A.tocsr(), np.array(b), np.array(kw["pattern"])))
+        return solve(self, A, b, **kw)
+
+    cav.LinearSolver.solve = spy
+    try:
+        ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, linear_solver="amg")
+    finally:
+        cav.LinearSolver.solve = solve
+    return caught
+
+
+def test_refreshed_hierarchy_after_few_switched_nodes(newton_systems):
+    """Newton steps 2 and 3 of the rig (30 of 5.2e4 nodes switched between p and s, 5.8e-4):
+    step 3 gets step 2's hierarchy with its fine level replaced and the rupture strip
+    renewed. No new build, the answer to the same tolerance, and the iterations of a fresh
+    hierarchy (measured 8 and 8; 2 more allowed). Step 1's hierarchy after 189 switched
+    nodes (3.6e-3) is rebuilt."""
+    (_, _, k0), (A1, b1, k1), (A2, b2, k2) = newton_systems[:3]
+    n = A2.shape[0]
+    switched = np.count_nonzero(k1 != k2)
+    assert 0 < switched <= cav.REFRESH_FRACTION * n < np.count_nonzero(k0 != k2)
+    fresh = cav.LinearSolver("amg", n)
+    _, its_fresh = fresh.solve(A2, b2, rtol=1e-6, pattern=k2)
+    ls = cav.LinearSolver("amg", n)
+    ls.solve(A1, b1, rtol=1e-6, pattern=k1)
+    x, its = ls.solve(A2, b2, rtol=1e-6, pattern=k2)
+    assert (ls.builds, ls.reuses, ls.refreshes) == (1, 1, 1)
+    assert np.linalg.norm(A2 @ x - b2) <= 1e-6 * np.linalg.norm(b2)
+    assert its <= its_fresh + 2
+    A0, b0, _ = newton_systems[0]
+    ls = cav.LinearSolver("amg", n)
+    ls.solve(A0, b0, rtol=1e-6, pattern=k0)
+    ls.solve(A2, b2, rtol=1e-6, pattern=k2)
+    assert (ls.builds, ls.refreshes) == (2, 0)
+
+
+def test_extension_rule():
+    """More iterations while the reused rate needs at most REBUILD_ITERATIONS more than a
+    fresh hierarchy (the last fresh one: 1e-2 in 2 iterations, rate 0.1)."""
+    ls = cav.LinearSolver("amg", 10)
+    ls.ml_its, ls.ml_rtol = 2, 1e-2
+    # rate 0.1 (as fresh), at 1e-4, target 1e-6: 2 more needed, 1.5 x 2 = 3 granted
+    assert ls._extension([1.0, 1e-1, 1e-2, 1e-3, 1e-4], 1e-6, 4) == 3
+    # rate 0.5: 6.6 more against 3 + 2 for a fresh one: rebuild
+    assert ls._extension([1.0, 0.5, 0.25, 0.125, 0.0625], 1e-3, 4) is None
+    # rate 0.5 but close to the target: 1 more needed, 2 granted (the minimum)
+    assert ls._extension([1.0, 0.5, 0.25, 0.125, 0.0625], 0.04, 4) == 2
+    # no progress, or a non-finite residual: rebuild
+    assert ls._extension([1.0, 1.0, 1.2], 1e-6, 2) is None
+    assert ls._extension([1.0, np.nan], 1e-6, 1) is None
+
+
 @pytest.fixture(scope="module")
 def newton_matrix():
     """A Newton matrix of the test rig's JFO film at 480 x 110 (5.2e4 free dofs), as the
