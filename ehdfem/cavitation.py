@@ -114,10 +114,11 @@ ETA_MAX = 1e-2
 #: a hierarchy is reused as it is while at most this fraction of the nodes changed their
 #: eliminated unknown (p or s) since its fine level's matrix (negative: never, and no
 #: refresh either, below); the reused solve may take at most REUSE_SLACK times the
-#: iterations of the fresh solve before it goes on or the hierarchy is rebuilt
-#: (REBUILD_ITERATIONS). 0 (reuse only an unchanged active set) by measurement: on the
-#: test rig a hierarchy reused after 2 to 50 of 5e4 nodes changed failed every time
-#: (10 -> 39+ iterations), so a tolerance only added wasted iterations (-25 % time)
+#: iterations of the fresh solve (scaled to its rtol), and at most REBUILD_ITERATIONS
+#: more, before it goes on or the hierarchy is rebuilt. 0 (reuse only an unchanged
+#: active set) by measurement: on the test rig a hierarchy reused as it is after 2 to
+#: 50 of 5e4 nodes changed failed every time (10 -> 39+ iterations), so a tolerance
+#: only added wasted iterations (-25 % time)
 REUSE_FRACTION = 0.0
 REUSE_SLACK = 2.0
 #: The cost of building a hierarchy in BiCGStab iterations (each two V-cycles and two
@@ -316,8 +317,9 @@ class _Preconditioner:
         The dofs solved exactly (empty: plain V-cycle).
     """
 
-    def __init__(self, A: sp.csr_matrix, ml):
+    def __init__(self, A: sp.csr_matrix, ml, refreshable: bool = True):
         self.ml, self.shape, self.dtype = ml, A.shape, np.dtype(float)
+        self.refreshable = refreshable  # the fine level may take another matrix
         self._cycle = ml.aspreconditioner(cycle="V")
         self.strip, self._lu = np.zeros(0, dtype=np.int64), None
         n = A.shape[0]
@@ -377,6 +379,8 @@ def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:
         # such division
         logger.debug("Ruge-Stuben interpolation not finite; smoothed aggregation instead")
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+        # its block Gauss-Seidel keeps the inverted diagonal blocks of the fine matrix
+        return _Preconditioner(A, ml, refreshable=False)
     return _Preconditioner(A, ml)
 
 
@@ -526,9 +530,11 @@ class LinearSolver:
                     np.count_nonzero(self.ml_built != pattern) <= REFRESH_FRACTION * pattern.size:
                 # the switched columns differ anyway; elsewhere the matrix must be close
                 dA = ((A - self.ml_matrix) @ sp.diags((~switched).astype(float))).tocsr()
-                if abs(dA).max() <= REUSE_CHANGE * abs(A).max():
-                    self.ml.ml.change_solve_matrix(A)
-                    ml, reused, refreshed = _Preconditioner(A, self.ml.ml), True, True
+                if self.ml.refreshable and abs(dA).max() <= REUSE_CHANGE * abs(A).max():
+                    # the fine level's Gauss-Seidel reads its matrix at every call (pyamg's
+                    # change_solve_matrix would also reset the sweep to "forward")
+                    self.ml.ml.levels[0].A = A
+                    ml, reused, refreshed = _Preconditioner(A, self.ml.ml, self.ml.refreshable), True, True
                     self.refreshes += 1
                     logger.debug("AMG hierarchy refreshed after %d switched nodes",
                                  int(np.count_nonzero(switched)))
@@ -543,9 +549,11 @@ class LinearSolver:
                     self.builds += 1
                 if limit is None:
                     limit = self.maxiter
-                    if reused:  # iterations grow like log(rtol): scale the fresh solve's count
-                        ratio = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5)))
-                        limit = min(self.maxiter, max(int(REUSE_SLACK * ratio * self.ml_its), 4))
+                    if reused:  # iterations grow like log(rtol): scale the fresh solve's count,
+                        # and past a build's worth more a fresh hierarchy would have been cheaper
+                        need = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5))) * self.ml_its
+                        limit = min(self.maxiter, max(int(np.ceil(min(REUSE_SLACK * need,
+                                                                      need + REBUILD_ITERATIONS))), 4))
                 x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit, x0=x0)
                 n_its = len(hist) - 2 if len(hist) > 1 else 0
                 its += n_its
