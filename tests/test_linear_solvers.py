@@ -246,6 +246,12 @@ def test_refreshed_hierarchy_after_few_switched_nodes(newton_systems):
     ls.solve(A1, b1, rtol=1e-6, pattern=k1)
     x, its = ls.solve(A2, b2, rtol=1e-6, pattern=k2)
     assert (ls.builds, ls.reuses, ls.refreshes) == (1, 1, 1)
+    fine = ls.ml.ml.levels[0]
+    sign = np.where(A2.diagonal() < 0, -1.0, 1.0)  # the AMG path flips the cavity columns
+    assert abs(fine.A - A2 @ sp.diags(sign)).max() == 0.0  # the fine level is step 3's matrix
+    # the smoother is still the symmetric sweep the hierarchy was built with (pyamg's
+    # change_solve_matrix would have reset it to a forward sweep)
+    assert fine.presmoother.keywords["sweep"] == "symmetric"
     assert np.linalg.norm(A2 @ x - b2) <= 1e-6 * np.linalg.norm(b2)
     assert its <= its_fresh + 2
     A0, b0, _ = newton_systems[0]
