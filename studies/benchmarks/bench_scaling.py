@@ -19,7 +19,9 @@ Run from the repository root::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python studies/benchmarks/bench_scaling.py [--quick]
 
-``--quick`` stops at about 1.2e5 nodes. Writes
+``--quick`` stops at about 1.2e5 nodes; ``--repeats N`` (default 3) times every cold
+and nested solve N times, each as the first solve after the assembly, and reports the
+medians (the exponents of single runs moved by 0.1 from run to run). Writes
 ``studies/benchmarks/output/bench_scaling[_quick].json``. Not a test.
 """
 
@@ -69,6 +71,22 @@ def _solve(mesh, geom, oil, solver, **kw):
     return sol, time.perf_counter() - t0, time.process_time() - c0
 
 
+def _solve_repeated(mesh, geom, oil, solver, repeats, **kw):
+    """``_solve`` ``repeats`` times, every time as the first solve after the assembly: the
+    mesh caches that a solve fills (the nested start's coarse meshes, the force weights)
+    are dropped before each repetition. Returns (the last solution, median wall, median
+    CPU, the CPU samples)."""
+    before = set(mesh._ops)
+    walls, cpus = [], []
+    for _ in range(max(1, int(repeats))):
+        for key in set(mesh._ops) - before:
+            del mesh._ops[key]
+        sol, wall, cpu = _solve(mesh, geom, oil, solver, **kw)
+        walls.append(wall)
+        cpus.append(cpu)
+    return sol, float(np.median(walls)), float(np.median(cpus)), cpus
+
+
 def _row(n_c, n_a, mesh, solver, sol, wall, cpu, **extra):
     h = sol.history
     k = list(h.krylov_iterations)
@@ -80,8 +98,9 @@ def _row(n_c, n_a, mesh, solver, sol, wall, cpu, **extra):
             "max_rss_gib": _rss_gib(), **extra}
 
 
-def run(quick: bool) -> list[dict]:
-    """One row per (mesh, solver or variant); see the module docstring."""
+def run(quick: bool, repeats: int = 3) -> list[dict]:
+    """One row per (mesh, solver or variant), times the medians of ``repeats`` solves;
+    see the module docstring."""
     geom, oil = testrig()
     rows = []
     ref = {}
@@ -100,9 +119,9 @@ def run(quick: bool) -> list[dict]:
             # cold (linear) start, then the nested start, which builds and caches the
             # coarse meshes inside its timed call (as a first solve on a new mesh does)
             for variant, nested in (("plain", False), ("nested", True)):
-                sol, wall, cpu = _solve(mesh, geom, oil, solver, nested=nested)
+                sol, wall, cpu, samples = _solve_repeated(mesh, geom, oil, solver, repeats, nested=nested)
                 ref[(n_c, solver, variant)] = sol.pressure
-                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant,
+                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant, cpu_samples_s=samples,
                                  coarse_newton_iterations=sol.extras.get("coarse_newton_iterations", 0),
                                  coarse_work=sol.extras.get("coarse_work", 0.0), **setup))
                 print(_fmt(rows[-1]), flush=True)
@@ -195,8 +214,12 @@ def benchmarks(quick: bool):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="meshes up to about 1.2e5 nodes")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="solves per row (cold and nested); the times are their medians")
     args = ap.parse_args(argv)
-    rows = run(args.quick)
+    if args.repeats < 1:
+        ap.error(f"--repeats must be at least 1, got {args.repeats}")
+    rows = run(args.quick, args.repeats)
     f = fits(rows)
     for k, v in f.items():
         print(f"{k}: {v:.2f}")
@@ -204,7 +227,8 @@ def main(argv=None):
     from bench_reynolds import environment, write_json
 
     write_json(OUTPUT / f"bench_scaling{'_quick' if args.quick else ''}.json",
-               {"environment": environment(), "rows": rows, "fits": f, "fit_from_nodes": FIT_FROM})
+               {"environment": environment(), "rows": rows, "fits": f, "fit_from_nodes": FIT_FROM,
+                "repeats": args.repeats})
     return rows
 
 
