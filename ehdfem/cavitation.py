@@ -134,11 +134,12 @@ REUSE_CHANGE = 1e-2
 #: A hierarchy is refreshed instead of rebuilt while at most this fraction of the nodes
 #: switched between p and s since it was built (and elsewhere the matrix changed by at
 #: most REUSE_CHANGE): its fine level takes the new matrix and the rupture strip is
-#: found and factorised anew (a tenth of a build); the coarse levels stay. Measured on the test rig's fine Newton matrices
-#: (BiCGStab to 1e-6, fresh hierarchies 11 to 18 iterations): refreshed after 4 to 264
-#: switched nodes (up to 5.8e-4 of them) 9 to 15 iterations, after 392 to 813 (1.2e-3
-#: to 1.9e-3) 120 or more, or failed, at 2.1e5 and 4.6e5 dofs. A refresh that misses
-#: its limit is handled as a reuse: it goes on or is rebuilt from its iterate.
+#: found and factorised anew (a tenth of a build); the coarse levels stay. Measured on
+#: the test rig's fine Newton matrices (BiCGStab to 1e-6, fresh hierarchies 11 to 18
+#: iterations): refreshed after 4 to 264 switched nodes (up to 5.8e-4 of them) 9 to 15
+#: iterations, after 392 to 813 (1.2e-3 to 1.9e-3) 120 or more, or failed, at 2.1e5 and
+#: 4.6e5 dofs. A refresh that misses its limit is handled as a reuse: it goes on or is
+#: rebuilt from its iterate.
 REFRESH_FRACTION = 8e-4
 #: Direct solver: a Newton matrix that differs from the last factorised one in at most
 #: this many columns is solved with that LU and a Woodbury correction (k + 1 solves

@@ -278,28 +278,11 @@ def test_extension_rule():
 
 
 @pytest.fixture(scope="module")
-def newton_matrix():
+def newton_matrix(newton_systems):
     """A Newton matrix of the test rig's JFO film at 480 x 110 (5.2e4 free dofs), as the
     AMG path sees it (the cavity columns' sign flipped), with its right-hand side and the
     unknown every node kept (True: p)."""
-    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
-                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
-    oil = ef.Lubricant.newtonian(viscosity=8e-3)
-    mesh = ef.film_mesh(geom, 480, 110)
-    caught = []
-    solve = cav.LinearSolver.solve
-
-    def spy(self, A, b, **kw):
-        if kw.get("pattern") is not None and A.shape[0] > 40_000:
-            caught.append((A.tocsr(), np.array(b), np.array(kw["pattern"])))
-        return solve(self, A, b, **kw)
-
-    cav.LinearSolver.solve = spy
-    try:
-        ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, linear_solver="amg")
-    finally:
-        cav.LinearSolver.solve = solve
-    A, b, keep = caught[1]  # an active-set step: the free boundary still moving
+    A, b, keep = newton_systems[1]  # an active-set step: the free boundary still moving
     sign = np.where(A.diagonal() < 0, -1.0, 1.0)
     return (A @ sp.diags(sign)).tocsr(), b, keep
 

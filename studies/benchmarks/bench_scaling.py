@@ -121,7 +121,8 @@ def run(quick: bool, repeats: int = 3) -> list[dict]:
             for variant, nested in (("plain", False), ("nested", True)):
                 sol, wall, cpu, samples = _solve_repeated(mesh, geom, oil, solver, repeats, nested=nested)
                 ref[(n_c, solver, variant)] = sol.pressure
-                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant, cpu_samples_s=samples,
+                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant,
+                                 cpu_samples_s=samples,
                                  coarse_newton_iterations=sol.extras.get("coarse_newton_iterations", 0),
                                  coarse_work=sol.extras.get("coarse_work", 0.0), **setup))
                 print(_fmt(rows[-1]), flush=True)
