@@ -551,7 +551,7 @@ class LinearSolver:
                     limit = self.maxiter
                     if reused:  # iterations grow like log(rtol): scale the fresh solve's count,
                         # and past a build's worth more a fresh hierarchy would have been cheaper
-                        need = max(1.0, np.log(rtol) / np.log(min(self.ml_rtol, 0.5))) * self.ml_its
+                        need = max(self.ml_its, self._fresh_iterations(rtol))
                         limit = min(self.maxiter, max(int(np.ceil(min(REUSE_SLACK * need,
                                                                       need + REBUILD_ITERATIONS))), 4))
                 x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit, x0=x0)
@@ -596,6 +596,11 @@ class LinearSolver:
                 self.ml_built = self.ml_pattern
         return (sign[:, None] * X).reshape(np.shape(b)), its
 
+    def _fresh_iterations(self, reduction: float) -> float:
+        """Iterations a fresh hierarchy needs to cut the residual by ``reduction``, at the
+        rate of the last fresh solve (``ml_rtol`` in ``ml_its`` iterations)."""
+        return np.log(reduction) / np.log(min(self.ml_rtol, 0.5)) * max(self.ml_its, 1)
+
     def _extension(self, hist, rtol: float, n_its: int) -> int | None:
         """More iterations for a reused hierarchy that missed its limit (``hist``: the
         attempt's relative residuals, from its start to the true one), or None: rebuild.
@@ -606,9 +611,8 @@ class LinearSolver:
         if not (np.isfinite(now) and 0.0 < now < start) or n_its < 1:
             return None
         rate = (now / start) ** (1.0 / n_its)
-        fresh = self.ml_rtol ** (1.0 / max(self.ml_its, 1))
         need = np.log(rtol / now) / np.log(rate)
-        if need > REBUILD_ITERATIONS + np.log(rtol / now) / np.log(fresh):
+        if need > REBUILD_ITERATIONS + self._fresh_iterations(rtol / now):
             return None
         return max(2, int(np.ceil(1.5 * need - 1e-9)))
 
