@@ -240,3 +240,46 @@ def test_assembly_reuses_nothing_stale_across_gaps():
         _, fresh = rig()
         K = assemble(fresh, g, R_OMEGA, ETA, {"z0": 0.0, "z1": 0.0})[0].K
         assert abs(prob.K - K).max() <= 1e-15 * abs(K).max()
+
+
+def _p1_pattern_reference(dofs, n):
+    """The summed pattern of all 9 entries per triangle and every entry's slot, by a
+    COO sum and a search in the sorted keys (the code before the edge-based build)."""
+    ne = dofs.shape[1]
+    rows = np.broadcast_to(dofs[:, None, :], (3, 3, ne)).ravel()
+    cols = np.broadcast_to(dofs[None, :, :], (3, 3, ne)).ravel()
+    pattern = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+    pattern.sum_duplicates()
+    pc = pattern.tocoo()
+    return pattern, np.searchsorted(pc.row.astype(np.int64) * n + pc.col,
+                                    rows.astype(np.int64) * n + cols)
+
+
+@pytest.mark.parametrize("case", ["periodic", "rectangle", "repeated_dof"])
+def test_p1_pattern_is_the_summed_coo_pattern(case):
+    """The edge-based pattern and slots are exactly those of the COO sum (integers: no
+    tolerance), on a periodic film, a plain rectangle, and triangles with a repeated
+    dof (the general path)."""
+    if case == "periodic":
+        fm = rig((30, 7))[1]
+        dofs, n = fm.ops.dofs, fm.n_dofs
+    elif case == "rectangle":
+        fm = ef.rectangle_mesh(0.03, 0.01, 9, 4)
+        dofs, n = fm.ops.dofs, fm.n_dofs
+    else:
+        dofs, n = np.array([[0, 1, 2, 3], [1, 1, 3, 4], [2, 0, 4, 4]]), 5
+    pattern, slot = mesh_mod._p1_pattern(dofs, n)
+    ref, ref_slot = _p1_pattern_reference(dofs, n)
+    assert pattern.has_sorted_indices
+    np.testing.assert_array_equal(pattern.indptr, ref.indptr)
+    np.testing.assert_array_equal(pattern.indices, ref.indices)
+    np.testing.assert_array_equal(pattern.data, 1.0)
+    np.testing.assert_array_equal(slot, ref_slot)
+    # summing element matrices through the slots is the COO sum of the entries
+    vals = np.random.default_rng(1).normal(size=(3, 3, dofs.shape[1]))
+    rows = np.broadcast_to(dofs[:, None, :], vals.shape).ravel()
+    cols = np.broadcast_to(dofs[None, :, :], vals.shape).ravel()
+    coo = sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(n, n)).toarray()
+    summed = np.bincount(slot, weights=vals.ravel(), minlength=pattern.nnz)
+    np.testing.assert_allclose(sp.csr_matrix((summed, pattern.indices, pattern.indptr),
+                                             shape=(n, n)).toarray(), coo, rtol=0, atol=1e-12)
