@@ -261,12 +261,21 @@ LOCAL_ROUNDS_AMG = True
 #: the cavity rows at the rupture boundary, whose own unknown (s) has only the O(h)
 #: transport coefficient while their pressure couplings to the full film are O(1)
 WEAK_DIAG = 0.05
-#: the weak rows are widened by this many rings of matrix neighbours into the block
-#: that the preconditioner solves exactly (docs/linear_solvers.md: 3 rings halved the
-#: BiCGStab iterations at 2.1e5 dofs, 27 -> 12; 1 ring cut them only 13 -> 10 at 5.2e4)
-WEAK_RINGS = 3
-#: the exact block is skipped when it would exceed this fraction of the dofs
+#: the weak rows are widened by up to this many rings of matrix neighbours into the
+#: block that the preconditioner solves exactly (docs/linear_solvers.md: 3 rings halved
+#: the BiCGStab iterations at 2.1e5 dofs, 27 -> 12; 8 rings with the forward/backward
+#: sweeps below cut the nested AMG solve at 1.04e6 nodes from 24.5 to 18.4 s, Krylov
+#: iterations 32 -> 23, and at 4.6e5 from 9.1 to 8.1 s, medians)
+WEAK_RINGS = 8
+#: the strip stops growing before it would exceed this fraction of the dofs (at least
+#: one ring, else the plain V-cycle)
 WEAK_MAX_FRACTION = 0.1
+#: the V-cycle's smoothers: one forward Gauss-Seidel sweep before the coarse correction
+#: and one backward sweep after it (pyamg's default is a symmetric sweep on both sides,
+#: twice the work). On the captured Newton matrices at 2.1e5 and 4.6e5 dofs: 0.7 of
+#: the time per BiCGStab iteration for the same or one or two more iterations
+AMG_PRESMOOTHER = ("gauss_seidel", {"sweep": "forward"})
+AMG_POSTSMOOTHER = ("gauss_seidel", {"sweep": "backward"})
 
 
 def _rings(graph: sp.csr_matrix, seeds: np.ndarray, rings: int) -> np.ndarray:
@@ -307,7 +316,7 @@ class _Preconditioner:
     |lambda| 0.54 to 0.71, all on 9 such nodes). Their diagonal is O(h) against their
     off-diagonals, so point smoothers and classical interpolation miss them, and the
     BiCGStab iterations grew like 1/h (6, 9, 14, 27 from 3.5e3 to 2.1e5 dofs). The
-    strip of :data:`WEAK_RINGS` rings around them is solved exactly (one sparse LU of a
+    strip of up to :data:`WEAK_RINGS` rings around them is solved exactly (one sparse LU of a
     few thousand dofs) before and after the V-cycle: multiplicative Schwarz.
 
     Attributes
@@ -328,12 +337,16 @@ class _Preconditioner:
         weak = np.abs(A.diagonal()) < WEAK_DIAG * (absA @ np.ones(n))
         if not np.any(weak):
             return
-        strip = weak.astype(float)
+        strip, rings = weak.astype(float), 0
+        absAT = absA.T.tocsr()
         for _ in range(WEAK_RINGS):  # both directions: the pattern need not be symmetric
-            strip = ((strip + absA @ strip + absA.T @ strip) > 0).astype(float)
-        idx = np.flatnonzero(strip)
-        if idx.size > WEAK_MAX_FRACTION * n:
+            wider = ((strip + absA @ strip + absAT @ strip) > 0).astype(float)
+            if np.count_nonzero(wider) > WEAK_MAX_FRACTION * n:
+                break
+            strip, rings = wider, rings + 1
+        if rings == 0:
             return
+        idx = np.flatnonzero(strip)
         rows = A[idx]  # the strip's rows (CSR row slicing: O(their nonzeros))
         try:
             self._lu = spla.splu(rows[:, idx].tocsc())
@@ -372,7 +385,8 @@ def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:
     """
     import pyamg
 
-    ml = pyamg.ruge_stuben_solver(A, strength=("classical", {"theta": 0.5}), max_coarse=500)
+    ml = pyamg.ruge_stuben_solver(A, strength=("classical", {"theta": 0.5}), max_coarse=500,
+                                  presmoother=AMG_PRESMOOTHER, postsmoother=AMG_POSTSMOOTHER)
     if not all(np.all(np.isfinite(lev.P.data)) for lev in ml.levels[:-1]):
         # classical direct interpolation divides by the diagonal plus the weak connections,
         # which vanish on some Swift-Stieber rows (da e_i + db dR_i/dp): aggregation has no
@@ -532,7 +546,7 @@ class LinearSolver:
                 dA = ((A - self.ml_matrix) @ sp.diags((~switched).astype(float))).tocsr()
                 if self.ml.refreshable and abs(dA).max() <= REUSE_CHANGE * abs(A).max():
                     # the fine level's Gauss-Seidel reads its matrix at every call (pyamg's
-                    # change_solve_matrix would also reset the sweep to "forward")
+                    # change_solve_matrix would also rebuild both smoothers as forward sweeps)
                     self.ml.ml.levels[0].A = A
                     ml, reused, refreshed = _Preconditioner(A, self.ml.ml, self.ml.refreshable), True, True
                     self.refreshes += 1

@@ -249,9 +249,10 @@ def test_refreshed_hierarchy_after_few_switched_nodes(newton_systems):
     fine = ls.ml.ml.levels[0]
     sign = np.where(A2.diagonal() < 0, -1.0, 1.0)  # the AMG path flips the cavity columns
     assert abs(fine.A - A2 @ sp.diags(sign)).max() == 0.0  # the fine level is step 3's matrix
-    # the smoother is still the symmetric sweep the hierarchy was built with (pyamg's
-    # change_solve_matrix would have reset it to a forward sweep)
-    assert fine.presmoother.keywords["sweep"] == "symmetric"
+    # the smoothers are still the sweeps the hierarchy was built with (pyamg's
+    # change_solve_matrix would rebuild both with default arguments: forward sweeps)
+    assert fine.presmoother.keywords["sweep"] == cav.AMG_PRESMOOTHER[1]["sweep"] == "forward"
+    assert fine.postsmoother.keywords["sweep"] == cav.AMG_POSTSMOOTHER[1]["sweep"] == "backward"
     assert np.linalg.norm(A2 @ x - b2) <= 1e-6 * np.linalg.norm(b2)
     assert its <= its_fresh + 2
     A0, b0, _ = newton_systems[0]
@@ -289,7 +290,9 @@ def newton_matrix(newton_systems):
 
 def test_weak_rows_are_the_rupture_boundary(newton_matrix):
     """The rows the preconditioner solves exactly are cavity rows next to the full film,
-    a thin strip: about 3 rings around a few hundred nodes of 5e4."""
+    widened into a thin strip: up to WEAK_RINGS rings around a hundred-odd nodes of 5e4,
+    each ring adding about two nodes per weak node (measured 137 weak rows, 1038 strip
+    nodes with 3 rings, 2392 with 8)."""
     A, _, keep = newton_matrix
     M = cav._amg_hierarchy(A)
     absA = abs(A).tocsr()
@@ -301,7 +304,22 @@ def test_weak_rows_are_the_rupture_boundary(newton_matrix):
     near_film[coo.row[keep[coo.col]]] = True
     assert np.all(near_film[weak])  # ... with a full-film neighbour
     assert np.all(np.isin(np.flatnonzero(weak), M.strip))
-    assert M.strip.size <= 10 * np.count_nonzero(weak)
+    assert M.strip.size <= 3 * cav.WEAK_RINGS * np.count_nonzero(weak)
+    assert M.strip.size <= cav.WEAK_MAX_FRACTION * A.shape[0]
+
+
+def test_strip_stops_growing_at_its_size_limit(newton_matrix, monkeypatch):
+    """A strip that would pass WEAK_MAX_FRACTION of the dofs keeps the rings that fit
+    (it used to be dropped whole); one that cannot take a single ring is no strip."""
+    A, _, _ = newton_matrix
+    n = A.shape[0]
+    full = cav._amg_hierarchy(A).strip.size  # 2392 of 51895 with 8 rings
+    monkeypatch.setattr(cav, "WEAK_MAX_FRACTION", 0.5 * full / n)
+    half = cav._amg_hierarchy(A).strip.size
+    assert 0 < half <= 0.5 * full
+    assert half > 0.25 * full  # the rings grow about linearly: more than 2 of 8 fit
+    monkeypatch.setattr(cav, "WEAK_MAX_FRACTION", 1e-4)  # below the weak rows and a ring
+    assert cav._amg_hierarchy(A).strip.size == 0
 
 
 def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_matrix):
