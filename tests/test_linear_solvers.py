@@ -231,10 +231,11 @@ def newton_systems():
 
 
 def test_refreshed_hierarchy_after_few_switched_nodes(newton_systems):
-    """Newton steps 2 and 3 of the rig (30 of 5.2e4 nodes switched between p and s, 5.8e-4):
+    """Newton steps 2 and 3 of the rig (14 of 5.2e4 nodes switched between p and s, 2.7e-4;
+    30 with the symmetric sweeps and 3 rings, whose Newton path differed):
     step 3 gets step 2's hierarchy with its fine level replaced and the rupture strip
     renewed. No new build, the answer to the same tolerance, and the iterations of a fresh
-    hierarchy (measured 8 and 8; 2 more allowed). Step 1's hierarchy after 189 switched
+    hierarchy (measured 8 refreshed, 7 fresh; 2 more allowed). Step 1's hierarchy after 189 switched
     nodes (3.6e-3) is rebuilt."""
     (_, _, k0), (A1, b1, k1), (A2, b2, k2) = newton_systems[:3]
     n = A2.shape[0]
@@ -291,8 +292,8 @@ def newton_matrix(newton_systems):
 def test_weak_rows_are_the_rupture_boundary(newton_matrix):
     """The rows the preconditioner solves exactly are cavity rows next to the full film,
     widened into a thin strip: up to WEAK_RINGS rings around a hundred-odd nodes of 5e4,
-    each ring adding about two nodes per weak node (measured 137 weak rows, 1038 strip
-    nodes with 3 rings, 2392 with 8)."""
+    each ring adding about two nodes per weak node (measured on this step: 136 weak rows,
+    1045 strip nodes with 3 rings, 2395 with 8)."""
     A, _, keep = newton_matrix
     M = cav._amg_hierarchy(A)
     absA = abs(A).tocsr()
@@ -313,7 +314,7 @@ def test_strip_stops_growing_at_its_size_limit(newton_matrix, monkeypatch):
     (it used to be dropped whole); one that cannot take a single ring is no strip."""
     A, _, _ = newton_matrix
     n = A.shape[0]
-    full = cav._amg_hierarchy(A).strip.size  # 2392 of 51895 with 8 rings
+    full = cav._amg_hierarchy(A).strip.size  # 2395 of 51895 with 8 rings
     monkeypatch.setattr(cav, "WEAK_MAX_FRACTION", 0.5 * full / n)
     half = cav._amg_hierarchy(A).strip.size
     assert 0 < half <= 0.5 * full
@@ -324,8 +325,9 @@ def test_strip_stops_growing_at_its_size_limit(newton_matrix, monkeypatch):
 
 def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_matrix):
     """Multiplicative Schwarz ends with the strip solve, so the residual of M r vanishes
-    on the strip rows (to round-off, 1e-10 of |r|). The iterations to 1e-6: measured 14
-    with the plain V-cycle and 7 with the strip; asserted at most 3/4 of the plain count."""
+    on the strip rows (to round-off, 1e-10 of |r|). The iterations to 1e-6: measured 21
+    with the plain V-cycle and 8 with the strip of 8 rings (14 and 7 with symmetric sweeps
+    and 3 rings); asserted at most 3/4 of the plain count."""
     A, b, _ = newton_matrix
     M = cav._amg_hierarchy(A)
     r = np.random.default_rng(0).standard_normal(A.shape[0])
