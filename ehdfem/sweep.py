@@ -956,6 +956,12 @@ def _execute(todo, out_dir, scheduler, n_workers, cluster_options, record, bar) 
         if scheduler is None:
             n = n_workers or min(_cores(), len(todo))
             options = {"dashboard_address": None, **(cluster_options or {})}
+            if options["dashboard_address"] is None:
+                # no dashboard; the scheduler's other HTTP routes (metrics, health) on a free
+                # port, not on 8787, which a second cluster on the machine would find taken
+                sched = dict(options.get("scheduler_kwargs") or {})
+                sched.setdefault("dashboard_address", ":0")
+                options["scheduler_kwargs"] = sched
             cluster = stack.enter_context(
                 LocalCluster(n_workers=n, threads_per_worker=1, processes=True, **options)
             )

@@ -332,7 +332,9 @@ def test_sweep_on_an_existing_scheduler_and_client(tmp_path):
 
     case = write_case(tmp_path)
     # threads in this process: starts in a moment; the sweep only sees its address or a Client
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+    # the scheduler's HTTP routes on a free port: 8787 may be taken by another test run
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": ":0"}) as cl:
         first = sw.sweep(case, ["speed=3000"], out_dir=tmp_path / "o", scheduler=cl.scheduler_address,
                          progress=False)
         with Client(cl) as client:
@@ -452,3 +454,23 @@ def test_cli_sweep_errors(tmp_path):
     assert "0 ok, 1 failed" in stdout and "1 of 1 sweep cases failed" in stderr
     status, _, stderr = run_main([*base, "--param", "speed=1", "--workers", "0"])
     assert status == 2 and "--workers" in stderr
+
+
+def test_local_cluster_sweep_beside_a_taken_port_8787(tmp_path):
+    """With port 8787 taken (another cluster's dashboard), the default LocalCluster starts
+    without the "Port 8787 is already in use" warning, which pytest turns into an error
+    here (the failure of two test runs side by side): its HTTP routes take a free port."""
+    import socket
+
+    taken = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        try:
+            taken.bind(("0.0.0.0", 8787))
+            taken.listen(1)
+        except OSError:  # already taken by something else: the same situation
+            pass
+        res = sw.sweep(write_case(tmp_path), ["speed=3000"], out_dir=tmp_path / "o", n_workers=1,
+                       progress=False)
+    finally:
+        taken.close()
+    assert [r["status"] for r in res.rows] == ["ok"]
