@@ -64,27 +64,37 @@ def _rss_gib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def _solve(mesh, geom, oil, solver, **kw):
+def _solve(mesh, geom, oil, solver, kernel=None, **kw):
+    """One solve: (solution, wall s, CPU s). ``kernel``, a list, gets the solve's system
+    CPU time and minor page faults appended (of this process): at 1e6 nodes the kernel
+    faulting freed Krylov vectors in again was 10 to 25 % of the CPU time."""
     e = (0.0, ECC_RATIO * geom.radial_clearance)
+    r0 = resource.getrusage(resource.RUSAGE_SELF)
     t0, c0 = time.perf_counter(), time.process_time()
     sol = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, linear_solver=solver, **kw)
-    return sol, time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if kernel is not None:
+        r1 = resource.getrusage(resource.RUSAGE_SELF)
+        kernel.append((r1.ru_stime - r0.ru_stime, r1.ru_minflt - r0.ru_minflt))
+    return sol, wall, cpu
 
 
 def _solve_repeated(mesh, geom, oil, solver, repeats, **kw):
     """``_solve`` ``repeats`` times, every time as the first solve after the assembly: the
     mesh caches that a solve fills (the nested start's coarse meshes, the force weights)
     are dropped before each repetition. Returns (the last solution, median wall, median
-    CPU, the CPU samples)."""
+    CPU, the samples: CPU, system CPU and minor page faults of every solve)."""
     before = set(mesh._ops)
-    walls, cpus = [], []
+    walls, cpus, kernel = [], [], []
     for _ in range(max(1, int(repeats))):
         for key in set(mesh._ops) - before:
             del mesh._ops[key]
-        sol, wall, cpu = _solve(mesh, geom, oil, solver, **kw)
+        sol, wall, cpu = _solve(mesh, geom, oil, solver, kernel=kernel, **kw)
         walls.append(wall)
         cpus.append(cpu)
-    return sol, float(np.median(walls)), float(np.median(cpus)), cpus
+    samples = {"cpu_samples_s": cpus, "sys_samples_s": [k[0] for k in kernel],
+               "minor_faults": [int(k[1]) for k in kernel]}
+    return sol, float(np.median(walls)), float(np.median(cpus)), samples
 
 
 def _row(n_c, n_a, mesh, solver, sol, wall, cpu, **extra):
@@ -121,8 +131,8 @@ def run(quick: bool, repeats: int = 3) -> list[dict]:
             for variant, nested in (("plain", False), ("nested", True)):
                 sol, wall, cpu, samples = _solve_repeated(mesh, geom, oil, solver, repeats, nested=nested)
                 ref[(n_c, solver, variant)] = sol.pressure
-                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant,
-                                 cpu_samples_s=samples,
+                rows.append(_row(n_c, n_a, mesh, solver, sol, wall, cpu, variant=variant, **samples,
+                                 sys_s=float(np.median(samples["sys_samples_s"])),
                                  coarse_newton_iterations=sol.extras.get("coarse_newton_iterations", 0),
                                  coarse_work=sol.extras.get("coarse_work", 0.0), **setup))
                 print(_fmt(rows[-1]), flush=True)
@@ -151,7 +161,8 @@ def _fmt(r):
             f"cpu {r['cpu_s']:8.2f} s  newton {r['newton_iterations']:3d}  "
             f"krylov/newton {'-' if k is None else f'{k:5.1f}'}  builds {r['hierarchy_builds']:3d} "
             f"reuses {r['hierarchy_reuses']:2d}  coarse its {r.get('coarse_newton_iterations', 0):3d} "
-            f"(work {r.get('coarse_work', 0.0):4.2f})  rss {r['max_rss_gib']:.2f} GiB")
+            f"(work {r.get('coarse_work', 0.0):4.2f})  rss {r['max_rss_gib']:.2f} GiB"
+            + (f"  sys {r['sys_s']:.2f} s" if "sys_s" in r else ""))
 
 
 def fits(rows) -> dict:
