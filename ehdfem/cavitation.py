@@ -101,11 +101,17 @@ def min_function(a, b):
 
 
 LINEAR_SOLVERS = ("direct", "amg", "auto")
-#: "auto" takes the AMG path from this many free dofs up (measured crossover of the
-#: steady JFO solve, docs/linear_solvers.md): with the local active-set rounds SuperLU
-#: is 1.2 to 1.6 times faster than AMG from 5e4 to 4.6e5 dofs, AMG faster at 1e6
-#: (was 30 000 before the rounds)
-AMG_MIN_DOFS = 500_000
+#: "auto" takes the AMG path from this many free dofs up, for a film without global
+#: unknowns (measured crossover of the steady JFO solve, docs/linear_solvers.md, "A
+#: wider strip and one-sided sweeps"): since the 8-ring strip AMG is 10 to 30 % faster
+#: than SuperLU at 2.1e5 and 4.6e5 dofs, cold and nested, SuperLU 11 % faster at 5.3e4;
+#: the nested AMG solve at 1.04e6 nodes takes 8 to 14 % less with its 2.6e5-dof coarse
+#: level on AMG. (5e5 with the 3-ring strip; 30 000 before the local rounds)
+AMG_MIN_DOFS = 200_000
+#: ... and for a solve with global unknowns (journal position, structure), whose AMG
+#: Newton steps cost m + 1 Krylov solves against one factorisation and m + 1
+#: triangular solves with SuperLU
+AMG_MIN_DOFS_COUPLED = 500_000
 #: Krylov iterations allowed per right-hand side
 KRYLOV_MAXITER = 200
 #: Eisenstat-Walker forcing terms (choice 2): ``eta = GAMMA (|F_k| / |F_k-1|)^2``, at most ETA_MAX
@@ -442,9 +448,12 @@ class LinearSolver:
     Parameters
     ----------
     kind : {"direct", "amg", "auto"}
-        "auto" is "amg" from :data:`AMG_MIN_DOFS` free dofs up, else "direct".
+        "auto" is "amg" from :data:`AMG_MIN_DOFS` free dofs up (from
+        :data:`AMG_MIN_DOFS_COUPLED` with a border), else "direct".
     n : int
         Number of free dofs.
+    border : int
+        Number of global unknowns bordering the systems (0: the film alone).
     maxiter : int
         Krylov iterations per right-hand side.
     reuse : bool
@@ -462,11 +471,12 @@ class LinearSolver:
     """
 
     def __init__(self, kind: str, n: int, *, maxiter: int = KRYLOV_MAXITER, reuse: bool = True,
-                 order: np.ndarray | None = None):
+                 order: np.ndarray | None = None, border: int = 0):
         if kind not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {kind!r}")
         self.requested = kind
-        self.kind = kind if kind != "auto" else ("amg" if n >= AMG_MIN_DOFS else "direct")
+        threshold = AMG_MIN_DOFS if border == 0 else AMG_MIN_DOFS_COUPLED
+        self.kind = kind if kind != "auto" else ("amg" if n >= threshold else "direct")
         self.maxiter = int(maxiter)
         self.reuse = reuse
         self._order = order
@@ -751,7 +761,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         strip solved exactly (``_Preconditioner``), preconditioning BiCGStab, with
         Eisenstat-Walker (inexact Newton) tolerances and the hierarchy reused across
         steps while the matrix changes little; or "amg" from :data:`AMG_MIN_DOFS` free
-        dofs up and "direct" below (docs/linear_solvers.md).
+        dofs up (:data:`AMG_MIN_DOFS_COUPLED` with a coupling) and "direct" below
+        (docs/linear_solvers.md).
         With global unknowns the Schur complement costs m + 1 Krylov solves per
         Newton step, on one hierarchy.
     krylov_maxiter : int
@@ -786,7 +797,8 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     free = _split(prob, n)
     s = np.zeros(n)
     solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter,
-                          order=lambda: free_order(prob.elimination_order(), free))
+                          order=lambda: free_order(prob.elimination_order(), free),
+                          border=0 if q is None else q.size)
     if cavitation == "none" and coupling is None:
         # the linear solve to a relative residual of tol (AMG)
         p = _linear(prob, free, solver, rtol=min(tol, 1e-6))

@@ -475,7 +475,7 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solv
 
     try:  # the coarse level's film only (no post-processing)
         film = BearingFilm(coarse, geom, oil, **kw)
-        # the coarse levels with "amg": SuperLU below AMG_MIN_DOFS, where it is faster
+        # the coarse levels with "amg": SuperLU below cavitation.AMG_MIN_DOFS, where it is faster
         coarse_solver = "auto" if linear_solver == "amg" else linear_solver
         p, s, hist, c_its, c_work, _ = _steady_film(film, coarse, geom, oil, e, cavitation,
                                                     max(tol, NESTED_COARSE_TOL), max_iter, None, True,
@@ -618,7 +618,7 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
     linear_solver : {"direct", "amg", "auto"}
         Solver of the Newton systems (see :func:`ehdfem.cavitation.solve_film_problem`
         and docs/linear_solvers.md): SuperLU, AMG-preconditioned BiCGStab (faster
-        from about 5e5 dofs), or "auto" (AMG from ``cavitation.AMG_MIN_DOFS`` free dofs).
+        from about 2e5 dofs), or "auto" (AMG from ``cavitation.AMG_MIN_DOFS`` free dofs).
 
     Returns
     -------

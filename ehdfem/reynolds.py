@@ -337,7 +337,8 @@ def solve_reynolds(mesh: FilmMesh, gap, speed: float, viscosity, pressure_bc: di
         surface velocities).
     linear_solver : {"direct", "amg", "auto"}
         Solver of the Newton systems: SuperLU, AMG-preconditioned BiCGStab, or AMG
-        from ``cavitation.AMG_MIN_DOFS`` free dofs up (see
+        from ``cavitation.AMG_MIN_DOFS`` free dofs up (``AMG_MIN_DOFS_COUPLED`` with
+        global unknowns; see
         :func:`ehdfem.cavitation.solve_film_problem` and docs/linear_solvers.md).
 
     Returns

@@ -91,6 +91,28 @@ def test_global_unknowns_journal_position(rig):
     assert all(k >= 3 for k in sa.history.krylov_iterations)
 
 
+def test_auto_keeps_superlu_longer_with_global_unknowns(rig, monkeypatch):
+    """"auto" on a film alone switches to AMG at AMG_MIN_DOFS, with global unknowns (here
+    the journal position, m = 2: m + 1 Krylov solves per Newton step) only at
+    AMG_MIN_DOFS_COUPLED."""
+    from ehdfem.ehd import solve_instant
+
+    geom, oil, mesh = rig
+    n = mesh.n_dofs
+    assert cav.LinearSolver("auto", cav.AMG_MIN_DOFS).kind == "amg"
+    assert cav.LinearSolver("auto", cav.AMG_MIN_DOFS, border=2).kind == "direct"
+    assert cav.LinearSolver("auto", cav.AMG_MIN_DOFS_COUPLED, border=2).kind == "amg"
+    monkeypatch.setattr(cav, "AMG_MIN_DOFS", 0)  # the film alone would take AMG
+    e0 = (0.33 * geom.radial_clearance, -0.92 * geom.radial_clearance)  # as the test above
+    s, _ = solve_instant(mesh, geom, oil, (0.0, -2000.0), OMEGA, tol=1e-10, eccentricity0=e0,
+                         linear_solver="auto")
+    assert n < cav.AMG_MIN_DOFS_COUPLED and s.history.linear_solver == "direct"
+    monkeypatch.setattr(cav, "AMG_MIN_DOFS_COUPLED", n // 2)
+    s, _ = solve_instant(mesh, geom, oil, (0.0, -2000.0), OMEGA, tol=1e-10, eccentricity0=e0,
+                         linear_solver="auto")
+    assert s.history.linear_solver == "amg"
+
+
 def test_static_equilibrium_with_amg(rig):
     geom, oil, _ = rig
     mesh = ef.film_mesh(geom, 60, 16)
