@@ -292,10 +292,20 @@ def _rings(graph: sp.csr_matrix, seeds: np.ndarray, rings: int) -> np.ndarray:
     for _ in range(rings):
         if front.size == 0:
             break
-        nb = np.unique(graph[front].indices)
+        nb = np.unique(_row_indices(graph, front))
         front = nb[~band[nb]]
         band[front] = True
     return np.flatnonzero(band)
+
+
+def _row_indices(A: sp.csr_matrix, rows: np.ndarray) -> np.ndarray:
+    """The column indices of the rows ``rows`` of a CSR matrix, concatenated: ``A[rows].indices``
+    gathered from A's arrays (scipy's row indexing builds a whole matrix, 5 times slower
+    on the film's fronts)."""
+    starts = A.indptr[rows]
+    counts = A.indptr[rows + 1] - starts
+    offsets = np.repeat(starts - (np.cumsum(counts) - counts), counts) + np.arange(counts.sum())
+    return A.indices[offsets]
 
 
 def _principal(B: sp.csr_matrix, idx: np.ndarray) -> sp.csc_matrix:
@@ -404,11 +414,22 @@ def _amg_hierarchy(A: sp.csr_matrix) -> _Preconditioner:
     return _Preconditioner(A, ml)
 
 
-def _bicgstab(A, b, M, rtol, maxiter, x0=None):
+class _MaxNormReached(Exception):
+    """Raised by :func:`_bicgstab`'s callback to stop at an iterate whose true residual
+    meets the max-norm bound."""
+
+    def __init__(self, x):
+        super().__init__()
+        self.x = x
+
+
+def _bicgstab(A, b, M, rtol, maxiter, x0=None, inf_tol=None):
     """Right-preconditioned BiCGStab; returns (x, relative residual history, converged).
 
-    Convergence is judged on the true residual |b - A x| <= rtol |b|, which is
-    appended to the history; a recursive residual that drifted below it gets one
+    Convergence is judged on the true residual: |b - A x| <= rtol |b|, or, with
+    ``inf_tol``, |b - A x|_inf <= inf_tol (checked after every iteration: one more
+    matrix-vector product, about 3 % of an iteration). The true relative 2-norm is
+    appended to the history; a recursive residual that drifted below rtol gets one
     restart from the iterate. ``x0``: the start (zero if None); the history's first
     entry is its relative residual.
     """
@@ -418,13 +439,20 @@ def _bicgstab(A, b, M, rtol, maxiter, x0=None):
     hist = []
     x = None if x0 is None else np.array(x0, dtype=float)
     left = maxiter
-    true = np.inf
+    true, inf_ok = np.inf, False
+    callback = None
+    if inf_tol is not None:
+        def callback(xk):
+            if np.abs(b - A @ xk).max() <= inf_tol:
+                raise _MaxNormReached(np.array(xk, dtype=float))
     for _ in range(2):
         res = []
         try:
             with np.errstate(all="ignore"):
                 x_new, _info = pyamg.krylov.bicgstab(A, b, x0=x, tol=rtol, maxiter=max(left, 1), M=M,
-                                                     residuals=res)
+                                                     residuals=res, callback=callback)
+        except _MaxNormReached as stop:
+            x_new = stop.x
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):  # a breakdown: NaN reached
             x_new = None                                              # the coarse-grid pinv
         hist += [r / nb for r in res[1:]] if hist else [r / nb for r in res]
@@ -433,13 +461,15 @@ def _bicgstab(A, b, M, rtol, maxiter, x0=None):
             true = np.inf
             break
         x = x_new
-        true = float(np.linalg.norm(b - A @ x)) / nb
-        if true <= rtol or left <= 0:
+        r = b - A @ x
+        true = float(np.linalg.norm(r)) / nb
+        inf_ok = inf_tol is not None and float(np.abs(r).max()) <= inf_tol
+        if true <= rtol or inf_ok or left <= 0:
             break
     hist.append(true)
     if x is None:
         x = np.zeros_like(b)
-    return x, hist, bool(true <= rtol)
+    return x, hist, bool(true <= rtol or inf_ok)
 
 
 class LinearSolver:
@@ -506,7 +536,7 @@ class LinearSolver:
         return self._order
 
     def solve(self, A: sp.spmatrix, b: np.ndarray, *, rtol: float = 1e-12, pattern=None,
-              keep: bool = True) -> tuple[np.ndarray, int]:
+              keep: bool = True, inf_tol: float | None = None) -> tuple[np.ndarray, int]:
         """Solve A x = b for one or several right-hand sides (columns of b).
 
         Parameters
@@ -524,6 +554,9 @@ class LinearSolver:
             solve that built it, or fails, the hierarchy is rebuilt.
         keep : bool
             Store the hierarchy for later calls (False: a one-off system).
+        inf_tol : float, optional
+            AMG only: a column is also solved when its true residual's max norm is at
+            most this (the Newton step that has to reach the max-norm tolerance).
 
         Returns
         -------
@@ -578,7 +611,7 @@ class LinearSolver:
                         need = max(self.ml_its, self._fresh_iterations(rtol))
                         limit = min(self.maxiter, max(int(np.ceil(min(REUSE_SLACK * need,
                                                                       need + REBUILD_ITERATIONS))), 4))
-                x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit, x0=x0)
+                x, hist, ok = _bicgstab(A, B[:, k], ml, rtol, limit, x0=x0, inf_tol=inf_tol)
                 n_its = len(hist) - 2 if len(hist) > 1 else 0
                 its += n_its
                 if ok:
@@ -607,8 +640,10 @@ class LinearSolver:
                 self.fallbacks += 1
                 X[:, k] = _factorize(A, order=self.order).solve(B[:, k])
                 break
-            if not reused and k == 0:  # the fresh hierarchy's rate: its reduction and iterations
-                self.ml_its, self.ml_rtol = max(n_its, 1), float(min(rtol / max(hist[0], 1e-300), 0.5))
+            if not reused and k == 0:  # the fresh hierarchy's rate: its reduction (the one asked
+                # for, or the one reached where the max norm stopped it first) and iterations
+                self.ml_its = max(n_its, 1)
+                self.ml_rtol = float(min(max(rtol, hist[-1]) / max(hist[0], 1e-300), 0.5))
             if reused and k == 0:
                 self.reuses += 1
         if keep and ml is not None:
@@ -974,11 +1009,17 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
             rhs = -st.fb
             pattern = st.db > st.da
         # Krylov tolerance: the forcing term, but no tighter than needed for a linear
-        # residual of tol / 10 (the max norm is below the 2-norm)
-        rtol = min(ETA_MAX, max(eta, 0.1 * tol / max(float(np.linalg.norm(rhs)), 1e-300), 1e-12))
+        # residual of tol / 10 (the max norm is below the 2-norm). Where that floor is
+        # the binding one (the step that has to reach tol) the solve also stops once the
+        # residual's max norm, which is what Newton checks, is below tol / 10: the
+        # 2-norm bound grows stricter than it with the film's size (measured on the
+        # test rig's last steps: 5, 6, 7 -> 4, 5, 5 iterations at 5.2e4, 2.1e5, 4.6e5 dofs)
+        floor = 0.1 * tol / max(float(np.linalg.norm(rhs)), 1e-300)
+        rtol = min(ETA_MAX, max(eta, floor, 1e-12))
+        inf_tol = 0.1 * tol if floor >= eta else None
         if not m:
             if solver.iterative:
-                y, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
+                y, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern, inf_tol=inf_tol)
                 kry.append(its)
             else:
                 y = solver.solve(A, rhs)[0]

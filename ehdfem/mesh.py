@@ -125,9 +125,31 @@ class FilmMesh:
         if "elimination_order" not in self._ops:
             from .ordering import nested_dissection
 
-            self._ops["elimination_order"] = nested_dissection(self.ops._pattern,
-                                                               np.column_stack([self.x, self.z]))
+            lines = self._ops.get("grid_lines")
+            self._ops["elimination_order"] = nested_dissection(
+                self.ops._pattern, np.column_stack([self.x, self.z]), symmetric=True,
+                cut_coordinates=None if lines is None else _tensor_cut_coordinates(*lines))
         return self._ops["elimination_order"]
+
+
+def _tensor_cut_coordinates(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The cut coordinates of :func:`ehdfem.ordering.nested_dissection` on a periodic
+    tensor-product film (dof k on the grid lines x[k // nz], z[k % nz], ``x`` without
+    the seam's copy) from its grid lines, without the mesh graph: along each axis
+    (rank + 1/2) / lines x span / median edge length, the numbers that
+    :func:`ehdfem.ordering._grid_coordinates` reads off the graph (every interval of
+    an axis carries the same number of edges, the seam's of length span included, so
+    the median over the edges is the median over the intervals; tested equal)."""
+    nx, nz = x.size, z.size
+    out = np.empty((nx * nz, 2))
+    for k, (c, idx) in enumerate(((x, np.arange(nx * nz) // nz), (z, np.arange(nx * nz) % nz))):
+        span = float(c[-1] - c[0])
+        de = np.diff(c)
+        if k == 0:  # the periodic seam joins the last line to the first: an edge of length span
+            de = np.append(de, span)
+        cells = span / np.median(de)
+        out[:, k] = (idx.astype(float) + 0.5) / c.size * cells
+    return out
 
 
 class P1Operators:
@@ -171,7 +193,9 @@ class P1Operators:
         X = fm.basis.X
         self.phi_q = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
         self.dx = np.asarray(fm.basis.dx)
-        self._pattern, self._slot = _p1_pattern(self.dofs, self.n)
+        self._pattern, self._slot, self._transpose = _p1_pattern(self.dofs, self.n)
+        #: the data positions of the diagonal, row by row (the entries that are their own transpose)
+        self._diagonal = np.flatnonzero(self._transpose == np.arange(self._transpose.size))
         self.lumped_mass = np.bincount(self.dofs.ravel(), weights=np.repeat(self.area[None] / 3.0, 3,
                                                                           axis=0).ravel(),
                                        minlength=self.n)
@@ -234,9 +258,11 @@ class P1Operators:
         return np.einsum("kie,ie->ke", self.grad, u[self.dofs])
 
 
-def _p1_pattern(dofs: np.ndarray, n: int) -> tuple[sp.csr_matrix, np.ndarray]:
-    """The summed P1 pattern (CSR, sorted indices, data 1) of triangles ``dofs`` (3, ne)
-    and the slot in its data of every element-matrix entry (i, j, e), ravelled.
+def _p1_pattern(dofs: np.ndarray, n: int) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """The summed P1 pattern (CSR, sorted indices, data 1) of triangles ``dofs`` (3, ne),
+    the slot in its data of every element-matrix entry (i, j, e), ravelled, and the
+    transpose map: entry k of the data is (i, j), entry ``transpose[k]`` is (j, i)
+    (the pattern is symmetric; the diagonal maps to itself).
 
     The pattern is the diagonal and both directions of every edge, so only the 3 ne
     edges are sorted (np.unique) and the n + 2 x edges entries placed by a COO -> CSR
@@ -256,7 +282,8 @@ def _p1_pattern(dofs: np.ndarray, n: int) -> tuple[sp.csr_matrix, np.ndarray]:
         pattern.data[:] = 1.0
         pc = pattern.tocoo()
         pkey = pc.row.astype(np.int64) * n + pc.col
-        return pattern, np.searchsorted(pkey, rows.astype(np.int64) * n + cols)
+        transpose = np.searchsorted(pkey, pc.col.astype(np.int64) * n + pc.row)
+        return pattern, np.searchsorted(pkey, rows.astype(np.int64) * n + cols), transpose
     lo, hi = np.minimum(a, c), np.maximum(a, c)
     ekey, einv = np.unique(lo * n + hi, return_inverse=True)
     einv = einv.reshape(3, ne)
@@ -273,6 +300,10 @@ def _p1_pattern(dofs: np.ndarray, n: int) -> tuple[sp.csr_matrix, np.ndarray]:
     pattern.data[:] = 1.0
     m = ekey.size
     up, down = pos[n:n + m], pos[n + m:]
+    transpose = np.empty(r.size, dtype=np.int64)
+    transpose[pos[:n]] = pos[:n]
+    transpose[up] = down
+    transpose[down] = up
     slot = np.empty((3, 3, ne), dtype=np.int64)
     for i in range(3):
         slot[i, i] = pos[dofs[i]]
@@ -280,7 +311,7 @@ def _p1_pattern(dofs: np.ndarray, n: int) -> tuple[sp.csr_matrix, np.ndarray]:
         fwd = dofs[i] < dofs[j]  # (i, j) is (lo, hi)
         slot[i, j] = np.where(fwd, up[einv[k]], down[einv[k]])
         slot[j, i] = np.where(fwd, down[einv[k]], up[einv[k]])
-    return pattern, slot.ravel()
+    return pattern, slot.ravel(), transpose
 
 
 def _graded(n: int, a: float, b: float, grading: float) -> np.ndarray:
@@ -550,6 +581,8 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
                   periodic=True, radius=R, supply=tuple(regions))
     # how it was made, so a solver can build the coarser mesh of a nested start
     fm._ops["spec"] = (geom, n_c, n_a, float(axial_grading), intorder)
+    if not holes:  # a tensor-product grid (dof k on x[k // nz], z[k % nz]): its grid lines
+        fm._ops["grid_lines"] = (np.asarray(x[:-1], dtype=float), np.asarray(z, dtype=float))
     return fm
 
 

@@ -35,7 +35,8 @@ LEAF_SIZE = 64
 _MAX_DEPTH = 38
 
 
-def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int = LEAF_SIZE) -> np.ndarray:
+def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int = LEAF_SIZE,
+                      cut_coordinates: np.ndarray | None = None, symmetric: bool = False) -> np.ndarray:
     """Nested-dissection elimination order of a mesh graph.
 
     Parameters
@@ -48,6 +49,12 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
         from the graph.
     leaf_size : int
         Boxes with at most this many nodes are not cut.
+    cut_coordinates : ndarray, shape (n, d), optional
+        The coordinates the boxes are cut in, where the caller knows them (a
+        tensor-product mesh: :meth:`ehdfem.mesh.FilmMesh.elimination_order`); by
+        default derived from ``coords`` and the graph (:func:`_grid_coordinates`).
+    symmetric : bool
+        The graph's pattern is symmetric already (skips symmetrising it).
 
     Returns
     -------
@@ -70,8 +77,16 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
         return np.zeros(0, dtype=np.int64)
     g = sp.csr_matrix(graph, dtype=float, copy=True)
     g.data[:] = 1.0
-    g = (g + g.T).tocsr()  # symmetric pattern; the diagonal does not matter below
-    u = _grid_coordinates(g, coords)
+    if not symmetric:
+        g = (g + g.T).tocsr()  # symmetric pattern; the diagonal does not matter below
+    if cut_coordinates is None:
+        u = _grid_coordinates(g, coords)
+    else:
+        u = np.asarray(cut_coordinates, dtype=float)
+        if u.ndim == 1:
+            u = u[:, None]
+        if u.shape[0] != n or not np.all(np.isfinite(u)):
+            raise ValueError(f"cut_coordinates: shape {u.shape} (finite values) for {n} nodes expected")
 
     # level by level: box b of this level has heap number heap[b] (root 1, children
     # 2h and 2h + 1) and the bounds lo[b], hi[b] in grid coordinates

@@ -97,14 +97,16 @@ def upwind_convection_matrix(fm: FilmMesh, speed: float) -> sp.csr_matrix:
     key = ("C_up", float(speed))
     if key in fm._ops:  # gap-independent: built once per mesh and speed
         return fm._ops[key]
-    C = fm.ops.convection_x(float(speed))
-    C.eliminate_zeros()
-    Ct = C.T.tocsr()
-    Dm = C.maximum(Ct).maximum(0.0).tocsr()  # max(0, C_ij, C_ji)
-    Dm.setdiag(0.0)
-    Dm.eliminate_zeros()
-    Dm = Dm - sp.diags(np.asarray(Dm.sum(axis=1)).ravel())
-    out = (C - Dm).tocsr()
+    ops = fm.ops
+    C = ops.convection_x(float(speed))  # on the symmetric P1 pattern: C^T is a permutation of its data
+    c = C.data
+    d = np.maximum(np.maximum(c, c[ops._transpose]), 0.0)  # max(0, C_ij, C_ji)
+    d[ops._diagonal] = 0.0
+    rowsum = np.add.reduceat(d, C.indptr[:-1])  # every row has its diagonal: no empty segment
+    c_up = c - d
+    c_up[ops._diagonal] += rowsum
+    out = sp.csr_matrix((c_up, C.indices, C.indptr), shape=C.shape)
+    out.eliminate_zeros()
     if len([k for k in fm._ops if isinstance(k, tuple)]) < 16:
         fm._ops[key] = out
     return out

@@ -2,7 +2,8 @@
 
 Both paths must give the same film: every Newton solve ends with the scaled residual
 below ``tol`` (1e-10 here) whichever linear solver took the steps, and the last Krylov
-solves run to a relative residual of at most 0.1 tol / |rhs|. So the pressures differ
+solves run to a relative residual of at most 0.1 tol / |rhs| or to a residual of at most
+0.1 tol in the max norm (Newton's norm). So the pressures differ
 by the conditioning of the Newton matrix times ~1e-10; measured 1e-13 to 4e-12 of
 p_max on these meshes. The tests assert 1e-8 of p_max: four orders above the
 measured agreement, and still 1e-8 is far below any discretisation error.
@@ -359,6 +360,27 @@ def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_m
     _, h_strip, _ = cav._bicgstab(A, b, M, 1e-6, 200)
     assert h_plain[-1] <= 1e-6 and h_strip[-1] <= 1e-6  # the true relative residuals
     assert len(h_strip) - 2 <= 0.75 * (len(h_plain) - 2)
+
+
+def test_max_norm_stop(newton_systems):
+    """The step that has to reach Newton's max-norm tolerance (tol 1e-10: a linear residual
+    of tol / 10) stops at |r|_inf <= 1e-11 instead of the 2-norm bound 1e-11 / |b|_2, which
+    is stricter by up to sqrt(n). On an active-set step of the rig at 5.2e4 dofs, run to
+    that bound: measured 10 iterations on the 2-norm, 8 with the max-norm stop (asserted:
+    fewer). Every stop is checked on the true residual, so the max-norm bound holds
+    exactly; a max-norm bound that is never reached changes nothing."""
+    A, b, _ = newton_systems[1]
+    A = (A @ sp.diags(np.where(A.diagonal() < 0, -1.0, 1.0))).tocsr()
+    M = cav._amg_hierarchy(A)
+    floor = 1e-11 / np.linalg.norm(b)
+    _, h2, ok2 = cav._bicgstab(A, b, M, floor, 200)
+    x, hi, oki = cav._bicgstab(A, b, M, floor, 200, inf_tol=1e-11)
+    assert ok2 and oki
+    assert np.abs(b - A @ x).max() <= 1e-11
+    assert len(hi) < len(h2)  # fewer iterations
+    assert hi[-1] > floor  # stopped by the max norm, before the 2-norm bound
+    _, h0, ok0 = cav._bicgstab(A, b, M, floor, 200, inf_tol=1e-300)
+    assert ok0 and len(h0) == len(h2)
 
 
 def test_no_weak_rows_is_the_plain_v_cycle():

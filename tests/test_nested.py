@@ -228,3 +228,7 @@ def test_band_rings_and_block_match_the_dense_formulation():
     B = cavitation._principal(X[idx], idx)
     assert B.format == "csc" and B.shape == (idx.size, idx.size)
     assert np.array_equal(B.toarray(), X[idx][:, idx].toarray())
+    # cavitation._row_indices gathers A[rows].indices: empty rows, repeats, any order
+    for rows in (np.array([5, 0, 299, 5]), np.arange(300), np.array([], dtype=np.int64),
+                 np.flatnonzero(np.diff(X.indptr) == 0)[:3]):
+        np.testing.assert_array_equal(cavitation._row_indices(X, rows), X[rows].indices)

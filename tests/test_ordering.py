@@ -123,8 +123,32 @@ def test_the_order_does_not_change_the_answer(newton_matrix):
     assert np.abs(s1 - s0).max() < 1e-9
 
 
+@pytest.mark.parametrize("grading", [0.0, 0.5])
+def test_film_order_from_the_grid_lines_is_the_graph_one(grading):
+    """A film_mesh's order, cut in coordinates built from its grid lines (no graph
+    pass), is exactly (integer equality) the order read off its graph: on a uniform
+    and a graded mesh, with a full-width groove and a partial one (which moves grid
+    lines), even and odd counts. A mesh with a supply hole (its nodes snapped onto
+    the circle: not a tensor grid) takes the graph path."""
+    grooves = [ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0),
+               ef.SupplyGroove(angle=1.0, arc_width=0.3, axial_length=0.05, pressure=1e5)]
+    for supply, n in ((grooves[:1], (60, 20)), (grooves[1:], (61, 17))):
+        geom = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4, supply=supply)
+        fm = ef.film_mesh(geom, *n, axial_grading=grading)
+        assert "grid_lines" in fm._ops
+        ref = nested_dissection(fm.ops._pattern, np.column_stack([fm.x, fm.z]))
+        np.testing.assert_array_equal(fm.elimination_order, ref)
+    hole = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4,
+                              supply=[ef.SupplyHole(angle=1.0, diameter=8e-3, z=0.0, pressure=1e5)])
+    fm = ef.film_mesh(hole, 60, 20)
+    assert "grid_lines" not in fm._ops
+    np.testing.assert_array_equal(np.sort(fm.elimination_order), np.arange(fm.n_dofs))
+
+
 def test_bad_input():
     A, xy = grid_laplacian(4)
+    with pytest.raises(ValueError, match="cut_coordinates"):
+        nested_dissection(A, xy, cut_coordinates=xy[:-1])
     with pytest.raises(ValueError, match="graph: shape"):
         nested_dissection(A, xy[:-1])
     with pytest.raises(ValueError, match="coords"):

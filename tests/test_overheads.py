@@ -129,6 +129,46 @@ def test_upwind_matrix_cached_per_speed():
         assert abs(prob.C_up - ref).max() <= 1e-14 * abs(ref).max()
 
 
+def _upwind_reference(fm, speed):
+    """C - D with D_ij = max(0, C_ij, C_ji) (i != j) and zero row sums, by sparse
+    algebra on the matrix and its transpose (the code before the data-array build)."""
+    C = fm.ops.convection_x(float(speed))
+    C.eliminate_zeros()
+    Dm = C.maximum(C.T.tocsr()).maximum(0.0).tocsr()
+    Dm.setdiag(0.0)
+    Dm.eliminate_zeros()
+    Dm = Dm - sp.diags(np.asarray(Dm.sum(axis=1)).ravel())
+    return (C - Dm).tocsr()
+
+
+@pytest.mark.parametrize("case", ["periodic", "graded", "rectangle"])
+def test_upwind_matrix_is_the_sparse_algebra_one(case):
+    """The upwinded convection built on the P1 pattern's data (the transpose as a
+    permutation of it) is the sparse-algebra one: the same pattern, entries equal up
+    to the round-off of a row sum (1e-15 of the largest entry), the row sums of C
+    (the artificial diffusion D has zero row sums: it conserves), and no positive
+    off-diagonal (D_ij >= C_ij: the discrete upwinding's monotonicity)."""
+    if case == "periodic":
+        fm = rig((30, 7))[1]
+    elif case == "graded":
+        geom = ef.BearingGeometry(diameter=0.05, width=0.02, radial_clearance=3e-5)
+        fm = ef.film_mesh(geom, 24, 8, axial_grading=0.6)
+    else:
+        fm = ef.rectangle_mesh(0.03, 0.01, 9, 4)
+    for speed in (3.0, -2.0):
+        fm._ops.pop(("C_up", speed), None)
+        new = upwind_convection_matrix(fm, speed)
+        ref = _upwind_reference(fm, speed)
+        np.testing.assert_array_equal(new.indptr, ref.indptr)
+        np.testing.assert_array_equal(new.indices, ref.indices)
+        scale = abs(ref).max()
+        assert abs(new - ref).max() <= 1e-15 * scale
+        rows_c = np.asarray(fm.ops.convection_x(speed).sum(axis=1)).ravel()
+        assert np.abs(np.asarray(new.sum(axis=1)).ravel() - rows_c).max() <= 1e-15 * scale
+        off = new - sp.diags(new.diagonal())
+        assert off.max() <= 1e-15 * scale
+
+
 def test_gap_recomputed_for_every_position():
     """The cached cos/sin serve every position, deflection and profile: rigid_gap directly."""
     geom, fm = rig()
@@ -268,13 +308,17 @@ def test_p1_pattern_is_the_summed_coo_pattern(case):
         dofs, n = fm.ops.dofs, fm.n_dofs
     else:
         dofs, n = np.array([[0, 1, 2, 3], [1, 1, 3, 4], [2, 0, 4, 4]]), 5
-    pattern, slot = mesh_mod._p1_pattern(dofs, n)
+    pattern, slot, transpose = mesh_mod._p1_pattern(dofs, n)
     ref, ref_slot = _p1_pattern_reference(dofs, n)
     assert pattern.has_sorted_indices
     np.testing.assert_array_equal(pattern.indptr, ref.indptr)
     np.testing.assert_array_equal(pattern.indices, ref.indices)
     np.testing.assert_array_equal(pattern.data, 1.0)
     np.testing.assert_array_equal(slot, ref_slot)
+    # the transpose map: entry k is (i, j), entry transpose[k] is (j, i)
+    rows = np.repeat(np.arange(n), np.diff(pattern.indptr))
+    np.testing.assert_array_equal(rows[transpose], pattern.indices)
+    np.testing.assert_array_equal(pattern.indices[transpose], rows)
     # summing element matrices through the slots is the COO sum of the entries
     vals = np.random.default_rng(1).normal(size=(3, 3, dofs.shape[1]))
     rows = np.broadcast_to(dofs[:, None, :], vals.shape).ravel()
