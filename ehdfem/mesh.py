@@ -378,8 +378,9 @@ class _LazyCellBasis(CellBasis):
 
     def __init__(self, mesh, elem, mapping=None, intorder=None, elements=None, quadrature=None,
                  dofs=None, disable_doflocs=False):
-        AbstractBasis.__init__(self, mesh, elem, mapping, intorder, quadrature, mesh.refdom, dofs,
-                               disable_doflocs)
+        # the global dof locations are evaluated on first use as well (``doflocs``)
+        AbstractBasis.__init__(self, mesh, elem, mapping, intorder, quadrature, mesh.refdom, dofs, True)
+        self._doflocs_disabled = disable_doflocs
         if elements is None:
             self.tind = None
             self.nelems = mesh.nelements
@@ -400,6 +401,25 @@ class _LazyCellBasis(CellBasis):
     @basis.setter
     def basis(self, value):
         self.__dict__["_basis_values"] = value
+
+    @property
+    def doflocs(self):
+        """The global dof locations, as scikit-fem's basis computes them (on first use)."""
+        d = self.__dict__.get("_doflocs")
+        if d is None:
+            if self._doflocs_disabled:
+                raise AttributeError("doflocs: disabled (disable_doflocs=True)")
+            mapped = self.mapping.F(self.elem.doflocs.T)
+            d = np.zeros((mapped.shape[0], self.N))
+            for i in range(mapped.shape[0]):
+                for j in range(self.dofs.element_dofs.shape[0]):
+                    d[i, self.dofs.element_dofs[j]] = mapped[i, :, j]
+            self.__dict__["_doflocs"] = d
+        return d
+
+    @doflocs.setter
+    def doflocs(self, value):
+        self.__dict__["_doflocs"] = value
 
 
 def p1_basis(mesh: MeshTri1, intorder: int) -> CellBasis:

@@ -181,11 +181,16 @@ def _force_weights(fm: FilmMesh) -> np.ndarray:
     """Rows (cos phi, sin phi, z cos phi, z sin phi) dx over the flattened quadrature
     points, kept on the mesh (recomputing the trigonometry was 8 % of a load-cycle step)."""
     if "force_weights" not in fm._ops:
-        _, zq = fm.quadrature_points()
+        fm.quadrature_points()  # makes sure the (read-only) coordinates are kept on the mesh
+        zq = fm._ops["xq"][1]
         _, cq, sq = quadrature_trig(fm)  # the trigonometry the gap already needed
         dx = np.asarray(fm.basis.dx)
-        c, s = cq * dx, sq * dx
-        W = np.array([c.ravel(), s.ravel(), (zq * c).ravel(), (zq * s).ravel()])
+        W = np.empty((4,) + dx.shape)  # written in place: no temporaries of the film's size
+        np.multiply(cq, dx, out=W[0])
+        np.multiply(sq, dx, out=W[1])
+        np.multiply(zq, W[0], out=W[2])
+        np.multiply(zq, W[1], out=W[3])
+        W = W.reshape(4, -1)
         W.flags.writeable = False
         fm._ops["force_weights"] = W
     return fm._ops["force_weights"]
@@ -241,9 +246,14 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
     side = sum(v for k, v in flows.items() if k in ("z0", "z1")) if fm.periodic else float("nan")
     tau = couette_shear(eta_q, sliding_speed, gap_q, theta_q) + poiseuille_shear(gap_q, dpdx)
     ff_h = float(np.sum(tau * dx))
-    pc_q = np.zeros_like(p_q) if asperity_q is None else np.asarray(asperity_q)
-    pc_load = float(np.sum(pc_q * dx))
-    ff_a = float(np.sum(boundary_shear(pc_q, boundary_friction, sliding_speed) * dx))
+    if asperity_q is None:  # no contact model: no asperity pressure (and no arrays of zeros)
+        pc_q = None
+        pc_load = 0.0
+        ff_a = float(boundary_shear(0.0, boundary_friction, sliding_speed))
+    else:
+        pc_q = np.asarray(asperity_q)
+        pc_load = float(np.sum(pc_q * dx))
+        ff_a = float(np.sum(boundary_shear(pc_q, boundary_friction, sliding_speed) * dx))
     ff = ff_h + ff_a
     if fm.radius is not None:
         fc = np.zeros(2) if asperity_q is None else -(W[:2] @ pc_q.ravel())
@@ -251,7 +261,7 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
         fc = np.zeros(2)
     ftot = force + fc
     share = float(fc @ ftot / (ftot @ ftot)) if ftot @ ftot > 0 else (1.0 if pc_load > 0 else 0.0)
-    pc_nodal = ops.load(pc_q) / prob.M
+    pc_nodal = np.zeros(prob.M.size) if pc_q is None else ops.load(pc_q) / prob.M
     rad = fm.radius if fm.radius is not None else float("nan")
     # smallest gap; among (numerically) tied nodes the one nearest the mid-plane, so an
     # aligned journal does not report an edge
@@ -260,7 +270,8 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
     k = int(tied[np.argmin(np.abs(fm.z[tied] - (fm.z_min + 0.5 * fm.width)))])
     return FilmSolution(
         mesh=fm, pressure=p, fill_fraction=theta, gap=gap_n, force=ftot, hydrodynamic_force=force,
-        asperity_force=fc, asperity_pressure=pc_nodal, peak_asperity_pressure=float(pc_q.max()),
+        asperity_force=fc, asperity_pressure=pc_nodal,
+        peak_asperity_pressure=0.0 if pc_q is None else float(pc_q.max()),
         asperity_load=pc_load, asperity_load_share=share, moment=moment, load=load,
         p_max=float(p.max()), gap_min=float(gmin), gap_min_location=(float(fm.x[k]), float(fm.z[k])),
         boundary_flow=flows, supply_flow=supply, side_flow=float(side),

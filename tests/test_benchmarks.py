@@ -85,3 +85,20 @@ def test_measure_warms_up_repeats_and_reports_skips_and_errors(harness):
 
     r = harness.measure(harness.Benchmark("b", "c", boom), log=lambda _msg: None)
     assert r.status.startswith("error: ValueError: bad")
+
+
+def test_cheapest_as_accurate(monkeypatch):
+    """bench_ross's speed-at-an-equal-answer rule: the cheapest candidate whose load AND
+    attitude errors are both within the target's (in magnitude), else None."""
+    monkeypatch.syspath_prepend(str(BENCH))
+    import bench_ross
+
+    cands = [{"grid": "a", "cpu": 1.0, "load_err": -0.03, "att_err": 0.09},
+             {"grid": "b", "cpu": 2.0, "load_err": -0.007, "att_err": 0.02},
+             {"grid": "c", "cpu": 5.0, "load_err": -0.002, "att_err": 0.006}]
+    pick = bench_ross.cheapest_as_accurate
+    assert pick({"load_err": -0.066, "att_err": 3.4}, cands)["grid"] == "a"
+    assert pick({"load_err": -0.006, "att_err": -0.03}, cands)["grid"] == "c"  # a, b miss the load
+    assert pick({"load_err": 0.05, "att_err": 0.01}, cands)["grid"] == "c"  # a, b miss the angle
+    assert pick({"load_err": -0.001, "att_err": 5.0}, cands) is None
+    assert pick({"load_err": 0.5, "att_err": 5.0}, []) is None

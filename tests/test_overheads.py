@@ -235,8 +235,9 @@ def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
 
 
 def test_lazy_basis_is_the_eager_basis():
-    """The film mesh's basis evaluates its shape functions on first use only; then it
-    is scikit-fem's basis to the bit (same quadrature, same arrays, same assembly)."""
+    """The film mesh's basis evaluates its shape functions and its dof locations on first
+    use only; then it is scikit-fem's basis to the bit (same quadrature, same arrays,
+    same assembly)."""
     from skfem import Basis, BilinearForm, ElementTriP1, asm
     from skfem.helpers import dot, grad
 
@@ -248,6 +249,7 @@ def test_lazy_basis_is_the_eager_basis():
     assert fm.ops.dx.shape == np.shape(lazy.dx)  # the P1 assembly reads only X, W and dx
     ef.solve_film(fm, geom, ef.Lubricant.newtonian(viscosity=ETA), eccentricity=(0.0, 12e-6), speed=300.0)
     assert "_basis_values" not in lazy.__dict__
+    assert "_doflocs" not in lazy.__dict__  # nor the global dof locations
     eager = Basis(fm.mesh, ElementTriP1(), intorder=4)
     assert np.array_equal(lazy.X, eager.X) and np.array_equal(lazy.W, eager.W)
     assert np.array_equal(np.asarray(lazy.dx), np.asarray(eager.dx))

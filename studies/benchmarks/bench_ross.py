@@ -36,6 +36,10 @@ n_circ x n_axial finite volumes.
   integrated over the positive part of the pressure: ROSS's model, for a
   like-for-like check of the discretisations.
 
+Per FluidFlow grid the comparison rows also give the cheapest ehdfem JFO grid whose
+load and attitude errors are both at most FluidFlow's there, and the CPU time ratio
+to it (``ross_over_ehdfem_jfo_as_accurate_cpu``): the speed at an equally good answer.
+
 The reference is ehdfem's grid-converged JFO answer: Richardson extrapolation of
 the load and the attitude angle from three meshes (120 x 40, 240 x 80,
 480 x 160; ``--quick``: 60 x 20, 120 x 40, 240 x 80) with the observed order; the
@@ -258,6 +262,16 @@ def reference(quick: bool) -> dict:
     return out
 
 
+def cheapest_as_accurate(target: dict, candidates: list[dict]) -> dict | None:
+    """The candidate of least ``cpu`` whose load and attitude errors (``load_err``,
+    ``att_err``) are both at most the target's in magnitude; None if there is none.
+    The speed of a solver at an answer as good as another's: FluidFlow's answer is
+    held against every ehdfem JFO grid."""
+    ok = [c for c in candidates
+          if abs(c["load_err"]) <= abs(target["load_err"]) and abs(c["att_err"]) <= abs(target["att_err"])]
+    return min(ok, key=lambda c: c["cpu"]) if ok else None
+
+
 def finalize(results):
     """Errors against the reference and Raimondi-Boyd; ROSS / ehdfem time ratios per grid."""
     from harness import Result
@@ -282,6 +296,8 @@ def finalize(results):
                 "attitude_err_vs_ref_deg": RB_ATTITUDE_DEG - ref["attitude_deg"]},
                 show=("load_N", "attitude_deg", "load_err_vs_ref", "attitude_err_vs_ref_deg"))]
     by = {(r.name, r.case): r for r in mine}
+    jfo_rows = [{"grid": j.metrics["grid"], "cpu": j.cpu_median, "load_err": j.metrics["load_err_vs_ref"],
+                 "att_err": j.metrics["attitude_err_vs_ref_deg"]} for j in mine if j.name == "ehdfem_jfo"]
     for (name, case), r in by.items():
         if name != "ross_fluidflow" or ("ehdfem_jfo", case) not in by:
             continue
@@ -291,6 +307,12 @@ def finalize(results):
              "ross_over_ehdfem_jfo_cpu": r.cpu_median / j.cpu_median,
              "ross_load_err_vs_ref": r.metrics["load_err_vs_ref"],
              "ehdfem_jfo_load_err_vs_ref": j.metrics["load_err_vs_ref"]}
+        # the cheapest ehdfem JFO grid whose answer is at least as good as this FluidFlow one
+        best = cheapest_as_accurate({"load_err": r.metrics["load_err_vs_ref"],
+                                     "att_err": r.metrics["attitude_err_vs_ref_deg"]}, jfo_rows)
+        if best is not None:
+            m["ehdfem_jfo_as_accurate_grid"] = best["grid"]
+            m["ross_over_ehdfem_jfo_as_accurate_cpu"] = r.cpu_median / best["cpu"]
         if g is not None:
             m["ross_vs_ehdfem_guembel_load"] = r.metrics["load_N"] / g.metrics["load_N"] - 1.0
         rows.append(Result.derived("ross_comparison", case, m))
