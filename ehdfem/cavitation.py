@@ -26,7 +26,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ._validation import ConvergenceError
-from .ordering import OrderedLU
+from .ordering import OrderedLU, cavity_coupling_pairs, cavity_last
 
 logger = logging.getLogger(__name__)
 
@@ -225,6 +225,24 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | N
         return spla.splu(A.tocsc())
 
 
+#: The direct Newton solves eliminate the pressure unknowns first (in the mesh order)
+#: and the cavitated ones last, in the flow order (:func:`~ehdfem.ordering.cavity_last`),
+#: when that is predicted to have less fill: when the pairs of rupture rows and
+#: reformation columns that the pressure block couples
+#: (:func:`~ehdfem.ordering.cavity_coupling_pairs`) are at most CAVITY_LAST_PAIRS
+#: sqrt(n) for n free dofs. The order saves about 13 % of the mesh order's fill; each
+#: pair costs about 0.35 sqrt(n) fill, and the mesh order's fill is 26 to 40 nonzeros
+#: per dof, so it pays below about 13 sqrt(n) pairs; 8 leaves a margin. Measured
+#: (docs/linear_solvers.md, "Cavitated unknowns last"), on all 26 Newton matrices of
+#: four bearings it picks the order with less fill or, in 2 cases, the mesh order
+#: where the other was 2 and 13 % better: where the film reforms at a supply groove
+#: across the width (the L/D = 1 bearing of the ROSS comparison at 180 x 60: 59 pairs
+#: for 10 561 dofs) the fine Newton LU has 363 k instead of 415 k nonzeros; behind the
+#: test rig's supply hole (9 954 pairs at 240 x 60, 14 045 dofs) it would have 1.8
+#: times the fill of the mesh order. CAVITY_LAST = False: the mesh order always.
+CAVITY_LAST = True
+CAVITY_LAST_PAIRS = 8.0
+
 #: SuperLU's diagonal pivot threshold in the mesh order: a diagonal entry is taken
 #: as pivot while it is at least this fraction of its column's largest; 0.1 and
 #: 0.01 gave the same fill and residuals below 1e-14 on the film's Newton matrices,
@@ -241,6 +259,15 @@ def free_order(order: np.ndarray | None, free: np.ndarray) -> np.ndarray | None:
     rank = np.empty(order.size, dtype=np.int64)
     rank[order] = np.arange(order.size)
     return np.argsort(rank[free], kind="stable")
+
+
+def free_position(position: tuple | None, free: np.ndarray) -> tuple | None:
+    """:attr:`~ehdfem.reynolds.FilmProblem.position` ``(x, period)`` restricted to the dofs
+    ``free``; None stays None."""
+    if position is None:
+        return None
+    x, period = position
+    return np.asarray(x, dtype=float)[free], period
 
 
 #: Local active-set rounds (JFO without global unknowns): after each full Newton step of
@@ -491,6 +518,12 @@ class LinearSolver:
     order : ndarray of int or callable, optional
         Elimination order of the n dofs for SuperLU (see :func:`_factorize`), or a
         function returning it, called on the first direct solve.
+    position : tuple or callable, optional
+        ``(x, period)`` of the n dofs along the sliding direction (see
+        :func:`free_position`), or a function returning it. With it and ``order``, a
+        Newton matrix with cavitated columns (negative diagonal: the void fractions)
+        is factorised in :func:`~ehdfem.ordering.cavity_last` of ``order``
+        (:data:`CAVITY_LAST`).
 
     Notes
     -----
@@ -501,7 +534,7 @@ class LinearSolver:
     """
 
     def __init__(self, kind: str, n: int, *, maxiter: int = KRYLOV_MAXITER, reuse: bool = True,
-                 order: np.ndarray | None = None, border: int = 0):
+                 order: np.ndarray | None = None, border: int = 0, position=None):
         if kind not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {kind!r}")
         self.requested = kind
@@ -510,6 +543,8 @@ class LinearSolver:
         self.maxiter = int(maxiter)
         self.reuse = reuse
         self._order = order
+        self._position = position
+        self._mesh_order_only = False
         self.ml = None
         self.ml_pattern = None  # the pattern and matrix of the hierarchy's fine level
         self.ml_matrix = None
@@ -534,6 +569,34 @@ class LinearSolver:
         if callable(self._order):
             self._order = self._order()
         return self._order
+
+    @property
+    def position(self) -> tuple | None:
+        """``(x, period)`` of the dofs (evaluated on first use), or None."""
+        if callable(self._position):
+            self._position = self._position()
+        return self._position
+
+    def newton_order(self, A: sp.spmatrix) -> np.ndarray | None:
+        """The elimination order for the Newton matrix A: :attr:`order`, with A's
+        cavitated columns (negative diagonal) last in the flow order when
+        :data:`CAVITY_LAST` and :attr:`position` allow and
+        :func:`~ehdfem.ordering.cavity_coupling_pairs` predicts less fill (at most
+        :data:`CAVITY_LAST_PAIRS` sqrt(n) pairs). After the first prediction against it
+        the solver keeps the mesh order."""
+        order = self.order
+        if order is None or not CAVITY_LAST or self._mesh_order_only or self.position is None:
+            return order
+        cavity = A.diagonal() < 0.0
+        if not cavity.any():
+            return order
+        if cavity_coupling_pairs(A, cavity) > CAVITY_LAST_PAIRS * np.sqrt(A.shape[0]):
+            # the later Newton matrices of this solve, with nearly the same active set, will
+            # not pass either (a supply hole's reformation): spare them the prediction
+            self._mesh_order_only = True
+            return order
+        x, period = self.position
+        return cavity_last(order, cavity, x, period)
 
     def solve(self, A: sp.spmatrix, b: np.ndarray, *, rtol: float = 1e-12, pattern=None,
               keep: bool = True, inf_tol: float | None = None) -> tuple[np.ndarray, int]:
@@ -683,7 +746,7 @@ class LinearSolver:
             if x is not None:
                 self.lu_updates += 1
                 return x
-        lu = _factorize(A, order=self.order)
+        lu = _factorize(A, order=self.newton_order(A))
         if keep:
             self.factorizations += 1
             self.lu = (lu, sp.csr_matrix(A, copy=True))
@@ -833,6 +896,7 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     s = np.zeros(n)
     solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter,
                           order=lambda: free_order(prob.elimination_order(), free),
+                          position=lambda: free_position(prob.flow_position(), free),
                           border=0 if q is None else q.size)
     if cavitation == "none" and coupling is None:
         # the linear solve to a relative residual of tol (AMG)

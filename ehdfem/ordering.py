@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
-__all__ = ["nested_dissection", "OrderedLU", "fill_in"]
+__all__ = ["nested_dissection", "cavity_last", "cavity_coupling_pairs", "OrderedLU", "fill_in"]
 
 #: boxes of at most this many nodes are not cut further (their nodes keep their
 #: numbering). On the test rig's Newton matrix at 2.1e5 dofs leaves of 16, 32 and 64
@@ -177,6 +178,89 @@ def _postorder_key(node: np.ndarray) -> np.ndarray:
         bit = np.where(shift >= 0, (node >> np.maximum(shift, 0)) & 1, 2)
         key = key * 3 + bit
     return key
+
+
+def cavity_last(order: np.ndarray, cavity: np.ndarray, position: np.ndarray,
+                period: float | None = None) -> np.ndarray:
+    """``order`` with the unknowns ``cavity`` moved behind all others, in the order of
+    ``position`` along the sliding direction.
+
+    In a JFO Newton matrix the cavitated unknowns (void fractions) couple among
+    themselves only through the upwinded Couette transport, from a node to its
+    neighbours downstream: in the flow order that block is triangular and its LU has
+    no fill, in either direction. The pressure unknowns in ``order`` are eliminated
+    first; the transport block then picks up only the products of the few
+    rupture-boundary and reformation-boundary couplings. On the L/D = 1 bearing at 180
+    x 60 (10 561 free dofs, 4 692 cavitated) the fine Newton matrix's LU has 363 k
+    instead of 415 k nonzeros in the mesh's nested dissection (that of the pressure
+    block alone: 338 k), docs/linear_solvers.md.
+
+    Parameters
+    ----------
+    order : ndarray of int, shape (n,)
+        Elimination order of all n unknowns (e.g. :func:`nested_dissection`).
+    cavity : ndarray of bool, shape (n,)
+        The cavitated unknowns.
+    position : ndarray, shape (n,)
+        Each unknown's coordinate along the sliding direction.
+    period : float, optional
+        The film's period along it (None: not periodic). The flow order is cut at the
+        widest stretch of ``position`` without a cavitated unknown, so that a cavity
+        across a periodic seam is not split into two ends that feed each other.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        The new order (a permutation, like ``order``).
+    """
+    order = np.asarray(order)
+    cavity = np.asarray(cavity, dtype=bool)
+    if not cavity.any():
+        return order
+    idx = np.flatnonzero(cavity)
+    x = np.asarray(position, dtype=float)[idx]
+    if period is not None and period > 0:
+        x = np.mod(x, period)
+        xs = np.unique(x)
+        gaps = np.diff(np.append(xs, xs[0] + period))
+        x = np.mod(x - xs[(int(np.argmax(gaps)) + 1) % xs.size], period)
+    return np.concatenate([order[~cavity[order]], idx[np.argsort(x, kind="stable")]])
+
+
+def cavity_coupling_pairs(A: sp.spmatrix, cavity: np.ndarray) -> int:
+    """The pairs (rupture row, reformation column) of cavitated unknowns that the
+    pressure block couples in :func:`cavity_last`: the fill predictor of that order.
+
+    With the pressure unknowns F eliminated first, the cavitated block becomes
+    ``A_CC - A_CF A_FF^-1 A_FC``. ``A_FF^-1`` couples every pressure node with every
+    other of its connected component of the pressure graph (components are separated by
+    cavitated or prescribed nodes), so the product is nonzero at every pair of a
+    cavitated row fed by a component (an ``A_CF`` entry: the rupture boundary) and a
+    cavitated column feeding the same component (an ``A_FC`` entry: the reformation
+    boundary). That block fills the triangular transport block further downstream.
+    Returns the number of such pairs, summed over the components.
+    """
+    A = sp.csr_matrix(A)
+    n = A.shape[0]
+    cavity = np.asarray(cavity, dtype=bool)
+    counts = np.diff(A.indptr)
+    row_cav = np.repeat(cavity, counts)
+    col_cav = cavity[A.indices]
+    fc = ~row_cav & col_cav  # reformation: a cavitated column in a pressure row
+    cf = row_cav & ~col_cav  # rupture: a pressure column in a cavitated row
+    if not (fc.any() and cf.any()):
+        return 0
+    rows = np.repeat(np.arange(n), counts)
+    # the pressure graph (copies: eliminate_zeros works in place, and csgraph takes
+    # stored zeros for edges)
+    graph = sp.csr_matrix((~(row_cav | col_cav), A.indices.copy(), A.indptr.copy()), shape=(n, n))
+    graph.eliminate_zeros()
+    n_comp, label = connected_components(graph, directed=False)
+    feeding = np.bincount(np.unique(label[rows[fc]].astype(np.int64) * n + A.indices[fc]) // n,
+                          minlength=n_comp)
+    fed = np.bincount(np.unique(label[A.indices[cf]].astype(np.int64) * n + rows[cf]) // n,
+                      minlength=n_comp)
+    return int(np.dot(feeding, fed))
 
 
 def permuted(A: sp.spmatrix, order: np.ndarray) -> sp.csc_matrix:

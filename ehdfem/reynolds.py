@@ -154,6 +154,12 @@ class FilmProblem:
         :attr:`FilmMesh.elimination_order`, built only when a direct solve needs it:
         1.4 s at 1e6 dofs, which an AMG solve would not use); None: SuperLU's COLAMD.
         :meth:`elimination_order` gives the array.
+    position : tuple or callable, optional
+        ``(x, period)``: every dof's coordinate along the sliding direction, m, and the
+        film's period along it (None if not periodic), or a function returning them
+        (``assemble``: the mesh's). The direct solves of the JFO Newton systems put the
+        cavitated unknowns last in this order (:func:`ehdfem.ordering.cavity_last`);
+        None: the order alone.
     """
 
     K: sp.csr_matrix
@@ -167,10 +173,15 @@ class FilmProblem:
     dt: float | None = None
     content_old: np.ndarray | None = None
     order: np.ndarray | Callable[[], np.ndarray] | None = field(default=None, repr=False)
+    position: tuple | Callable[[], tuple] | None = field(default=None, repr=False)
 
     def elimination_order(self) -> np.ndarray | None:
         """The elimination order of the dofs (``order``, evaluated if it is a function)."""
         return self.order() if callable(self.order) else self.order
+
+    def flow_position(self) -> tuple[np.ndarray, float | None] | None:
+        """``(x, period)`` of :attr:`position` (evaluated if it is a function), or None."""
+        return self.position() if callable(self.position) else self.position
 
     def residual(self, p: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Unconstrained mass residual R (m^3/s) of every dof."""
@@ -291,8 +302,14 @@ def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | Non
         if content_old.shape != (fm.n_dofs,):
             raise ValueError("previous solution does not belong to this mesh")
     prob = FilmProblem(K=K, G=G, C_up=C_up, gap=gn, M=M, Mg=Mg, dirichlet=d, p_dirichlet=v, dt=dt,
-                       content_old=content_old, order=functools.partial(getattr, fm, "elimination_order"))
+                       content_old=content_old, order=functools.partial(getattr, fm, "elimination_order"),
+                       position=functools.partial(_flow_position, fm))
     return prob, eta, gq
+
+
+def _flow_position(fm: FilmMesh) -> tuple[np.ndarray, float | None]:
+    """The dofs' x and the period in x of a film mesh (:attr:`FilmProblem.position`)."""
+    return fm.x, (float(fm.length) if fm.periodic else None)
 
 
 CAVITATION_MODELS = ("jfo", "reynolds", "none")

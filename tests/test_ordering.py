@@ -9,7 +9,7 @@ from scipy.sparse.csgraph import connected_components
 
 import ehdfem as ef
 from ehdfem import cavitation as cav
-from ehdfem.ordering import fill_in, nested_dissection
+from ehdfem.ordering import OrderedLU, cavity_coupling_pairs, cavity_last, fill_in, nested_dissection
 
 
 def grid_laplacian(n):
@@ -211,3 +211,110 @@ def test_order_of_irregular_graphs_is_a_permutation(seed):
     b = rng.standard_normal(n)
     x = cav._factorize(A, order=order).solve(b)
     assert np.linalg.norm(A @ x - b) < 1e-10 * np.linalg.norm(b)
+
+
+def test_cavity_coupling_pairs_by_hand():
+    """A 1-D chain F F C C F F (C: cavitated, negative diagonal): the pressure graph has
+    two components, {0, 1} and {4, 5}. Node 2 is fed by component 1 (A[2, 1]) and feeds
+    it (A[1, 2]); node 3 likewise with component 2: one pair each, 2 in all. Without
+    A[4, 3] component 2 is fed by nothing: 1 pair. The matrix is not changed."""
+    A = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(6, 6)).tolil()
+    A[2, 2] = A[3, 3] = -2.0
+    A = A.tocsr()
+    cavity = A.diagonal() < 0
+    before = (A.data.copy(), A.indices.copy(), A.indptr.copy())
+    assert cavity_coupling_pairs(A, cavity) == 2
+    for a, b in zip(before, (A.data, A.indices, A.indptr), strict=True):
+        np.testing.assert_array_equal(a, b)
+    A = A.tolil()
+    A[4, 3] = 0.0
+    A = A.tocsr()
+    A.eliminate_zeros()
+    assert cavity_coupling_pairs(A, cavity) == 1
+    assert cavity_coupling_pairs(A, np.zeros(6, dtype=bool)) == 0
+
+
+def test_cavity_last_order():
+    """The pressure unknowns keep their order; the cavitated ones follow, sorted along
+    the sliding direction; on a periodic film the sort starts after the widest stretch
+    without a cavitated unknown (here from 9 to 1 across the seam at 10)."""
+    order = np.array([5, 3, 0, 1, 4, 2, 6])
+    cavity = np.array([True, False, True, False, False, True, True])
+    x = np.array([9.5, 0.0, 0.2, 5.0, 6.0, 1.0, 9.0])
+    new = cavity_last(order, cavity, x, period=10.0)
+    np.testing.assert_array_equal(new, [3, 1, 4, 6, 0, 2, 5])
+    np.testing.assert_array_equal(cavity_last(order, cavity, x), [3, 1, 4, 2, 5, 6, 0])
+    np.testing.assert_array_equal(cavity_last(order, np.zeros(7, dtype=bool), x), order)
+
+
+def _newton_matrices(geom, n, ecc, speed):
+    """Every Newton matrix of a cold JFO solve, with the mesh order, the dofs' positions
+    and the order the solver chose."""
+    fm = ef.film_mesh(geom, *n)
+    caps = []
+    orig = cav.LinearSolver.newton_order
+
+    def spy(self, A):
+        chosen = orig(self, A)
+        caps.append((A.copy(), self.order, self.position, chosen))
+        return chosen
+
+    cav.LinearSolver.newton_order = spy
+    try:
+        sol = ef.solve_film(fm, geom, ef.Lubricant.newtonian(viscosity=0.01), eccentricity=ecc,
+                            speed=speed, nested=False)
+    finally:
+        cav.LinearSolver.newton_order = orig
+    return caps, sol
+
+
+def test_cavity_last_where_it_pays():
+    """The predictor's two regimes, on the Newton matrices of a cold JFO solve at
+    120 x 40. L/D = 1 with a supply groove across the width at h_max (the ROSS
+    comparison's bearing, eps 0.6): the film reforms only at the groove, at most 41
+    rupture-reformation pairs against the limit 8 sqrt(n) = 545, the solver takes the
+    cavity-last order, and its LU has 0.85 to 0.86 times the mesh order's fill
+    (asserted below 0.92, a margin for SuperLU's supernode choices). The test rig
+    with its supply hole at eps 0.8: the film reforms behind the hole, 3042 pairs
+    and more, the solver keeps the mesh order, where the cavity-last one would have
+    1.36 to 1.58 times its fill (asserted above 1.2)."""
+    groove = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4,
+                                supply=[ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0)])
+    hole = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    for geom, ecc, speed, pays in ((groove, (0.6e-4, 0.0), 100.0, True),
+                                   (hole, (0.0, 0.8 * 24e-6), 300.0, False)):
+        caps, _ = _newton_matrices(geom, (120, 40), ecc, speed)
+        with_cavity = [c for c in caps if np.any(c[0].diagonal() < 0)]
+        assert len(with_cavity) >= 3
+        for A, order, position, chosen in with_cavity:
+            cavity = A.diagonal() < 0
+            limit = cav.CAVITY_LAST_PAIRS * np.sqrt(A.shape[0])
+            assert (cavity_coupling_pairs(A, cavity) <= limit) == pays
+            assert (chosen is not order) == pays
+            ratio = OrderedLU(A, cavity_last(order, cavity, *position)).nnz / OrderedLU(A, order).nnz
+            assert ratio < 0.92 if pays else ratio > 1.2
+
+
+def test_cavity_last_does_not_change_the_answer():
+    """The cavity-last order solves the same Newton systems: on the groove bearing the
+    film with it and with the mesh order alone agree to 1e-9 of p_max (Newton's
+    tolerance 1e-10), and the residual of the ordered LU is round-off (1e-12)."""
+    geom = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4,
+                              supply=[ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0)])
+    caps, sol = _newton_matrices(geom, (90, 30), (0.6e-4, 0.0), 100.0)
+    A, _, _, chosen = caps[-1]
+    b = np.random.default_rng(3).standard_normal(A.shape[0])
+    x = cav._factorize(A, order=chosen).solve(b)
+    assert np.linalg.norm(A @ x - b) < 1e-12 * np.linalg.norm(b)
+    old = cav.CAVITY_LAST
+    cav.CAVITY_LAST = False
+    try:
+        caps0, sol0 = _newton_matrices(geom, (90, 30), (0.6e-4, 0.0), 100.0)
+    finally:
+        cav.CAVITY_LAST = old
+    assert all(c[3] is c[1] for c in caps0)
+    assert any(c[3] is not c[1] for c in caps)
+    p, p0 = np.asarray(sol.pressure), np.asarray(sol0.pressure)
+    assert np.abs(p - p0).max() < 1e-9 * np.abs(p0).max()
+    assert np.abs(np.asarray(sol.fill_fraction) - np.asarray(sol0.fill_fraction)).max() < 1e-9
