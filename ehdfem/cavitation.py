@@ -233,9 +233,9 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | N
 #: sqrt(n) for n free dofs. The order saves about 13 % of the mesh order's fill; each
 #: pair costs about 0.35 sqrt(n) fill, and the mesh order's fill is 26 to 40 nonzeros
 #: per dof, so it pays below about 13 sqrt(n) pairs; 8 leaves a margin. Measured
-#: (docs/linear_solvers.md, "Cavitated unknowns last"), on all 26 Newton matrices of
-#: four bearings it picks the order with less fill or, in 2 cases, the mesh order
-#: where the other was 2 and 13 % better: where the film reforms at a supply groove
+#: (docs/linear_solvers.md, "Cavitated unknowns last"), on the Newton matrices of
+#: four bearings it picks the order with less fill, or the mesh order where the other
+#: would have had 2 to 12 % less (never the other way round): where the film reforms at a supply groove
 #: across the width (the L/D = 1 bearing of the ROSS comparison at 180 x 60: 59 pairs
 #: for 10 561 dofs) the fine Newton LU has 363 k instead of 415 k nonzeros; behind the
 #: test rig's supply hole (9 954 pairs at 240 x 60, 14 045 dofs) it would have 1.8
