@@ -235,11 +235,12 @@ def _factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | N
 #: per dof, so it pays below about 13 sqrt(n) pairs; 8 leaves a margin. Measured
 #: (docs/linear_solvers.md, "Cavitated unknowns last"), on the Newton matrices of
 #: four bearings it picks the order with less fill, or the mesh order where the other
-#: would have had 2 to 12 % less (never the other way round): where the film reforms at a supply groove
-#: across the width (the L/D = 1 bearing of the ROSS comparison at 180 x 60: 59 pairs
-#: for 10 561 dofs) the fine Newton LU has 363 k instead of 415 k nonzeros; behind the
-#: test rig's supply hole (9 954 pairs at 240 x 60, 14 045 dofs) it would have 1.8
-#: times the fill of the mesh order. CAVITY_LAST = False: the mesh order always.
+#: would have had 2 to 12 % less (never the other way round). Where the film reforms at
+#: a supply groove across the width (the L/D = 1 bearing of the ROSS comparison at 180
+#: x 60: 59 pairs for 10 561 dofs) the fine Newton LU has 363 k instead of 415 k
+#: nonzeros; behind the test rig's supply hole (9 954 pairs at 240 x 60, 14 045 dofs)
+#: it would have 1.8 times the fill of the mesh order. CAVITY_LAST = False: the mesh
+#: order always.
 CAVITY_LAST = True
 CAVITY_LAST_PAIRS = 8.0
 
@@ -585,10 +586,10 @@ class LinearSolver:
         :data:`CAVITY_LAST_PAIRS` sqrt(n) pairs). After the first prediction against it
         the solver keeps the mesh order."""
         order = self.order
-        if order is None or not CAVITY_LAST or self._mesh_order_only or self.position is None:
+        if order is None or not CAVITY_LAST or self._mesh_order_only:
             return order
         cavity = A.diagonal() < 0.0
-        if not cavity.any():
+        if not cavity.any() or self.position is None:
             return order
         if cavity_coupling_pairs(A, cavity) > CAVITY_LAST_PAIRS * np.sqrt(A.shape[0]):
             # the later Newton matrices of this solve, with nearly the same active set, will
