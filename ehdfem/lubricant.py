@@ -821,6 +821,24 @@ class Lubricant:
         eta_t, _, df, thin = self._parts(temperature, pressure, shear_rate)
         return _scalar_out(np.asarray(eta_t * df * thin, dtype=float))
 
+    def viscosity_derivative_shear_rate(self, temperature=None, pressure=0.0, shear_rate=0.0):
+        """d eta / d(shear rate) at fixed temperature and pressure, Pa s^2.
+
+        Same arguments and broadcasting as :meth:`viscosity`; zero without shear
+        thinning. Of the Cross factor r + (1 - r) / (1 + (K rate)^m):
+        -(1 - r) m K (K rate)^(m-1) / (1 + (K rate)^m)^2 (for rate > 0; the sign of a
+        negative rate carries through).
+        """
+        eta_t, f, _, _ = self._parts(temperature, pressure, shear_rate)
+        rate = _no_nan("shear_rate", shear_rate)
+        if self.cross_K is None:
+            return _scalar_out(np.zeros(np.broadcast(eta_t, f, rate).shape))
+        r, K, m = self.cross_eta_inf_ratio, self.cross_K, self.cross_m
+        x = (K * np.abs(rate)) ** m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dx = np.where(rate != 0.0, m * x / np.where(rate != 0.0, rate, 1.0), 0.0)
+        return _scalar_out(np.asarray(eta_t * f * (-(1.0 - r) * dx / (1.0 + x) ** 2), dtype=float))
+
     def density_at(self, pressure=0.0):
         """Density, kg/m^3, at gauge pressure ``pressure`` (Pa), any shape."""
         p = _no_nan("pressure", pressure)

@@ -354,3 +354,18 @@ def test_sae_0w20_roelands_and_density_law_of_the_rig_cases():
     rho = oil.density_at(np.array([0.0, 3e8, 5e8])) / oil.density
     np.testing.assert_allclose(rho, [1.0, 1.1192053, 1.1621622], rtol=1e-7)
     assert Lubricant.sae_0w20(temperature=100.0).density_law == "constant"
+
+
+def test_shear_rate_derivative_matches_central_differences():
+    """d eta / d(rate) of the Cross factor at fixed T and p (the gap Jacobian's
+    shear-thinning term), against central differences."""
+    oil = Lubricant.sae_0w20(100.0, pressure_law="roelands")
+    rate = np.array([1e4, 1e5, 1e6, 1e7])
+    h = 1e-5 * rate
+    fd = (oil.viscosity(pressure=2e8, shear_rate=rate + h)
+          - oil.viscosity(pressure=2e8, shear_rate=rate - h)) / (2 * h)
+    # central differences at a relative step 1e-5: truncation ~ 1e-10 relative
+    np.testing.assert_allclose(oil.viscosity_derivative_shear_rate(pressure=2e8, shear_rate=rate), fd,
+                               rtol=1e-7)
+    newtonian = Lubricant.newtonian(0.01)
+    assert np.all(newtonian.viscosity_derivative_shear_rate(shear_rate=rate) == 0.0)

@@ -8,6 +8,7 @@ Jacobian of :meth:`ehdfem.ehd.instant.BearingFilm.pressure_jacobian`.
 """
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -32,14 +33,18 @@ def rig():
     return case, geom, oil, mesh
 
 
-def _film(rig, *, flow_factors: bool, pressure_law: str = "roelands"):
+def _film(rig, *, flow_factors: bool, pressure_law: str = "roelands", density_law=None,
+          previous=None, dt=None, shear_thinning=True):
     case, geom, oil, mesh = rig
     contact = contact_from_case(case)
     contact = type(contact)(**{**contact.__dict__, "flow_factors": flow_factors})
-    if pressure_law != oil.pressure_law:
-        oil = type(oil).sae_0w20(case.operating.temperature_C, pressure_law=pressure_law)
+    density_law = oil.density_law if density_law is None else density_law
+    if pressure_law != oil.pressure_law or density_law != oil.density_law or not shear_thinning:
+        oil = type(oil).sae_0w20(case.operating.temperature_C, pressure_law=pressure_law,
+                                 density_law=density_law, shear_thinning=shear_thinning)
     options = film_options_from_case(case, mesh, contact)
-    return BearingFilm(mesh, geom, oil, speed=case.operating.speed, options=options)
+    return BearingFilm(mesh, geom, oil, speed=case.operating.speed, options=options,
+                       previous=previous, dt=dt)
 
 
 def _pressure(mesh, peak: float) -> np.ndarray:
@@ -50,9 +55,16 @@ def _pressure(mesh, peak: float) -> np.ndarray:
     return 1e5 + peak * bump / bump.max()
 
 
-@pytest.mark.parametrize("flow_factors", [False, True])
-def test_pressure_jacobian_matches_central_differences(rig, flow_factors):
-    film = _film(rig, flow_factors=flow_factors)
+@pytest.mark.parametrize("flow_factors, density_law, transient", [
+    (False, "constant", False), (True, "constant", False),
+    (False, "dowson_higginson", False), (True, "dowson_higginson", True)])
+def test_pressure_jacobian_matches_central_differences(rig, flow_factors, density_law, transient):
+    """Roelands viscosity, and the Dowson-Higginson density in the Poiseuille, Couette,
+    shear flow and (transient) storage terms."""
+    mesh = rig[3]
+    previous = SimpleNamespace(film_content_nodal=np.full(mesh.n_dofs, 1e-12)) if transient else None
+    film = _film(rig, flow_factors=flow_factors, density_law=density_law, previous=previous,
+                 dt=1e-5 if transient else None)
     mesh, c = film.mesh, film.geom.radial_clearance
     e = (0.0, 0.97 * c)  # m: gaps down to 0.7 um, where the flow factor is far from 1
     p = _pressure(mesh, 400e6)
@@ -74,6 +86,41 @@ def test_pressure_jacobian_matches_central_differences(rig, flow_factors):
     np.testing.assert_allclose(J @ d, fd, rtol=0, atol=1e-8 * np.abs(fd).max())
     # the viscosity term is not negligible here: K d alone misses 40 % of the derivative
     assert np.abs(st.prob.K @ d - fd).max() > 0.1 * np.abs(fd).max()
+
+
+@pytest.mark.parametrize("flow_factors", [False, True])
+@pytest.mark.parametrize("density_law", ["constant", "dowson_higginson"])
+@pytest.mark.parametrize("transient", [False, True])
+def test_journal_columns_match_differences(rig, flow_factors, density_law, transient):
+    """dR/d(e/c) of the rig's film: Roelands, the Cross shear thinning of the preset
+    (eta(|U| / h) depends on the gap: 2 % of the steady column), and the
+    Dowson-Higginson density (rho/rho_0 up to 1.14 at 400 MPa) in the Poiseuille,
+    Couette and storage terms."""
+    from ehdfem.ehd.instant import FilmCoupling
+
+    mesh = rig[3]
+    previous = SimpleNamespace(film_content_nodal=np.full(mesh.n_dofs, 1e-12)) if transient else None
+    film = _film(rig, flow_factors=flow_factors, density_law=density_law,
+                 previous=previous, dt=1e-5 if transient else None)
+    assert film.oil.shear_thinning
+    c = film.geom.radial_clearance
+    cpl = FilmCoupling(film, (0.0, 0.97 * c), load=(0.0, 8e4))
+    q = cpl.q0
+    p = _pressure(mesh, 400e6)
+    s = np.where(np.sin(mesh.phi) < -0.5, 0.3, 0.0)  # a void region, where the density is rho_0
+    prob = cpl.problem(q, p)
+    if density_law != "constant":
+        assert cpl.state_of(prob).density_q.max() > 1.1
+    dR = cpl.jacobians(prob, p, s, q)[0]
+    for k in range(2):
+        h = 1e-6
+        qp, qm = q.copy(), q.copy()
+        qp[k] += h
+        qm[k] -= h
+        fd = (cpl.problem(qp, p).residual(p, s) - cpl.problem(qm, p).residual(p, s)) / (2 * h)
+        # central differences at h = 1e-6 c: truncation ~ (h / gap)^2 with gap >= 0.03 c,
+        # measured <= 9e-10; a missing density factor or shear-thinning term is >= 1e-4
+        assert np.linalg.norm(fd - dR[:, k]) / np.linalg.norm(fd) < 1e-6
 
 
 def _peak_load(case):

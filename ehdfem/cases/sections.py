@@ -236,7 +236,7 @@ def _density_law_key():
         "constant",
         Choice(DENSITY_LAWS),
         "-",
-        "density against pressure (a lubricant property; the film is incompressible)",
+        'density against pressure ("dowson_higginson": a compressible film)',
     )
 
 

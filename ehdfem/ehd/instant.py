@@ -95,6 +95,7 @@ class FilmState:
     pc_q: np.ndarray | None
     dpc_q: np.ndarray | None
     averaged: AveragedFilm | None = None  # the flow factor terms (flow_factors on)
+    density_q: np.ndarray | None = None  # rho / rho_0 of a compressible oil (else None)
 
 
 @dataclass(eq=False)
@@ -110,12 +111,15 @@ class AveragedFilm:
     dshear_q, dshear_n : ndarray
         d(sigma phi_s) / d nominal gap = d phi_s / dH at the quadrature points and
         dofs (dimensionless); phi_s carries Vr1 - Vr2.
+    shear_q : ndarray
+        The shear flow content sigma phi_s at the quadrature points, m.
     """
 
     conductance_q: tuple
     dconductance_q: tuple
     dshear_q: np.ndarray
     dshear_n: np.ndarray
+    shear_q: np.ndarray | None = None
 
 
 def averaged_film_terms(contact, gap_q, gap_n, eta_q, u_slide: float) -> tuple:
@@ -131,7 +135,7 @@ def averaged_film_terms(contact, gap_q, gap_n, eta_q, u_slide: float) -> tuple:
     phis_n, dphis_n = shear_flow_factor_pc(gap_n / sig, gamma, vr)
     c12 = 12.0 * eta_q
     avg = AveragedFilm(conductance_q=(kx / c12, kz / c12), dconductance_q=(dkx / c12, dkz / c12),
-                       dshear_q=dphis_q, dshear_n=dphis_n)
+                       dshear_q=dphis_q, dshear_n=dphis_n, shear_q=sig * phis_q)
     return (kx, kz), (u_slide, sig * phis_q, sig * phis_n), avg
 
 
@@ -175,7 +179,10 @@ class BearingFilm:
         self.displacement, self.deflection = displacement, deflection
         self.tilt = options.tilt
         self.previous, self.dt = previous, dt
-        self.pressure_dependent = getattr(oil, "pressure_law", "none") not in (None, "none")
+        self.piezoviscous = getattr(oil, "pressure_law", "none") not in (None, "none")
+        self.compressible = getattr(oil, "density_law", "constant") != "constant"
+        # either makes the film nonlinear in p: solved by the coupled Newton
+        self.pressure_dependent = self.piezoviscous or self.compressible
         # continuation parameter: the viscosity sees pressure_factor * p
         self.pressure_factor = 1.0
         self.C_up = None
@@ -199,6 +206,33 @@ class BearingFilm:
                                  shear_rate=np.abs(self.u_slide) / gq)
         return np.broadcast_to(np.asarray(eta, dtype=float), gq.shape).copy(), pq
 
+    def density(self, p, shape) -> np.ndarray | None:
+        """rho / rho_0 at the quadrature points (None for a constant density or no
+        pressure yet); the pressure as the viscosity laws see it (:meth:`_pq`)."""
+        if not self.compressible or p is None:
+            return None
+        return np.asarray(self.oil.density_at(self._pq(p)), dtype=float) / self.oil.density_at(0.0) \
+            * np.ones(shape)
+
+    def _shear_thinning_slope(self, st: FilmState, p) -> np.ndarray | None:
+        """(d eta / d h) / eta at the quadrature points, 1/m, for the film gap h that sets
+        the shear rate |U_s| / h of a shear-thinning oil (None without shear thinning)."""
+        if not self.oil.shear_thinning or self.u_slide == 0.0:
+            return None
+        rate = np.abs(self.u_slide) / st.gap_q
+        pq = self._pq(p) if (self.piezoviscous and p is not None) else np.zeros_like(rate)
+        deta = np.asarray(self.oil.viscosity_derivative_shear_rate(
+            temperature=self.temperature, pressure=pq, shear_rate=rate), dtype=float)
+        return -deta * rate / st.gap_q / st.eta_q
+
+    def _density_slope(self, p) -> np.ndarray:
+        """d(rho / rho_0) / dp at the quadrature points, 1/Pa (zero where :meth:`_pq`
+        clips)."""
+        raw = self.pressure_factor * self.mesh.ops.interpolate(p)
+        pq = np.clip(raw, 0.0, self.P_VISCOSITY_MAX)
+        return (np.asarray(self.oil.density_derivative_pressure(pq), dtype=float) / self.oil.density_at(0.0)
+                * ((raw > 0) & (raw < self.P_VISCOSITY_MAX)) * self.pressure_factor)
+
     def state(self, eccentricity, p=None, extra=None) -> FilmState:
         """The assembled film at a journal position; ``extra`` = (nodal, quadrature)
         gap contributions of the elastic structure, m."""
@@ -220,17 +254,20 @@ class BearingFilm:
             pc, dpc = (np.asarray(a, dtype=float) for a in self.contact.pressure_and_derivative(gq))
             gfq, dfq = self.contact.film_gap(gq)
             gfn, dfn = self.contact.film_gap(gn)
-        eta, _ = self.viscosity(gfq, p if self.pressure_dependent else None)
+        eta, _ = self.viscosity(gfq, p if self.piezoviscous else None)
+        rho = self.density(p, gq.shape)
         conductance = shear_flow = avg = None
         if self.contact is not None and self.contact.flow_factors:
-            # averaged Reynolds: k(h) and phi_s on the nominal gap, h_T in Couette/storage
-            conductance, shear_flow, avg = averaged_film_terms(self.contact, gq, gn, eta, self.u_slide)
+            # averaged Reynolds: k(h) and phi_s on the nominal gap, h_T in Couette/storage;
+            # the AveragedFilm's coefficients carry rho / rho_0 (eta / rho there)
+            conductance, shear_flow, avg = averaged_film_terms(self.contact, gq, gn,
+                                                               eta if rho is None else eta / rho, self.u_slide)
         prob, eta, gfq = assemble(self.mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
                                   self.previous, self.dt, C_up=self.C_up, conductance=conductance,
-                                  shear_flow=shear_flow)
+                                  shear_flow=shear_flow, density=rho)
         self.C_up = prob.C_up
         return FilmState(prob=prob, eta_q=eta, gap_q=gfq, raw_gap_q=gq, raw_gap_n=gn, dfilm_q=dfq,
-                         dfilm_n=dfn, pc_q=pc, dpc_q=dpc, averaged=avg)
+                         dfilm_n=dfn, pc_q=pc, dpc_q=dpc, averaged=avg, density_q=rho)
 
     def contact_force(self, st: FilmState) -> np.ndarray:
         """-int p_c (cos phi, sin phi) dA, N."""
@@ -251,23 +288,43 @@ class BearingFilm:
         return deta / st.eta_q
 
     def pressure_jacobian(self, st: FilmState, p) -> sp.csr_matrix | None:
-        """dR/dp from the pressure dependence of the viscosity (None if there is none).
+        """dR/dp from the pressure dependence of the viscosity and the density (None if
+        there is none).
 
-        The Poiseuille coefficient is gap^3 / (12 eta), or with flow factors the
-        diagonal diag(k_x, k_z) / (12 eta) of the averaged film (``st.averaged``);
-        either way dR/dp adds the flux of -(coefficient) (d eta/dp) / eta grad p.
+        The Poiseuille coefficient is rho gap^3 / (12 eta), or with flow factors the
+        diagonal rho diag(k_x, k_z) / (12 eta) of the averaged film (``st.averaged``),
+        rho relative to rho_0; either way dR/dp adds the flux of (coefficient)
+        (rho'/rho - eta'/eta) grad p. A compressible oil adds the pressure derivative
+        of its Couette, shear flow and storage terms, rho' (U/2) gap d/dx and rho' gap / dt.
         """
         if not self.pressure_dependent:
             return None
         ops = self.mesh.ops
-        rel = -self._relative_viscosity_slope(st, p)
+        rel = np.zeros_like(st.gap_q)
+        if self.piezoviscous:
+            rel = rel - self._relative_viscosity_slope(st, p)
+        drho = None
+        if self.compressible and st.density_q is not None:
+            drho = self._density_slope(p)
+            rel = rel + drho / st.density_q
         pg = ops.gradient(p)
         if st.averaged is None:
-            return ops.flux_matrix(st.gap_q**3 / (12.0 * st.eta_q) * rel, pg)
-        cx, cz = st.averaged.conductance_q
-        zero = np.zeros_like(pg[0])
-        return (ops.flux_matrix(cx * rel, np.array([pg[0], zero]))
-                + ops.flux_matrix(cz * rel, np.array([zero, pg[1]]))).tocsr()
+            rho = 1.0 if st.density_q is None else st.density_q
+            J = ops.flux_matrix(rho * st.gap_q**3 / (12.0 * st.eta_q) * rel, pg)
+        else:
+            cx, cz = st.averaged.conductance_q
+            zero = np.zeros_like(pg[0])
+            J = (ops.flux_matrix(cx * rel, np.array([pg[0], zero]))
+                 + ops.flux_matrix(cz * rel, np.array([zero, pg[1]])))
+        if drho is not None:
+            ones = np.array([np.ones_like(pg[0]), np.zeros_like(pg[0])])
+            known = self.u_sum * st.gap_q
+            if st.averaged is not None:  # the shear flow's known part sigma phi_s
+                known = known + self.u_slide * st.averaged.shear_q
+            J = J + ops.flux_matrix(-0.5 * drho * known, ones)
+            if self.dt is not None:
+                J = J + ops.mass(drho * st.gap_q) / self.dt
+        return J.tocsr()
 
     def rough_film(self, st: FilmState) -> RoughFilm:
         """The rough film's data for the results: roughness, and the Greenwood-Tripp range."""
@@ -391,7 +448,8 @@ class FilmCoupling:
         J = self.film.pressure_jacobian(st, p)
         if self.diag is not None:
             # u = d M p changes the gap node by node: dR/dp += (dR/dgap) diag(d M)
-            Jg = gap_jacobian_matrix(self.film.mesh, prob, p, s, self.film.u_sum, st.eta_q, st.gap_q)
+            Jg = gap_jacobian_matrix(self.film.mesh, prob, p, s, self.film.u_sum, st.eta_q, st.gap_q,
+                                     density=st.density_q)
             Jd = (Jg @ sp.diags(self.diag)).tocsr()
             J = Jd if J is None else J + Jd
         return J
@@ -440,14 +498,23 @@ class FilmCoupling:
         w_cou = -0.5 * film.u_sum * dfq
         avg = st.averaged
         vgx, vgz = ops.grad[0] * pg[0], ops.grad[1] * pg[1]
+        # rho / rho_0 of a compressible oil scales the known (full film) parts; the
+        # averaged film's dconductance_q carries it already
+        rho = 1.0 if st.density_q is None else st.density_q
+        # a shear-thinning oil: eta(|U_s| / h) of the film gap h, -(coefficient) eta_h / eta
+        thin = film._shear_thinning_slope(st, p)
         if avg is None:
-            fluxes = [(3.0 * st.gap_q**2 * dfq / (12.0 * st.eta_q), vgx + vgz)]
+            coef = rho * st.gap_q**3 / (12.0 * st.eta_q)
+            dcoef = 3.0 * coef / st.gap_q if thin is None else coef * (3.0 / st.gap_q - thin)
+            fluxes = [(dcoef * dfq, vgx + vgz)]
         else:  # the averaged film: diag(k_x, k_z) on the nominal gap, and the shear flow
             fluxes = [(avg.dconductance_q[0], vgx), (avg.dconductance_q[1], vgz)]
+            if thin is not None:
+                fluxes += [(-avg.conductance_q[0] * thin * dfq, vgx), (-avg.conductance_q[1] * thin * dfq, vgz)]
             w_cou = w_cou - 0.5 * film.u_slide * avg.dshear_q
         fluxes = [(w * dx, vg) for w, vg in fluxes]  # vg (3, ne): v . grad phi_i
-        w_cou = w_cou * dx
-        w_mass = None if prob.dt is None else dfq * dx / prob.dt
+        w_cou = rho * w_cou * dx
+        w_mass = None if prob.dt is None else rho * dfq * dx / prob.dt
 
         def element(a_q):
             E = ops.grad[0][:, None, :] * (phi @ (w_cou * a_q).T)[None]

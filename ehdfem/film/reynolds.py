@@ -67,7 +67,7 @@ def gap_derivative_vector(fm: FilmMesh, prob: FilmProblem, p, s, speed: float, e
 
 
 def gap_jacobian_matrix(fm: FilmMesh, prob: FilmProblem, p, s, speed: float, eta_q, gap_q, *,
-                        dconductance=None, dshear=None) -> sp.csr_matrix:
+                        dconductance=None, dshear=None, density=None) -> sp.csr_matrix:
     """dR_i / dgap_j for a nodal (P1) variation of the gap, m^2/s.
 
     The columns of :func:`gap_derivative_vector` for the hat functions: Poiseuille
@@ -76,23 +76,27 @@ def gap_jacobian_matrix(fm: FilmMesh, prob: FilmProblem, p, s, speed: float, eta
     ``dconductance`` = (dc_x, dc_z): d(k / (12 eta)) / d gap of an averaged film at
     the quadrature points, m^2/(Pa s), in place of 3 gap^2 / (12 eta);
     ``dshear`` = (U_s, dq, dn): d(sigma phi_s) / d gap (dimensionless) at the
-    quadrature points and dofs, transported with U_s, m/s.
+    quadrature points and dofs, transported with U_s, m/s. ``density``: the relative
+    density rho / rho_0 at the quadrature points of a compressible oil (see
+    :func:`assemble`), held fixed; ``dconductance`` then includes it.
     """
     ops = fm.ops
     pg = ops.gradient(p)
+    rho = np.ones_like(gap_q) if density is None else density
+    ones = np.array([np.ones_like(pg[0]), np.zeros_like(pg[0])])
     if dconductance is None:
-        J = ops.flux_matrix(3.0 * gap_q**2 / (12.0 * eta_q), pg)
+        J = ops.flux_matrix(3.0 * rho * gap_q**2 / (12.0 * eta_q), pg)
     else:
         zero = np.zeros_like(pg[0])
         J = ops.flux_matrix(dconductance[0], np.array([pg[0], zero])) \
             + ops.flux_matrix(dconductance[1], np.array([zero, pg[1]]))
-    J = J + ops.convection_x(float(speed)) - prob.C_up @ sp.diags(s)
+    couette = ops.convection_x(float(speed)) if density is None else ops.flux_matrix(-0.5 * float(speed) * rho, ones)
+    J = J + couette - prob.C_up @ sp.diags(s)
     if dshear is not None:
         us, dq, dn = dshear
-        ones = np.array([np.ones_like(pg[0]), np.zeros_like(pg[0])])
-        J = J + ops.flux_matrix(-0.5 * float(us) * dq, ones) - prob.C_shear @ sp.diags(s * dn)
+        J = J + ops.flux_matrix(-0.5 * float(us) * rho * dq, ones) - prob.C_shear @ sp.diags(s * dn)
     if prob.dt is not None:
-        J = J + (ops.mass(np.ones_like(gap_q)) - sp.diags(prob.M * s)) / prob.dt
+        J = J + (ops.mass(rho) - sp.diags(prob.M * s)) / prob.dt
     return J.tocsr()
 
 
@@ -296,7 +300,7 @@ def source_vector(fm: FilmMesh, source) -> np.ndarray:
 
 def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | None = None,
              previous=None, dt: float | None = None, source=None, *, C_up=None,
-             conductance=None, shear_flow=None) -> tuple[FilmProblem, np.ndarray, np.ndarray]:
+             conductance=None, shear_flow=None, density=None) -> tuple[FilmProblem, np.ndarray, np.ndarray]:
     """Assemble the film problem; returns (problem, eta_q, gap_q).
 
     ``C_up`` may pass the (gap-independent) upwinded convection matrix of an
@@ -311,19 +315,27 @@ def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | Non
     Galerkin and its void part upwinded like the Couette term (mass-conserving with
     the fill fraction). ``gap`` is then the mean gap h_T of the Couette and storage
     terms.
+
+    A compressible oil: ``density`` (shape (n_elements, n_quad)) is the relative
+    density rho / rho_0 at the quadrature points (rho_0 at zero gauge pressure). It
+    multiplies the Poiseuille coefficient and the known parts of the Couette, shear
+    flow and storage terms, so the residual is the mass balance divided by rho_0. The
+    void parts need none: the void fraction is positive only where p = 0, where
+    rho = rho_0 (docs/lubricant.md, "Compressible oil").
     """
     speed = finite("speed", speed)
     gn, gq = evaluate_gap(fm, gap)
     eta = viscosity_at_quadrature(fm, viscosity)
+    rho = 1.0 if density is None else finite_array("density", density, shape=gq.shape)
     if conductance is None:
-        K = poiseuille_matrix(fm, gq**3 / (12.0 * eta))
+        K = poiseuille_matrix(fm, rho * gq**3 / (12.0 * eta))
     else:
-        K = poiseuille_matrix(fm, (conductance[0] / (12.0 * eta), conductance[1] / (12.0 * eta)))
-    G = couette_vector(fm, speed, gq)
+        K = poiseuille_matrix(fm, (rho * conductance[0] / (12.0 * eta), rho * conductance[1] / (12.0 * eta)))
+    G = couette_vector(fm, speed, rho * gq)
     C_shear = shear_gap = None
     if shear_flow is not None:
         us, content_q, content_n = shear_flow
-        G = G + couette_vector(fm, us, content_q)
+        G = G + couette_vector(fm, us, rho * content_q)
         C_shear = upwind_convection_matrix(fm, us)
         shear_gap = np.asarray(content_n, dtype=float)
     if source is not None:
@@ -331,7 +343,7 @@ def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | Non
     if C_up is None:
         C_up = upwind_convection_matrix(fm, speed)
     M = fm.lumped_mass()
-    Mg = gap_mass_vector(fm, gq)
+    Mg = gap_mass_vector(fm, rho * gq)
     dofs, vals = [], []
     pressure_bc = {} if pressure_bc is None else dict(pressure_bc)
     for name, value in pressure_bc.items():
