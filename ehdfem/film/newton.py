@@ -502,11 +502,19 @@ def _active_set_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_
             st_t = _trial(film, state.it, 1.0, d_a, d_s, dq)
         except ValueError:  # e.g. the trial position closes the gap
             break
-        if not np.isfinite(st_t.norm()) or st_t.norm() > 1e3 * max(state.residuals[0], 1.0):
+        if not np.isfinite(st_t.norm()) or st_t.norm() > _active_set_bound(film, state):
             break
         state.accept(st_t, 1.0, film.tol)
         if not state.converged and _local_rounds_apply(film, state):
             state.it = _local_rounds(film, state, active)
+
+
+def _active_set_bound(film: _Film, state: _NewtonState) -> float:
+    """The largest residual a full active-set step may reach (NewtonSettings.active_set_growth*)."""
+    newton = film.settings.newton
+    if getattr(film.coupling, "pressure_dependent", False):
+        return newton.active_set_growth_nonlinear * state.residuals[-1]
+    return newton.active_set_growth * max(state.residuals[0], 1.0)
 
 
 def _line_search(film: _Film, it: Iterate, direction: tuple) -> tuple:

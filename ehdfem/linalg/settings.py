@@ -120,7 +120,8 @@ class DirectSettings:
 
 @dataclass(frozen=True)
 class NewtonSettings:
-    """The local active-set rounds of the JFO Newton (film without global unknowns).
+    """The active-set steps of the JFO Newton and its local rounds (film without global
+    unknowns).
 
     Attributes
     ----------
@@ -132,12 +133,24 @@ class NewtonSettings:
         0.1. ... only while the band has at most this fraction of the free dofs.
     local_rounds_amg : bool
         True. The rounds also between AMG Newton steps (fewer fine steps, less time above 4e5 dofs).
+    active_set_growth : float
+        1e3. A full active-set step is taken while its residual stays below this times the
+        solve's first one: moving the cavitation boundary may raise the residual for a step
+        of a film that is linear in p.
+    active_set_growth_nonlinear : float
+        1.0. The same bound, relative to the last residual, where the film is nonlinear in p
+        (a pressure-dependent viscosity or density): measured on the rig's load cycle with
+        Roelands, one full step from a residual of 0.2 went to 171 (film pressures of
+        20 GPa), from where the line search crept for 60 steps; with this bound the step
+        converged in 7.
     """
 
     local_rings: int = 4
     local_max_rounds: int = 10
     local_max_fraction: float = 0.1
     local_rounds_amg: bool = True
+    active_set_growth: float = 1e3
+    active_set_growth_nonlinear: float = 1.0
 
 
 @dataclass(frozen=True)
