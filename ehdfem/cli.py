@@ -63,6 +63,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     run.add_argument("-v", "--verbose", action="store_true", help="log solver progress to stderr")
+    run.add_argument(
+        "--blas-threads",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="threads of the BLAS behind the dense and multi-column solves (default 1)",
+    )
     check = sub.add_parser("check", help="validate a case file and print the resolved case as JSON")
     check.add_argument("case", type=Path, metavar="CASE.toml")
     sw = sub.add_parser(
@@ -157,7 +164,7 @@ def _run(args) -> int:
                 return 1
             return 0
         out_dir = args.out if args.out is not None else Path("out") / args.case.stem
-        summary = run_case(case, out_dir, progress=not args.quiet)
+        summary = run_case(case, out_dir, progress=not args.quiet, blas_threads=args.blas_threads)
     except CaseError as err:
         where = f"{args.case}: " if err.key is not None else ""  # file-level messages name it
         print(f"ehdfem: error: {where}{_one_line(err)}", file=sys.stderr)

@@ -224,3 +224,26 @@ def test_builders_from_a_case_match_the_case(tmp_path):
     assert isinstance(opts, FilmOptions)
     assert opts.temperature == static.operating.temperature_C
     assert elastic_from_case(static, m2) == (None, {})
+
+
+@pytest.mark.parametrize("flag, expected", [([], 1), (["--blas-threads", "2"], 2)])
+def test_run_sizes_the_blas_pools(tmp_path, monkeypatch, flag, expected):
+    """``--blas-threads`` (default 1) holds while the runner computes."""
+    from threadpoolctl import threadpool_info
+
+    from ehdfem.cases import runners
+
+    if not any(d["user_api"] == "blas" for d in threadpool_info()):
+        pytest.skip("no BLAS thread pool visible to threadpoolctl")
+    seen = []
+    real = runners.RUNNERS["static"]
+
+    def spy(case, out_dir):
+        seen.append(max(d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"))
+        return real(case, out_dir)
+
+    monkeypatch.setitem(runners.RUNNERS, "static", spy)
+    (tmp_path / "tiny.toml").write_text(
+        SMALL.replace("n_circumferential = 48", "n_circumferential = 24").replace("n_axial = 12", "n_axial = 6"))
+    assert main(["run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "o"), "--quiet", *flag]) == 0
+    assert seen == [expected]

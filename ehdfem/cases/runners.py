@@ -17,10 +17,12 @@ import importlib.util
 import inspect
 import logging
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from .. import nondim
@@ -760,10 +762,16 @@ def _takes_progress(runner) -> bool:
     return "progress" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def run_case(case: Case, out_dir, *, progress: bool = False) -> dict:
+def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int | None = 1) -> dict:
     """Run a validated case; write summary.json and the other files into ``out_dir``.
 
     ``progress``: show the runner's progress bar (tqdm, on stderr), if it has one.
+    ``blas_threads``: the BLAS thread pools' size during the run (threadpoolctl; None:
+    as they are). One by default: the films' multi-column triangular solves and the
+    dense Schur complements of the structure's modes are small, and threaded BLAS
+    only adds overhead there; beside other work its threads wait for each other
+    (measured on 2 cores under load: one time step of the rig's running-in with the
+    rod, 17 s with two threads against 2.4 s with one).
     """
     out_dir = Path(out_dir)
     runner = RUNNERS.get(case.kind)
@@ -775,10 +783,12 @@ def run_case(case: Case, out_dir, *, progress: bool = False) -> dict:
     if not HAVE_MATPLOTLIB:
         logger.warning("matplotlib is not installed (pip install 'ehdfem[plot]'): the run writes "
                        "its data, summary.json and VTU files but no PNG figures")
-    if _takes_progress(runner):
-        results, files = runner(case, out_dir, progress=progress)
-    else:
-        results, files = runner(case, out_dir)
+    limits = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else nullcontext()
+    with limits:
+        if _takes_progress(runner):
+            results, files = runner(case, out_dir, progress=progress)
+        else:
+            results, files = runner(case, out_dir)
     files = {"summary": out_dir / "summary.json",
              **{k: v for k, v in files.items() if not isinstance(v, _NoFile)}}
     summary = summary_dict(case, results, files, out_dir)
