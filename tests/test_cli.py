@@ -210,7 +210,7 @@ def test_builders_from_a_case_match_the_case(tmp_path):
         film_options_from_case,
     )
 
-    case = load_case(ROOT / "studies" / "testrig" / "running_in.toml")
+    case = load_case(ROOT / "studies" / "testrig" / "running_in_rigid.toml")
     geom, _oil, mesh = bearing_from_case(case)
     assert geom.radial_clearance == 24e-6 and geom.width == 17.2e-3
     assert mesh.n_dofs == case.mesh.build(geom).n_dofs

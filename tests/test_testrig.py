@@ -27,9 +27,10 @@ def edge_and_middle(x, z, wear):
     return at(-B / 2), at(B / 2), wear[upper & (np.abs(z) < 0.1 * B)].max()
 
 
-def test_coarse_testrig_running_in(tmp_path):
-    """The README's main job (shaft bending, rigid housing, 48 x 12 film, ~1 min)."""
-    s, x, z, wear = run_case("running_in.toml", tmp_path / "ri")
+def test_coarse_testrig_running_in_rigid(tmp_path):
+    """The quick variant of the README's main job (shaft bending, rigid housing, isoviscous
+    oil, 48 x 12 film, ~1 min)."""
+    s, x, z, wear = run_case("running_in_rigid.toml", tmp_path / "ri")
     lo, hi, mid = edge_and_middle(x, z, wear)
     # wear at both axial edges of the loaded shell, alike (symmetric rig)
     assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
@@ -47,14 +48,20 @@ def test_coarse_testrig_running_in(tmp_path):
     assert s["run_in"] is True
 
 
-@pytest.mark.slow
-def test_testrig_running_in_with_the_connecting_rod(tmp_path):
-    """With the rod's compliance (about 70 s): wear only at the edges, nothing in the middle,
-    as the paper reports."""
-    s, x, z, wear = run_case("running_in_housing.toml", tmp_path / "rih")
+def test_testrig_running_in_main_job(tmp_path):
+    """The README's main job: the elastic shaft and connecting rod, Roelands, the density,
+    flow factors (about 50 s CPU): wear only at the edges, nothing in the middle, as the
+    paper reports."""
+    s, x, z, wear = run_case("running_in.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)
+    # measured: 1.5 um at both edges (3 steps of the 0.5 um cap), 0 on the mid-plane
+    assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
     assert max(lo, hi) == pytest.approx(s["max_wear_depth"], rel=1e-9)
     assert min(lo, hi) > 0.3 * s["max_wear_depth"]
     assert mid < 0.02 * s["max_wear_depth"]
     pc = np.array(s["history"]["peak_asperity_pressure"])
-    assert pc[-1] < 0.05 * pc[0]
+    assert pc[-1] < 5e6 < pc[0]  # measured 82.6 -> 3.6 MPa: run in by the criterion
+    assert np.all(np.diff(pc) < 0)
+    assert s["run_in"] is True
+    # the piezoviscous film carries the load: under 0.1 % on the asperities throughout
+    assert max(s["history"]["asperity_load_share"]) < 1e-3

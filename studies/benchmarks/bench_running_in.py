@@ -1,18 +1,18 @@
 """Benchmark of running-in: one step of ``ehdfem.running_in.loop``, and the default study.
 
 * ``running_in_step``: the first step of :func:`ehdfem.running_in.loop.running_in` on the
-  coarse test-rig case ``studies/testrig/running_in.toml`` (48 x 12 film, elastic
-  shaft, rigid housing, Greenwood-Tripp contact, Archard wear, 24 steps per load
-  cycle): the load cycle from the static start to its periodic state on the new
+  quick test-rig case ``studies/testrig/running_in_rigid.toml`` (48 x 12 film, elastic
+  shaft, rigid housing, isoviscous oil, Greenwood-Tripp contact, Archard wear, 24 steps
+  per load cycle): the load cycle from the static start to its periodic state on the new
   shell, then the wear increment. The case is built from the file exactly as
   ``ehdfem run`` builds it (the CLI's own helpers), in the setup.
 * ``running_in_study`` (full suite only): the whole default study,
   ``ehdfem run studies/testrig/running_in.toml --out <fresh temporary folder>``,
   in a subprocess (its CPU time is the child's), once and without warm-up: a
-  repeat on the same folder would resume from the checkpoint. The same for the
-  elastic connecting rod, ``running_in_housing.toml`` (48 x 12, 24 steps per
-  cycle), and the fine study with the rod, ``running_in_fine_housing.toml``
-  (96 x 24, 48 steps per cycle: about 6 min).
+  repeat on the same folder would resume from the checkpoint (the README's main job:
+  the elastic rod, Roelands, flow factors). The same for the rigid variant,
+  ``running_in_rigid.toml``, and the fine study with the rod,
+  ``running_in_fine_housing.toml`` (96 x 24, 48 steps per cycle).
 
 Part of ``run_all.py`` (protocol in ``harness.py``); on its own::
 
@@ -30,10 +30,10 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-CASE = REPO / "studies" / "testrig" / "running_in.toml"
+CASE = REPO / "studies" / "testrig" / "running_in_rigid.toml"
 #: the whole studies of the full suite: (case label, case file)
-STUDIES = [("running_in.toml", CASE),
-           ("running_in_housing.toml", REPO / "studies" / "testrig" / "running_in_housing.toml"),
+STUDIES = [("running_in.toml", REPO / "studies" / "testrig" / "running_in.toml"),
+           ("running_in_rigid.toml", CASE),
            ("running_in_fine_housing.toml",
             REPO / "studies" / "testrig" / "running_in_fine_housing.toml")]
 if str(HERE) not in sys.path:
@@ -91,7 +91,7 @@ def benchmarks(quick: bool):
     """One running-in step; in the full suite also the default study (harness.py)."""
     from harness import Benchmark
 
-    out = [Benchmark("running_in_step", "testrig running_in.toml 48x12, step 1", _step_run,
+    out = [Benchmark("running_in_step", "testrig running_in_rigid.toml 48x12, step 1", _step_run,
                      setup=_step_setup, repeats=2 if quick else 3,
                      show=("cycles", "peak_asperity_pressure_Pa", "max_wear_depth_m"),
                      note="first step of ehdfem.running_in.loop.running_in (cold: static start, "

@@ -380,7 +380,7 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
            + (": once the edges are open, the whole width of the rigid shell runs in mixed "
               "lubrication at the peak load; the paper's measured profile is worn at the edges "
               "only, which the elastic rod (the default without `--rigid`, or "
-              "`studies/testrig/running_in_housing.toml`) reproduces." if not settings.housing else ".")
+              "`studies/testrig/running_in.toml`) reproduces." if not settings.housing else ".")
            if mid > 0 else "The mid-plane does not wear, as on the rig."))
     off = [f"{lab}" for lab, e in stage2.get("worn", {}).items()
            if e["converged"] and e["wear_rate_max"] > 0

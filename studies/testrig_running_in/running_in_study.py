@@ -1,7 +1,7 @@
 """The running-in study of the test-rig bearing (Sander et al. 2016), end to end.
 
-Stage 1 runs the test-rig bearing in (``studies/testrig/running_in.toml``, or
-``running_in_housing.toml`` with the elastic connecting rod) through
+Stage 1 runs the test-rig bearing in (``studies/testrig/running_in.toml``, with the elastic
+connecting rod, or ``running_in_rigid.toml`` with a rigid housing) through
 :func:`ehdfem.cases.runners.run_case`, the command line's code path, with its checkpoint: a
 killed run resumes after its last finished running-in step.
 
@@ -103,7 +103,7 @@ PARAMETERS = {
 
 def stage1_data(settings: Settings) -> tuple[dict, Path]:
     """The stage-1 case as a TOML-like dict, and the case file it comes from."""
-    src = TESTRIG / ("running_in_housing.toml" if settings.housing else "running_in.toml")
+    src = TESTRIG / ("running_in.toml" if settings.housing else "running_in_rigid.toml")
     with src.open("rb") as f:
         data = tomllib.load(f)
     speed, temperature, roughness = settings.baseline
