@@ -19,7 +19,7 @@ from tqdm.auto import tqdm
 
 from .._validation import ConvergenceError, choice, finite, finite_array, positive
 from ..contact import GREENWOOD_TRIPP_AREA_LIMIT
-from ..film.results import FilmSolution
+from ..film.results import FilmSolution, film_metrics
 from .instant import ehd_equilibrium, solve_instant, static_equilibrium
 from .options import FilmOptions, as_options
 
@@ -228,6 +228,27 @@ class CycleResult:
         Greenwood-Tripp model holds below about 0.1).
     friction_torque_asperity : ndarray
         Per step, the boundary-friction part of ``friction_torque``, N m.
+    friction_torque_hydrodynamic : ndarray
+        Per step, the film-shear part (the two parts sum to ``friction_torque``), N m.
+    gap_min_ratio : ndarray
+        Per step, the smallest (deformed, worn, nominal) gap over the clearance,
+        gap_min / c: 1 - eccentricity ratio for a rigid aligned journal, and the
+        measure of how close the surfaces come when the housing deforms or the
+        shell wears (where ``eccentricity_ratio`` may exceed 1).
+    gap_min_phi, gap_min_z, p_max_phi, p_max_z, peak_asperity_pressure_phi, peak_asperity_pressure_z : ndarray
+        Per step, where the smallest gap, the largest film pressure and the largest
+        asperity pressure are (rad in [0, 2 pi), m; nan where there is no asperity
+        pressure).
+    contact_area, asperity_area : ndarray
+        Per step, the nominal area where the mean planes overlap (gap < 0) and where
+        the asperity pressure exceeds 1 % of its peak, m^2
+        (:func:`ehdfem.film.results.film_metrics`).
+    gap_min_mid_plane, gap_min_edge_z0, gap_min_edge_z1 : ndarray
+        Per step, the smallest gap on the axial station nearest z = 0 and on the edges
+        z = -B/2 and z = +B/2, m; with ``_phi`` (rad) where on the line it is.
+    side_flow_z0, side_flow_z1 : ndarray
+        Per step, the outflow through the edges z = -B/2 and z = +B/2, m^3/s
+        (their sum is ``side_flow``).
     asperity_sliding_integral : ndarray, shape (n_elements, n_quad), or None
         int over the cycle of ``p_c |U_slide| dt`` at the quadrature points, Pa m (the
         Archard wear depth over one cycle is k_w times this).
@@ -258,20 +279,49 @@ class CycleResult:
     periodic: bool = True
     max_contact_area_ratio: np.ndarray | None = None
     friction_torque_asperity: np.ndarray | None = None
+    friction_torque_hydrodynamic: np.ndarray | None = None
+    gap_min_ratio: np.ndarray | None = None
+    gap_min_phi: np.ndarray | None = None
+    gap_min_z: np.ndarray | None = None
+    p_max_phi: np.ndarray | None = None
+    p_max_z: np.ndarray | None = None
+    peak_asperity_pressure_phi: np.ndarray | None = None
+    peak_asperity_pressure_z: np.ndarray | None = None
+    contact_area: np.ndarray | None = None
+    asperity_area: np.ndarray | None = None
+    gap_min_mid_plane: np.ndarray | None = None
+    gap_min_mid_plane_phi: np.ndarray | None = None
+    gap_min_edge_z0: np.ndarray | None = None
+    gap_min_edge_z0_phi: np.ndarray | None = None
+    gap_min_edge_z1: np.ndarray | None = None
+    gap_min_edge_z1_phi: np.ndarray | None = None
+    side_flow_z0: np.ndarray | None = None
+    side_flow_z1: np.ndarray | None = None
 
     def summary(self) -> dict:
-        """Cycle scalars and histories for summary.json."""
+        """Cycle scalars and histories for summary.json.
+
+        Every scalar says what kind of number it is: the keys ending in
+        ``_cycle_max``, ``_cycle_min``, ``_cycle_mean`` (time average, trapezoidal
+        rule), ``_cycle_integral`` (over the cycle) and ``_final`` (the state at the
+        end of the cycle), with ``_phi``, ``_z``, ``_time`` beyond that suffix for
+        where and when the extreme is; the older keys without a suffix
+        (``gap_min``, ``p_max``, ...) are kept as aliases and their kinds are in
+        ``kinds`` (key -> ``"cycle_max"``, ...), as are those of every other scalar.
+        """
         hist = {k: getattr(self, k).tolist() for k in (
             "time", "eccentricity_ratio", "gap_min", "p_max", "friction_torque", "friction_power",
             "supply_flow", "side_flow", "cavity_volume", "peak_asperity_pressure",
             "asperity_load_share", "max_contact_area_ratio", "friction_torque_asperity")}
+        for k in METRIC_SERIES:
+            v = getattr(self, k)
+            if v is not None:
+                hist[k] = np.asarray(v, dtype=float).tolist()
         hist["eccentricity"] = self.eccentricity.tolist()
         hist["load"] = self.load.tolist()
         hist["newton_iterations"] = self.newton_iterations.tolist()
-        dt = np.diff(self.time)
-        T = self.time[-1] - self.time[0]
-        mean = lambda a: float(np.sum(0.5 * (a[1:] + a[:-1]) * dt) / T)  # noqa: E731
-        return {
+        mean = self._mean
+        out = {
             "gap_min": float(self.gap_min.min()),
             "p_max": float(self.p_max.max()),
             "peak_asperity_pressure": float(self.peak_asperity_pressure.max()),
@@ -290,8 +340,134 @@ class CycleResult:
             "periodicity_residuals": list(self.periodicity_residuals),
             "mass_balance": self.mass_balance,
             "newton_iterations_per_step": float(np.mean(self.newton_iterations[1:])),
-            "history": hist,
         }
+        metrics = self.metrics()
+        out.update(metrics)
+        out["kinds"] = {**{k: kind_of(k) for k in metrics}, **LEGACY_KINDS}
+        out["history"] = hist
+        return out
+
+    def _mean(self, a) -> float:
+        """Time average over the cycle (trapezoidal rule; nan entries left out)."""
+        a = np.asarray(a, dtype=float)
+        dt = np.diff(self.time)
+        mid = 0.5 * (a[1:] + a[:-1])
+        ok = np.isfinite(mid)
+        if not np.any(ok):
+            return float("nan")
+        return float(np.sum(mid[ok] * dt[ok]) / np.sum(dt[ok]))
+
+    def metrics(self) -> dict:
+        """The cycle scalars with their kind in the key (see :meth:`summary`), SI."""
+        t = np.asarray(self.time, dtype=float)
+        out = {}
+
+        def extreme(name, kind, where=()):
+            a = getattr(self, name)
+            if a is None:
+                return
+            a = np.asarray(a, dtype=float)
+            if not np.any(np.isfinite(a)):
+                out[f"{name}_{kind}"] = float("nan")
+                return
+            k = int(np.nanargmax(a) if kind == "cycle_max" else np.nanargmin(a))
+            key = f"{name}_{kind}"
+            out[key] = float(a[k])
+            out[f"{key}_time"] = float(t[k])
+            for w in where:
+                loc = getattr(self, f"{name}_{w}")
+                if loc is not None:
+                    out[f"{key}_{w}"] = float(loc[k])
+
+        extreme("eccentricity_ratio", "cycle_max")
+        extreme("eccentricity_ratio", "cycle_min")
+        extreme("gap_min", "cycle_min", ("phi", "z"))
+        extreme("gap_min_ratio", "cycle_min")
+        extreme("p_max", "cycle_max", ("phi", "z"))
+        extreme("peak_asperity_pressure", "cycle_max", ("phi", "z"))
+        for name in ("gap_min_mid_plane", "gap_min_edge_z0", "gap_min_edge_z1"):
+            extreme(name, "cycle_min", ("phi",))
+        for name in ("asperity_load_share", "contact_area", "asperity_area", "max_contact_area_ratio",
+                     "friction_torque", "friction_power"):
+            extreme(name, "cycle_max")
+        for name in ("asperity_load_share", "contact_area", "asperity_area", "friction_torque",
+                     "friction_torque_hydrodynamic", "friction_torque_asperity", "friction_power",
+                     "supply_flow", "side_flow", "side_flow_z0", "side_flow_z1", "cavity_volume"):
+            if getattr(self, name) is not None:
+                out[f"{name}_cycle_mean"] = self._mean(getattr(self, name))
+        for name in ("eccentricity_ratio", "gap_min", "gap_min_ratio", "p_max", "asperity_load_share"):
+            if getattr(self, name) is not None:
+                out[f"{name}_final"] = float(np.asarray(getattr(self, name))[-1])
+        out.update(self._volumes())
+        out["mass_balance_cycle_integral"] = float(self.mass_balance)
+        return out
+
+    def _volumes(self) -> dict:
+        """The cycle's volumes through the supply and the edges, and its flow balance."""
+        if self.side_flow_z0 is None or self.side_flow_z1 is None:
+            return {}
+        dt = np.diff(np.asarray(self.time, dtype=float))
+        # the end-of-step flows stand for their step (as the implicit time schemes)
+        vol = lambda a: float(np.sum(np.asarray(a, dtype=float)[1:] * dt))  # noqa: E731
+        supply, s0, s1 = vol(self.supply_flow), vol(self.side_flow_z0), vol(self.side_flow_z1)
+        change = float(self.film_content[-1] - self.film_content[0])
+        # relative to the volume through the boundaries step by step (flows that reverse
+        # within the cycle cancel in the net volumes)
+        gross = vol(np.abs(self.supply_flow) + np.abs(self.side_flow_z0) + np.abs(self.side_flow_z1))
+        return {
+            "supply_volume_cycle_integral": supply,
+            "side_volume_z0_cycle_integral": s0,
+            "side_volume_z1_cycle_integral": s1,
+            "film_content_change_cycle_integral": change,
+            "flow_balance_cycle_integral": (supply - s0 - s1 - change) / max(gross, 1e-300),
+        }
+
+
+#: per-step series of :func:`ehdfem.film.results.film_metrics` and their companions
+#: (CycleResult fields of these names; in its summary's ``history`` when recorded)
+METRIC_SERIES = (
+    "friction_torque_hydrodynamic", "gap_min_ratio", "gap_min_phi", "gap_min_z", "p_max_phi",
+    "p_max_z", "peak_asperity_pressure_phi", "peak_asperity_pressure_z", "contact_area",
+    "asperity_area", "gap_min_mid_plane", "gap_min_mid_plane_phi", "gap_min_edge_z0",
+    "gap_min_edge_z0_phi", "gap_min_edge_z1", "gap_min_edge_z1_phi", "side_flow_z0", "side_flow_z1",
+)
+
+#: the kinds of number a cycle scalar is, by the suffix of its key (after any
+#: ``_phi``, ``_z`` or ``_time`` telling where or when)
+KINDS = ("cycle_max", "cycle_min", "cycle_mean", "cycle_integral", "final")
+
+#: the kinds of the keys without a suffix in :meth:`CycleResult.summary`
+LEGACY_KINDS = {
+    "gap_min": "cycle_min",
+    "p_max": "cycle_max",
+    "peak_asperity_pressure": "cycle_max",
+    "asperity_load_share": "cycle_max",
+    "max_contact_area_ratio": "cycle_max",
+    "contact_model_out_of_range": "cycle_max",
+    "friction_torque_asperity": "cycle_mean",
+    "eccentricity_ratio": "cycle_max",
+    "friction_torque": "cycle_mean",
+    "friction_power": "cycle_mean",
+    "supply_flow": "cycle_mean",
+    "side_flow": "cycle_mean",
+    "mass_balance": "cycle_integral",
+    "newton_iterations_per_step": "cycle_mean",
+    "cycles": "run",
+    "periodic": "run",
+    "periodicity_residuals": "run",
+}
+
+
+def kind_of(key: str) -> str | None:
+    """The kind of a suffixed cycle scalar (``"cycle_max"``, ...; None without a suffix)."""
+    for where in ("_phi", "_z", "_time"):
+        if key.endswith(where):
+            key = key[: -len(where)]
+            break
+    for kind in KINDS:
+        if key.endswith("_" + kind):
+            return kind
+    return None
 
 
 def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max_cycles: int = 10,
@@ -472,6 +648,7 @@ def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, ma
 class _Recorder:
     def __init__(self, state, cycle, t0):
         self.rows = []
+        self.metrics = []  # film_metrics per row (None for a warm state without a film)
         self.sliding = None
         self.add(state, cycle, t0, 0)
 
@@ -485,6 +662,7 @@ class _Recorder:
                           s.asperity_load_share, s.asperity_load,
                           getattr(s, "max_contact_area_ratio", 0.0),  # a warm state has none
                           getattr(s, "friction_torque_asperity", 0.0)))
+        self.metrics.append(_step_metrics(s))
         pc = s.extras.get("asperity_q")
         if pc is not None and len(self.rows) > 1:
             dt = t - self.rows[-2][0]
@@ -506,7 +684,8 @@ class _Recorder:
         gross = float(np.sum(np.array(cols[13])[1:] * dt))
         mb = imbalance / max(gross, 1e-300)
         _warn_range(np.array(cols[17]))
-        return CycleResult(
+        series = self._series(np.array(cols[2]) / _clearance(start))
+        return CycleResult(**series,
             time=time, eccentricity=ecc, eccentricity_ratio=np.linalg.norm(ecc, axis=1) / _clearance(start),
             gap_min=np.array(cols[2]), p_max=np.array(cols[3]), friction_torque=np.array(cols[4]),
             friction_power=np.array(cols[5]), supply_flow=supply, side_flow=side, load=np.array(cols[8]),
@@ -516,6 +695,29 @@ class _Recorder:
             peak_asperity_pressure=np.array(cols[14]), asperity_load_share=np.array(cols[15]),
             asperity_load=np.array(cols[16]), asperity_sliding_integral=self.sliding,
             max_contact_area_ratio=np.array(cols[17]), friction_torque_asperity=np.array(cols[18]))
+
+    def _series(self, gap_ratio) -> dict:
+        """The :data:`METRIC_SERIES` arrays; a start without a film (a warm state) takes
+        the values of the cycle's end, the same state of the periodic cycle."""
+        rows = list(self.metrics)
+        if rows[0] is None:
+            rows[0] = rows[-1]
+        out = {"gap_min_ratio": np.asarray(gap_ratio, dtype=float)}
+        if any(r is None for r in rows):
+            return out
+        for k in METRIC_SERIES:
+            if k != "gap_min_ratio":
+                out[k] = np.array([r[k] for r in rows], dtype=float)
+        return out
+
+
+def _step_metrics(s) -> dict | None:
+    """film_metrics of a step's film and its friction split (None for a warm state)."""
+    if not isinstance(s, FilmSolution) or s.mesh.radius is None:
+        return None
+    out = film_metrics(s)
+    out["friction_torque_hydrodynamic"] = float(s.friction_torque_hydrodynamic)
+    return out
 
 
 def _warn_range(ratios: np.ndarray) -> None:

@@ -329,3 +329,111 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
         contact_model_out_of_range=False if rough is None else rough.out_of_range,
         film_content_nodal=content_nodal, extras={"gross_flow": gross, "net_inflow": net_in, "dVdt": dVdt},
     )
+
+
+#: the asperity-carrying area is where the asperity pressure exceeds this fraction of its
+#: peak at that instant (:func:`film_metrics`)
+ASPERITY_AREA_FRACTION = 0.01
+
+
+def negative_area(mesh: FilmMesh, values) -> float:
+    """Area where the P1 interpolant of a dof field is negative, m^2 (exact for P1).
+
+    On a triangle whose vertex values change sign the linear field is negative on a
+    sub-triangle (one vertex negative, value a, the others b, c: the fraction
+    a^2 / ((a - b)(a - c)) of the area) or on the complement of one (two negative).
+    """
+    v = np.asarray(values, dtype=float)
+    if v.shape != (mesh.n_dofs,):
+        raise ValueError(f"values must have shape ({mesh.n_dofs},), got {v.shape}")
+    ops = mesh.ops
+    tv = v[ops.dofs]  # (3, n_elements)
+    neg = tv < 0
+    k = neg.sum(axis=0)
+    frac = (k == 3).astype(float)
+    for odd, sign in ((1, 1.0), (2, -1.0)):  # the vertex on its own: negative (k=1), not (k=2)
+        m = k == odd
+        if not np.any(m):
+            continue
+        lone = neg[:, m] if odd == 1 else ~neg[:, m]
+        t = tv[:, m]
+        i = np.argmax(lone, axis=0)
+        cols = np.arange(t.shape[1])
+        a, b, c = t[i, cols], t[(i + 1) % 3, cols], t[(i + 2) % 3, cols]
+        f = a * a / ((a - b) * (a - c))
+        frac[m] = f if sign > 0 else 1.0 - f
+    return float(np.sum(frac * ops.area))
+
+
+def _line_min(values, phi, on_line):
+    """(smallest value, its phi) of the dofs on a line (nan, nan when empty)."""
+    if not np.any(on_line):
+        return float("nan"), float("nan")
+    idx = np.flatnonzero(on_line)
+    j = idx[int(np.argmin(values[idx]))]
+    return float(values[j]), float(phi[j])
+
+
+def film_metrics(sol: FilmSolution) -> dict:
+    """Where the extremes of a bearing film are, its contact areas, its line gaps and edge flows.
+
+    Returns
+    -------
+    dict
+        SI, angles phi in [0, 2 pi) from +X:
+        ``gap_min_phi``, ``gap_min_z`` (the smallest nominal gap's dof, as
+        ``gap_min_location``); ``p_max_phi``, ``p_max_z`` (the largest film pressure's
+        dof); ``peak_asperity_pressure_phi``, ``peak_asperity_pressure_z`` (its
+        quadrature point; nan without asperity pressure); ``contact_area`` (m^2, where
+        the nominal gap is negative: the rough surfaces' mean planes overlap, from the P1
+        gap exactly); ``asperity_area`` (m^2, where the asperity pressure exceeds
+        :data:`ASPERITY_AREA_FRACTION` of its peak, from the nodal asperity pressure);
+        ``gap_min_mid_plane`` and ``gap_min_mid_plane_phi`` (the smallest gap on the
+        axial station nearest z = 0), ``gap_min_edge_z0``, ``gap_min_edge_z0_phi``
+        (on the edge z = -B/2), ``gap_min_edge_z1``, ``gap_min_edge_z1_phi`` (z = +B/2);
+        ``side_flow_z0``, ``side_flow_z1`` (m^3/s, the outflow through each edge).
+    """
+    fm = sol.mesh
+    if fm.radius is None:
+        raise ValueError("film_metrics needs a bearing film (mesh.radius is None)")
+    two_pi = 2 * np.pi
+    phi = np.mod(fm.phi, two_pi)
+    z = fm.z
+    gap = np.asarray(sol.gap, dtype=float)
+    kp = int(np.argmax(sol.pressure))
+    out = {
+        "gap_min_phi": float(np.mod(sol.gap_min_location[0] / fm.radius, two_pi)),
+        "gap_min_z": float(sol.gap_min_location[1]),
+        "p_max_phi": float(phi[kp]),
+        "p_max_z": float(z[kp]),
+        "peak_asperity_pressure_phi": float("nan"),
+        "peak_asperity_pressure_z": float("nan"),
+        "contact_area": negative_area(fm, gap),
+        "asperity_area": 0.0,
+    }
+    pc_q = sol.extras.get("asperity_q")
+    peak = float(sol.peak_asperity_pressure)
+    if peak > 0:
+        if pc_q is not None:
+            xq, zq = fm.quadrature_points()
+            j = int(np.argmax(np.asarray(pc_q)))
+            out["peak_asperity_pressure_phi"] = float(np.mod(xq.ravel()[j] / fm.radius, two_pi))
+            out["peak_asperity_pressure_z"] = float(zq.ravel()[j])
+        else:
+            j = int(np.argmax(sol.asperity_pressure))
+            out["peak_asperity_pressure_phi"], out["peak_asperity_pressure_z"] = (
+                float(phi[j]), float(z[j]))
+        out["asperity_area"] = negative_area(
+            fm, ASPERITY_AREA_FRACTION * peak - np.asarray(sol.asperity_pressure, dtype=float))
+    tol = 1e-9 * fm.width
+    zs = np.unique(np.round(z / fm.width, 12)) * fm.width
+    z_mid = zs[int(np.argmin(np.abs(zs - (fm.z_min + 0.5 * fm.width))))]
+    for key, z_line in (("mid_plane", z_mid), ("edge_z0", fm.z_min),
+                        ("edge_z1", fm.z_min + fm.width)):
+        g, ph = _line_min(gap, phi, np.abs(z - z_line) <= tol)
+        out[f"gap_min_{key}"] = g
+        out[f"gap_min_{key}_phi"] = ph
+    flows = sol.boundary_flow
+    out["side_flow_z0"] = float(flows.get("z0", float("nan")))
+    out["side_flow_z1"] = float(flows.get("z1", float("nan")))
+    return out
