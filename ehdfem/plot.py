@@ -8,7 +8,9 @@ caller has selected.
 Axes: bearing films are drawn over (phi in deg, z in mm); plain rectangles over
 (x in mm, z in mm). Load cycles: :func:`plot_orbit` draws the journal orbit inside
 the clearance circle (um), :func:`plot_cycle_history` the histories over the cycle
-(from the arrays of ``summary.json``'s ``history``, SI). Elastic bearings:
+(from the arrays of ``summary.json``'s ``history``, SI), :func:`plot_load_diagram`
+the polar load diagram and :func:`plot_cycle_extremes` the smallest gap and the
+peak pressures over the cycle with where they are. Elastic bearings:
 :func:`plot_shaft_deflection`. Running-in: :func:`plot_wear_map`, the wear profiles
 along a line (:func:`plot_axial_wear_profile`, :func:`plot_circumferential_wear_profile`)
 and :func:`plot_running_in_history` over the running-in steps.
@@ -25,9 +27,11 @@ __all__ = [
     "draw_field",
     "plot_axial_wear_profile",
     "plot_circumferential_wear_profile",
+    "plot_cycle_extremes",
     "plot_cycle_history",
     "plot_field",
     "plot_film_maps",
+    "plot_load_diagram",
     "plot_orbit",
     "plot_running_in_history",
     "plot_shaft_deflection",
@@ -627,6 +631,165 @@ def plot_cycle_history(
         ax.set_xlabel("time in the cycle t (ms)")
     if title:
         fig.suptitle(title)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def plot_load_diagram(
+    load,
+    path,
+    *,
+    time=None,
+    title: str | None = None,
+    figsize=(6.4, 6.0),
+    dpi: int = 150,
+) -> Path:
+    """Write a PNG of the polar load diagram: the load vector on the journal over the cycle.
+
+    The tip of (WX, WY) in the bearing frame (angle from +X towards +Y, the
+    orbit's frame; magnitude in kN), coloured by the time in the cycle, with an
+    arrow to the largest load.
+
+    Parameters
+    ----------
+    load : array, shape (n, 2)
+        (WX, WY) over the cycle, N.
+    path : str or Path
+        Output ``.png``.
+    time : array, shape (n,), optional
+        s; the colour is t / (t[-1] - t[0]) (default: the step index over n - 1).
+    title : str, optional
+
+    Returns
+    -------
+    Path
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+
+    W = np.asarray(load, dtype=float)
+    if W.ndim != 2 or W.shape[1] != 2 or len(W) < 2:
+        raise ValueError(f"load must have shape (n >= 2, 2), got {W.shape}")
+    if time is None:
+        frac = np.linspace(0.0, 1.0, len(W))
+    else:
+        t = np.asarray(time, dtype=float)
+        frac = (t - t[0]) / max(t[-1] - t[0], 1e-300)
+    mag = 1e-3 * np.linalg.norm(W, axis=1)
+    ang = np.unwrap(np.arctan2(W[:, 1], W[:, 0]))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.add_subplot(projection="polar")
+    pts = np.column_stack([ang, mag])
+    lc = LineCollection(np.stack([pts[:-1], pts[1:]], axis=1), cmap="viridis", lw=2.4)
+    lc.set_array(0.5 * (frac[1:] + frac[:-1]))
+    lc.set_clim(0.0, 1.0)
+    ax.add_collection(lc)
+    k = int(np.argmax(mag))
+    ax.annotate("", xy=(ang[k], mag[k]), xytext=(0.0, 0.0),
+                arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.5})
+    ax.plot([ang[0]], [mag[0]], "o", color="black", ms=5, label="t = 0")
+    ax.plot([ang[k]], [mag[k]], "x", color="tab:red", ms=8, mew=2,
+            label=f"largest load {mag[k]:.3g} kN")
+    ax.set_rmax(1.1 * max(mag.max(), 1e-12))
+    ax.set_rlabel_position(135)
+    ax.grid(True, color="0.85", lw=0.6)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize=8, frameon=False)
+    fig.colorbar(lc, ax=ax, label="time in the cycle t / T (-)", shrink=0.7, pad=0.1)
+    ax.set_title("load on the journal (kN), bearing frame: angle from +X towards +Y", fontsize=9)
+    fig.suptitle(title or "load diagram over the cycle")
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def plot_cycle_extremes(
+    history,
+    path,
+    *,
+    marks=(),
+    title: str | None = None,
+    figsize=(10.0, 7.0),
+    dpi: int = 150,
+) -> Path:
+    """Write a PNG of the extremes over a load cycle and where they are (four panels).
+
+    Top: the smallest film thickness over the film, on the mid-plane and on each
+    edge (um); the peak film pressure and the peak asperity pressure (MPa). Bottom:
+    their circumferential position phi (deg, 0 to 360) and axial position z (mm).
+    Against the time in the cycle (ms), with the cycle angle 360 t / T on top.
+
+    Parameters
+    ----------
+    history : mapping
+        SI arrays over the cycle, as in ``summary.json``'s ``history``: ``time``,
+        ``gap_min``, ``p_max``, and when recorded ``gap_min_mid_plane``,
+        ``gap_min_edge_z0``, ``gap_min_edge_z1``, ``peak_asperity_pressure``, and the
+        positions ``gap_min_phi``, ``gap_min_z``, ``p_max_phi``, ``p_max_z``,
+        ``peak_asperity_pressure_phi``, ``peak_asperity_pressure_z`` (rad, m).
+    path : str or Path
+        Output ``.png``.
+    marks : sequence of float
+        Times (s) to mark with dotted vertical lines.
+    title : str, optional
+
+    Returns
+    -------
+    Path
+    """
+    from matplotlib.figure import Figure
+
+    h = {k: np.asarray(v, dtype=float) for k, v in history.items()
+         if k != "load" and k != "eccentricity"}
+    t = 1e3 * h["time"]
+    T = max(t[-1] - t[0], 1e-300)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
+    ax = axes[0, 0]
+    ax.plot(t, 1e6 * h["gap_min"], color="black", lw=1.8, label="over the film")
+    for key, label, style in (("gap_min_mid_plane", "mid-plane z = 0", "-"),
+                              ("gap_min_edge_z0", "edge z = -B/2", "--"),
+                              ("gap_min_edge_z1", "edge z = +B/2", ":")):
+        if key in h:
+            ax.plot(t, 1e6 * h[key], lw=1.2, ls=style, label=label)
+    ax.set_ylabel("smallest film thickness (µm)")
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    ax.plot(t, 1e-6 * h["p_max"], color="tab:red", lw=1.8, label="film $p_{max}$")
+    has_pc = "peak_asperity_pressure" in h and np.any(h["peak_asperity_pressure"] > 0)
+    if has_pc:
+        ax.plot(t, 1e-6 * h["peak_asperity_pressure"], color="tab:purple", lw=1.2, ls="--",
+                label="asperity $p_{c,max}$")
+    ax.set_ylabel("peak pressure (MPa)")
+    ax.set_ylim(bottom=0.0)
+    ax.legend(fontsize=8)
+    series = [("gap_min", "smallest gap", "black", "o"), ("p_max", "film $p_{max}$", "tab:red", "s")]
+    if has_pc:
+        series.append(("peak_asperity_pressure", "asperity $p_{c,max}$", "tab:purple", "^"))
+    for ax, where, factor, label in ((axes[1, 0], "phi", 180.0 / np.pi, "position phi (deg)"),
+                                     (axes[1, 1], "z", 1e3, "position z (mm)")):
+        for key, name, color, marker in series:
+            loc = h.get(f"{key}_{where}")
+            if loc is not None:
+                ax.plot(t, factor * loc, ls="", marker=marker, ms=3, color=color, label=name)
+        ax.set_ylabel(f"where: {label}")
+        ax.legend(fontsize=8)
+    axes[1, 0].set_ylim(0.0, 360.0)
+    axes[1, 0].set_yticks(np.arange(0, 361, 90))
+    for ax in axes.flat:
+        ax.grid(True, color="0.9", lw=0.6)
+        ax.set_xlim(t[0], t[-1])
+        for m in marks:
+            ax.axvline(1e3 * m, color="0.5", lw=0.8, ls=":")
+    for ax in axes[-1]:
+        ax.set_xlabel("time in the cycle t (ms)")
+    for ax in axes[0]:
+        ax.secondary_xaxis("top", functions=(lambda x: 360.0 * (x - t[0]) / T,
+                                             lambda a: t[0] + a * T / 360.0)).set_xlabel(
+            "cycle angle 360 t / T (deg)", fontsize=8)
+    fig.suptitle(title or "extremes over the load cycle and where they are")
     fig.savefig(path, dpi=dpi)
     return path
 

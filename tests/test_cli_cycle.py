@@ -373,7 +373,7 @@ def test_cycle_writes_pictures_and_series(cycle_run):
     for label in ("summary", "orbit", "history_plot", "series", "final_npz"):
         assert (out / files[label]).is_file(), label
     pngs = [name for name in files.values() if name.endswith(".png")]
-    assert len(pngs) == 2 + 3 * 4
+    assert len(pngs) == 4 + 3 * 4  # orbit, history, load diagram, extremes + the maps
     for name in pngs:
         assert (out / name).read_bytes()[:8] == PNG_MAGIC, name
     for step in ("t0000", "t0006", "t0012", "t0018"):

@@ -27,8 +27,9 @@ from .. import nondim
 from .. import plot as _plot
 from .._validation import ConvergenceError
 from ..ehd.instant import ehd_equilibrium, static_equilibrium
-from ..ehd.load_cycle import CycleSettings, run_load_cycle
+from ..ehd.load_cycle import CycleSettings, metric_keys, run_load_cycle
 from ..ehd.options import FilmOptions
+from ..film.results import film_metrics
 from ..io import (
     file_digest,
     fingerprint,
@@ -260,7 +261,31 @@ def _snapshot_entry(sol, fraction, step, t, load, clearance, mesh) -> dict:
         "cavity_volume": float(sol.cavity_volume),
         "peak_asperity_pressure": float(sol.peak_asperity_pressure),
         "asperity_load_share": float(sol.asperity_load_share),
+        **film_metrics(sol),
     }
+
+
+# the kinds of the load-cycle results without a kind suffix (beside CycleResult.summary's)
+_CYCLE_RESULT_KINDS = {
+    "periodicity_residual": "run",
+    "period": "input",
+    "n_steps": "input",
+    "time_step": "input",
+    "speed": "input",
+    "viscosity": "input",
+    "load_max": "cycle_max",
+    "load_min": "cycle_min",
+    "eccentricity_ratio_min": "cycle_min",
+    "gap_min_time": "cycle_min",
+    "p_max_time": "cycle_max",
+    "friction_torque_max": "cycle_max",
+    "friction_power_max": "cycle_max",
+    "cavity_volume": "cycle_mean",
+    "mass_balance_residual": "cycle_integral",
+    "newton_iterations_max": "cycle_max",
+    # the runner writes the largest of the _OPTIONAL_CYCLE_SERIES (CycleResult.summary the mean)
+    "friction_torque_asperity": "cycle_max",
+}
 
 
 @dataclass(frozen=True)
@@ -363,6 +388,10 @@ def _load_cycle_results(run: _CycleRun) -> dict:
     for name in _OPTIONAL_CYCLE_SERIES:
         if name in history:
             results[name] = float(np.max(history[name]))
+    known = set(metric_keys())
+    results.update({k: v for k, v in summ.items() if k in known})
+    results["kinds"] = {k: v for k, v in {**summ["kinds"], **_CYCLE_RESULT_KINDS}.items()
+                        if k in results}
     c = run.geom.radial_clearance
     results["snapshots"] = [
         _snapshot_entry(sol, frac, k, k * run.dt, res.load[k], c, run.mesh)
@@ -431,6 +460,18 @@ def _write_load_cycle_files(run: _CycleRun, history: dict, out_dir: Path) -> dic
         out_dir / "history.png",
         marks=[k * dt for _, k, _ in run.snaps],
         title=f"{name}: one load cycle, T = {1e3 * run.period:.4g} ms, {run.n} steps",
+    )
+    files["load_diagram"] = plot.plot_load_diagram(
+        res.load,
+        out_dir / "load_diagram.png",
+        time=np.asarray(res.time, dtype=float),
+        title=f"{name}: load diagram, T = {1e3 * run.period:.4g} ms",
+    )
+    files["extremes_plot"] = plot.plot_cycle_extremes(
+        history,
+        out_dir / "extremes.png",
+        marks=[k * dt for _, k, _ in run.snaps],
+        title=f"{name}: smallest gap and peak pressures over the cycle, and where",
     )
     if run.snaps:
         files.update(_write_snapshot_files(run, out_dir))

@@ -14,9 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..ehd.load_cycle import metric_keys
+from ..running_in.summary import STEP_METRICS
 from .kinds import Case
 
-__all__ = ["RESULT_UNITS", "TABLES", "format_table", "summary_dict"]
+__all__ = ["KIND_SUFFIXES", "RESULT_UNITS", "TABLES", "format_table", "summary_dict", "unit_of"]
 
 #: SI unit of every result key the runners write (summary.json ``units``).
 RESULT_UNITS = {
@@ -120,11 +122,60 @@ RESULT_UNITS = {
     "friction_power_first": "W",
     "friction_torque_first": "N m",
     "final_peak_load": "per entry",
+    # where the extremes are, contact areas, line gaps and edge flows (load cycles, running-in)
+    "peak_asperity_pressure_phi": "rad",
+    "peak_asperity_pressure_z": "m",
+    "contact_area": "m^2",
+    "asperity_area": "m^2",
+    "gap_min_ratio": "-",
+    "gap_min_mid_plane": "m",
+    "gap_min_mid_plane_phi": "rad",
+    "gap_min_edge_z0": "m",
+    "gap_min_edge_z0_phi": "rad",
+    "gap_min_edge_z1": "m",
+    "gap_min_edge_z1_phi": "rad",
+    "side_flow_z0": "m^3/s",
+    "side_flow_z1": "m^3/s",
+    "supply_volume": "m^3",
+    "side_volume_z0": "m^3",
+    "side_volume_z1": "m^3",
+    "film_content_change": "m^3",
+    "flow_balance": "-",
+    "mass_balance": "-",
+    "kinds": "-",
     # composite results: their units are given per entry (a table in summary.json's units)
     "history": "per series",
     "snapshots": "per entry",
     "shaft_deflection": "per entry",
 }
+
+#: the suffixes that say what kind of number a scalar is (docs/output.md): over the load
+#: cycle, or the first and final running-in step's
+KIND_SUFFIXES = ("_cycle_max", "_cycle_min", "_cycle_mean", "_cycle_integral", "_final", "_first")
+
+
+def unit_of(key: str) -> str | None:
+    """The SI unit of a result key: :data:`RESULT_UNITS`, or that of the key without its kind
+    suffixes, with ``_phi`` (rad), ``_z`` (m) and ``_time`` (s) for where and when."""
+    if key in RESULT_UNITS:
+        return RESULT_UNITS[key]
+    for where, unit in (("_phi", "rad"), ("_z", "m"), ("_time", "s")):
+        if key.endswith(where) and unit_of(key[: -len(where)]) is not None:
+            return unit
+    for kind in KIND_SUFFIXES:
+        if key.endswith(kind):
+            return unit_of(key[: -len(kind)])
+    return None
+
+
+def _derived_units() -> dict:
+    """The units of the cycle scalars with their kind in the key, and of the running-in
+    step metrics of the first and the final step."""
+    keys = list(metric_keys()) + [f"{k}{end}" for k in STEP_METRICS for end in ("_first", "_final")]
+    return {k: unit_of(k) for k in keys if k not in RESULT_UNITS}
+
+
+RESULT_UNITS.update(_derived_units())
 
 # what the table on stdout shows: key, label, factor from SI, display unit, format
 _TABLE = [
@@ -160,15 +211,40 @@ _CYCLE_TABLE = [
     ("eccentricity_ratio", "eccentricity ratio (max)", 1.0, "-", ".4f"),
     ("gap_min", "minimum gap (min over cycle)", 1e6, "um", ".3f"),
     ("gap_min_time", "  at t", 1e3, "ms", ".3f"),
+    ("gap_min_cycle_min_phi", "  at phi", 180.0 / np.pi, "deg", ".1f"),
+    ("gap_min_cycle_min_z", "  at z", 1e3, "mm", ".2f"),
+    ("gap_min_ratio_cycle_min", "  over the clearance (min)", 1.0, "-", ".4f"),
+    ("gap_min_mid_plane_cycle_min", "  on the mid-plane (min)", 1e6, "um", ".3f"),
+    ("gap_min_edge_z0_cycle_min", "  on the edge z = -B/2 (min)", 1e6, "um", ".3f"),
+    ("gap_min_edge_z1_cycle_min", "  on the edge z = +B/2 (min)", 1e6, "um", ".3f"),
     ("p_max", "peak pressure (max over cycle)", 1e-6, "MPa", ".3f"),
     ("p_max_time", "  at t", 1e3, "ms", ".3f"),
+    ("p_max_cycle_max_phi", "  at phi", 180.0 / np.pi, "deg", ".1f"),
+    ("p_max_cycle_max_z", "  at z", 1e3, "mm", ".2f"),
     ("friction_torque", "friction torque (mean)", 1.0, "N m", ".4g"),
+    ("friction_torque_hydrodynamic_cycle_mean", "  film shear (mean)", 1.0, "N m", ".4g"),
+    ("friction_torque_asperity_cycle_mean", "  asperity friction (mean)", 1.0, "N m", ".4g"),
     ("friction_power", "friction power (mean)", 1.0, "W", ".4g"),
     ("friction_power_max", "  (max)", 1.0, "W", ".4g"),
     ("supply_flow", "supply flow (mean)", 6e4, "l/min", ".4g"),
     ("side_flow", "side flow (mean)", 6e4, "l/min", ".4g"),
+    ("side_flow_z0_cycle_mean", "  through z = -B/2 (mean)", 6e4, "l/min", ".4g"),
+    ("side_flow_z1_cycle_mean", "  through z = +B/2 (mean)", 6e4, "l/min", ".4g"),
+    ("flow_balance_cycle_integral", "flow balance (cycle)", 1.0, "-", ".1e"),
     ("mass_balance_residual", "mass balance residual (cycle)", 1.0, "-", ".1e"),
     ("newton_iterations_per_step", "Newton iterations per step", 1.0, "-", ".2f"),
+]
+
+# the contact rows of a load cycle, each saying what kind of number it is
+_CYCLE_CONTACT_TABLE = [
+    ("peak_asperity_pressure", "peak asperity pressure (max)", 1e-6, "MPa", ".4g"),
+    ("peak_asperity_pressure_cycle_max_phi", "  at phi", 180.0 / np.pi, "deg", ".1f"),
+    ("peak_asperity_pressure_cycle_max_z", "  at z", 1e3, "mm", ".2f"),
+    ("asperity_load_share", "asperity share of the load (max)", 1.0, "-", ".4g"),
+    ("asperity_load_share_cycle_mean", "  (mean)", 1.0, "-", ".4g"),
+    ("contact_area_cycle_max", "overlap area, gap < 0 (max)", 1e6, "mm^2", ".4g"),
+    ("asperity_area_cycle_max", "asperity-carrying area (max)", 1e6, "mm^2", ".4g"),
+    ("friction_torque_asperity", "asperity friction torque (max)", 1.0, "N m", ".4g"),
 ]
 
 _EHD_TABLE = [
@@ -212,6 +288,22 @@ _RUNNING_IN_TABLE = [
     ("p_max", "peak film pressure, last step", 1e-6, "MPa", ".4g"),
     ("friction_power_first", "friction power (cycle mean), first", 1.0, "W", ".4g"),
     ("friction_power", "  last", 1.0, "W", ".4g"),
+    ("gap_min_mid_plane_cycle_min_final", "mid-plane gap (cycle min), last", 1e6, "um", ".3f"),
+    ("gap_min_edge_z0_cycle_min_final", "  edge z = -B/2", 1e6, "um", ".3f"),
+    ("gap_min_edge_z1_cycle_min_final", "  edge z = +B/2", 1e6, "um", ".3f"),
+    ("contact_area_cycle_max_first", "overlap area gap < 0 (cycle max), first", 1e6, "mm^2", ".4g"),
+    ("contact_area_cycle_max_final", "  last", 1e6, "mm^2", ".4g"),
+    ("asperity_area_cycle_max_first", "asperity-carrying area (cycle max), first", 1e6, "mm^2",
+     ".4g"),
+    ("asperity_area_cycle_max_final", "  last", 1e6, "mm^2", ".4g"),
+    ("asperity_load_share_cycle_mean_final", "asperity share (cycle mean), last", 1.0, "-", ".3g"),
+    ("friction_torque_hydrodynamic_cycle_mean_final", "film friction torque (mean), last", 1.0,
+     "N m", ".4g"),
+    ("friction_torque_asperity_cycle_mean_final", "asperity friction torque (mean), last", 1.0,
+     "N m", ".4g"),
+    ("supply_flow_cycle_mean_final", "supply flow (cycle mean), last", 6e4, "l/min", ".4g"),
+    ("side_flow_z0_cycle_mean_final", "  out through z = -B/2", 6e4, "l/min", ".4g"),
+    ("side_flow_z1_cycle_mean_final", "  out through z = +B/2", 6e4, "l/min", ".4g"),
 ]
 
 # the per-step table of a running-in run: history key, heading, factor from SI, format
@@ -226,6 +318,17 @@ _STEP_COLUMNS = [
     ("gap_min", "gap_min (um)", 1e6, ".3f"),
     ("p_max", "p_max (MPa)", 1e-6, ".4g"),
     ("friction_power", "P_f (W)", 1.0, ".4g"),
+    ("gap_min_mid_plane_cycle_min", "h mid (um)", 1e6, ".3f"),
+    ("gap_min_edge_z0_cycle_min", "h -B/2 (um)", 1e6, ".3f"),
+    ("gap_min_edge_z1_cycle_min", "h +B/2 (um)", 1e6, ".3f"),
+    ("contact_area_cycle_max", "A h<0 (mm2)", 1e6, ".3g"),
+    ("asperity_area_cycle_max", "A p_c (mm2)", 1e6, ".3g"),
+    ("asperity_load_share_cycle_mean", "share mean", 1.0, ".3g"),
+    ("friction_torque_hydrodynamic_cycle_mean", "M_h (N m)", 1.0, ".3g"),
+    ("friction_torque_asperity_cycle_mean", "M_c (N m)", 1.0, ".3g"),
+    ("supply_flow_cycle_mean", "Q_in (l/min)", 6e4, ".3g"),
+    ("side_flow_z0_cycle_mean", "Q -B/2", 6e4, ".3g"),
+    ("side_flow_z1_cycle_mean", "Q +B/2", 6e4, ".3g"),
     ("max_wear_depth", "wear (um)", 1e6, ".3f"),
 ]
 
@@ -258,9 +361,9 @@ def summary_dict(case: Case, results: dict, files: dict, out_dir: Path) -> dict:
     out.update(results)
     out["results"] = results
     out["units"] = {
-        k: (_units_of(v) if _is_composite(v) else RESULT_UNITS[k])
+        k: (_units_of(v) if _is_composite(v) and k != "kinds" else unit_of(k))
         for k, v in results.items()
-        if k in RESULT_UNITS
+        if unit_of(k) is not None
     }
     out["files"] = {label: _relative(p, out_dir) for label, p in files.items()}
     out["case"] = case.to_dict()
@@ -278,7 +381,7 @@ def _units_of(v) -> dict:
     names = {}
     for entry in [v] if isinstance(v, Mapping) else v:
         for k in entry:
-            names.setdefault(k, RESULT_UNITS.get(k))
+            names.setdefault(k, unit_of(k))
     return names
 
 
@@ -300,7 +403,7 @@ def format_table(summary: dict, out_dir: Path) -> str:
     res = summary["results"]
     rows = list(TABLES.get(summary["kind"], _TABLE))
     if (summary.get("case") or {}).get("contact") and summary["kind"] != "running_in":
-        rows += _CONTACT_TABLE
+        rows += _CYCLE_CONTACT_TABLE if summary["kind"] == "load_cycle" else _CONTACT_TABLE
     width = max(len(label) for _, label, *_ in rows)
     for key, label, factor, unit, fmt in rows:
         v = _lookup(res, key)

@@ -379,23 +379,12 @@ class CycleResult:
                 if loc is not None:
                     out[f"{key}_{w}"] = float(loc[k])
 
-        extreme("eccentricity_ratio", "cycle_max")
-        extreme("eccentricity_ratio", "cycle_min")
-        extreme("gap_min", "cycle_min", ("phi", "z"))
-        extreme("gap_min_ratio", "cycle_min")
-        extreme("p_max", "cycle_max", ("phi", "z"))
-        extreme("peak_asperity_pressure", "cycle_max", ("phi", "z"))
-        for name in ("gap_min_mid_plane", "gap_min_edge_z0", "gap_min_edge_z1"):
-            extreme(name, "cycle_min", ("phi",))
-        for name in ("asperity_load_share", "contact_area", "asperity_area", "max_contact_area_ratio",
-                     "friction_torque", "friction_power"):
-            extreme(name, "cycle_max")
-        for name in ("asperity_load_share", "contact_area", "asperity_area", "friction_torque",
-                     "friction_torque_hydrodynamic", "friction_torque_asperity", "friction_power",
-                     "supply_flow", "side_flow", "side_flow_z0", "side_flow_z1", "cavity_volume"):
+        for name, kind, where in _EXTREMES:
+            extreme(name, kind, where)
+        for name in _MEANS:
             if getattr(self, name) is not None:
                 out[f"{name}_cycle_mean"] = self._mean(getattr(self, name))
-        for name in ("eccentricity_ratio", "gap_min", "gap_min_ratio", "p_max", "asperity_load_share"):
+        for name in _FINALS:
             if getattr(self, name) is not None:
                 out[f"{name}_final"] = float(np.asarray(getattr(self, name))[-1])
         out.update(self._volumes())
@@ -431,6 +420,42 @@ METRIC_SERIES = (
     "asperity_area", "gap_min_mid_plane", "gap_min_mid_plane_phi", "gap_min_edge_z0",
     "gap_min_edge_z0_phi", "gap_min_edge_z1", "gap_min_edge_z1_phi", "side_flow_z0", "side_flow_z1",
 )
+
+# the cycle scalars of CycleResult.metrics: (series, kind, where it is), the means, the finals
+_EXTREMES = (
+    ("eccentricity_ratio", "cycle_max", ()),
+    ("eccentricity_ratio", "cycle_min", ()),
+    ("gap_min", "cycle_min", ("phi", "z")),
+    ("gap_min_ratio", "cycle_min", ()),
+    ("p_max", "cycle_max", ("phi", "z")),
+    ("peak_asperity_pressure", "cycle_max", ("phi", "z")),
+    ("gap_min_mid_plane", "cycle_min", ("phi",)),
+    ("gap_min_edge_z0", "cycle_min", ("phi",)),
+    ("gap_min_edge_z1", "cycle_min", ("phi",)),
+    ("asperity_load_share", "cycle_max", ()),
+    ("contact_area", "cycle_max", ()),
+    ("asperity_area", "cycle_max", ()),
+    ("max_contact_area_ratio", "cycle_max", ()),
+    ("friction_torque", "cycle_max", ()),
+    ("friction_power", "cycle_max", ()),
+)
+_MEANS = ("asperity_load_share", "contact_area", "asperity_area", "friction_torque",
+          "friction_torque_hydrodynamic", "friction_torque_asperity", "friction_power",
+          "supply_flow", "side_flow", "side_flow_z0", "side_flow_z1", "cavity_volume")
+_FINALS = ("eccentricity_ratio", "gap_min", "gap_min_ratio", "p_max", "asperity_load_share")
+_INTEGRALS = ("supply_volume", "side_volume_z0", "side_volume_z1", "film_content_change",
+              "flow_balance", "mass_balance")
+
+
+def metric_keys() -> tuple:
+    """Every key :meth:`CycleResult.metrics` may write (those of the series recorded)."""
+    keys = []
+    for name, kind, where in _EXTREMES:
+        keys += [f"{name}_{kind}", f"{name}_{kind}_time"] + [f"{name}_{kind}_{w}" for w in where]
+    keys += [f"{n}_cycle_mean" for n in _MEANS] + [f"{n}_final" for n in _FINALS]
+    keys += [f"{n}_cycle_integral" for n in _INTEGRALS]
+    return tuple(keys)
+
 
 #: the kinds of number a cycle scalar is, by the suffix of its key (after any
 #: ``_phi``, ``_z`` or ``_time`` telling where or when)

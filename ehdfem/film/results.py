@@ -374,6 +374,15 @@ def _line_min(values, phi, on_line):
     return float(values[j]), float(phi[j])
 
 
+def _argmax_mid(values, z, z_mid) -> int:
+    """Index of the largest value; among (numerically) tied ones the nearest the mid-plane
+    (an aligned journal's film does not vary axially: no edge is reported)."""
+    v = np.asarray(values, dtype=float).ravel()
+    top = v.max()
+    tied = np.flatnonzero(v >= top - 1e-9 * abs(top))
+    return int(tied[np.argmin(np.abs(np.asarray(z).ravel()[tied] - z_mid))])
+
+
 def film_metrics(sol: FilmSolution) -> dict:
     """Where the extremes of a bearing film are, its contact areas, its line gaps and edge flows.
 
@@ -384,7 +393,8 @@ def film_metrics(sol: FilmSolution) -> dict:
         ``gap_min_phi``, ``gap_min_z`` (the smallest nominal gap's dof, as
         ``gap_min_location``); ``p_max_phi``, ``p_max_z`` (the largest film pressure's
         dof); ``peak_asperity_pressure_phi``, ``peak_asperity_pressure_z`` (its
-        quadrature point; nan without asperity pressure); ``contact_area`` (m^2, where
+        quadrature point; nan without asperity pressure); among tied maxima the one
+        nearest the mid-plane; ``contact_area`` (m^2, where
         the nominal gap is negative: the rough surfaces' mean planes overlap, from the P1
         gap exactly); ``asperity_area`` (m^2, where the asperity pressure exceeds
         :data:`ASPERITY_AREA_FRACTION` of its peak, from the nodal asperity pressure);
@@ -400,7 +410,8 @@ def film_metrics(sol: FilmSolution) -> dict:
     phi = np.mod(fm.phi, two_pi)
     z = fm.z
     gap = np.asarray(sol.gap, dtype=float)
-    kp = int(np.argmax(sol.pressure))
+    z_mid = fm.z_min + 0.5 * fm.width
+    kp = _argmax_mid(sol.pressure, z, z_mid)
     out = {
         "gap_min_phi": float(np.mod(sol.gap_min_location[0] / fm.radius, two_pi)),
         "gap_min_z": float(sol.gap_min_location[1]),
@@ -416,11 +427,11 @@ def film_metrics(sol: FilmSolution) -> dict:
     if peak > 0:
         if pc_q is not None:
             xq, zq = fm.quadrature_points()
-            j = int(np.argmax(np.asarray(pc_q)))
+            j = _argmax_mid(pc_q, zq, z_mid)
             out["peak_asperity_pressure_phi"] = float(np.mod(xq.ravel()[j] / fm.radius, two_pi))
             out["peak_asperity_pressure_z"] = float(zq.ravel()[j])
         else:
-            j = int(np.argmax(sol.asperity_pressure))
+            j = _argmax_mid(sol.asperity_pressure, z, z_mid)
             out["peak_asperity_pressure_phi"], out["peak_asperity_pressure_z"] = (
                 float(phi[j]), float(z[j]))
         out["asperity_area"] = negative_area(

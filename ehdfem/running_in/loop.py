@@ -100,7 +100,8 @@ class RunningInRecord:
     """One running-in step (SI units).
 
     ``wear`` is the accumulated nodal wear depth after the step (m, on the film
-    dofs); the scalars describe the load cycle the step was computed on.
+    dofs); the scalars describe the load cycle the step was computed on, and
+    ``metrics`` holds all its cycle scalars (:meth:`ehdfem.ehd.load_cycle.CycleResult.metrics`).
     """
 
     step: int
@@ -119,6 +120,7 @@ class RunningInRecord:
     worn_volume: float
     cycles: int
     wear: np.ndarray = field(repr=False, default=None)
+    metrics: dict = field(repr=False, default_factory=dict)
 
     def scalars(self) -> dict:
         d = asdict(self)
@@ -293,7 +295,8 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                 max_wear_depth=float(profile.max() - (0 if profile0 is None else np.max(profile0))),
                 max_increment=float(increment.max()), worn_volume=worn_volume(mesh, profile)
                 - (0.0 if profile0 is None else worn_volume(mesh, profile0)),
-                cycles=res.cycles, wear=profile - (0 if profile0 is None else profile0))
+                cycles=res.cycles, wear=profile - (0 if profile0 is None else profile0),
+                metrics=res.metrics())
             records.append(rec)
             warm = _WarmState(res.final)
             logger.info("running-in step %d (%s): peak p_c %.3g MPa, share %.3g, max wear %.3g um",

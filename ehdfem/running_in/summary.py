@@ -16,6 +16,7 @@ from .loop import Criteria, OperatingPoint, RunningInRecord
 
 __all__ = [
     "RECORD_KEYS",
+    "STEP_METRICS",
     "WORN_ZONE_THRESHOLD",
     "is_run_in",
     "step_history",
@@ -45,6 +46,44 @@ RECORD_KEYS = (
     "worn_volume",
     "cycles",
 )
+
+
+#: the load-cycle scalars of each step in :func:`step_history` (from the record's
+#: ``metrics``; the suffix says whether it is the cycle's maximum, minimum, mean or integral)
+STEP_METRICS = (
+    "eccentricity_ratio_cycle_max",
+    "gap_min_ratio_cycle_min",
+    "gap_min_cycle_min_phi",
+    "gap_min_cycle_min_z",
+    "gap_min_mid_plane_cycle_min",
+    "gap_min_mid_plane_cycle_min_phi",
+    "gap_min_edge_z0_cycle_min",
+    "gap_min_edge_z1_cycle_min",
+    "peak_asperity_pressure_cycle_max_phi",
+    "peak_asperity_pressure_cycle_max_z",
+    "contact_area_cycle_max",
+    "contact_area_cycle_mean",
+    "asperity_area_cycle_max",
+    "asperity_area_cycle_mean",
+    "asperity_load_share_cycle_mean",
+    "supply_flow_cycle_mean",
+    "side_flow_z0_cycle_mean",
+    "side_flow_z1_cycle_mean",
+    "flow_balance_cycle_integral",
+    "friction_torque_hydrodynamic_cycle_mean",
+    "friction_torque_asperity_cycle_mean",
+)
+
+#: what the record scalars of a step are over its load cycle (the summary's ``kinds``;
+#: ``_first`` and unsuffixed keys of :func:`summarize` are the first and the final step's)
+RECORD_KINDS = {
+    "peak_asperity_pressure": "cycle_max",
+    "asperity_load_share": "cycle_max",
+    "gap_min": "cycle_min",
+    "p_max": "cycle_max",
+    "friction_power": "cycle_mean",
+    "friction_torque": "cycle_mean",
+}
 
 
 def _dual_cells(pos, lo, hi):
@@ -152,14 +191,36 @@ def step_history(mesh, records: Sequence[RunningInRecord]) -> dict:
     locations = [worn_zone(mesh, r.wear)["max_wear_location"] for r in records]
     history["max_wear_phi"] = [loc[0] for loc in locations]
     history["max_wear_z"] = [loc[1] for loc in locations]
+    for k in STEP_METRICS:  # None for a step of a checkpoint written before they were kept
+        history[k] = [(r.metrics or {}).get(k) for r in records]
     return history
+
+
+def _step_metric_scalars(first: RunningInRecord, last: RunningInRecord) -> dict:
+    """The :data:`STEP_METRICS` of the first (``_first``) and last (``_final``) step, and the
+    kinds of the summary's scalars."""
+    out = {}
+    for k in STEP_METRICS:
+        out[f"{k}_first"] = (first.metrics or {}).get(k)
+        out[f"{k}_final"] = (last.metrics or {}).get(k)
+    kinds = {k: f"final step, {kind}" for k, kind in RECORD_KINDS.items()}
+    kinds.update({f"{k}_first": f"first step, {kind}" for k, kind in RECORD_KINDS.items()})
+    for k in STEP_METRICS:
+        kind = next(s for s in ("cycle_max", "cycle_min", "cycle_mean", "cycle_integral") if s in k)
+        kinds[f"{k}_first"] = f"first step, {kind}"
+        kinds[f"{k}_final"] = f"final step, {kind}"
+    kinds.update({"max_wear_depth": "final", "worn_volume": "final", "operating_time": "final"})
+    out["kinds"] = kinds
+    return out
 
 
 def summarize(mesh, records: Sequence[RunningInRecord], programme: Sequence[OperatingPoint],
               criteria: Criteria, *, steps_resumed: int = 0) -> dict:
     """The scalars of a run (as in summary.json): steps, operating time, whether and why it
     ended, the worn zone of the last step's wear (:func:`worn_zone`), the worn volume and
-    the first and last step's contact, film and friction scalars, SI."""
+    the first and last step's contact, film and friction scalars and (``_first``,
+    ``_final``) their :data:`STEP_METRICS`, and ``kinds`` (key -> what kind of number it
+    is: ``"final step, cycle_max"``, ...), SI."""
     first, last = records[0], records[-1]
     return {
         "steps": len(records),
@@ -182,4 +243,5 @@ def summarize(mesh, records: Sequence[RunningInRecord], programme: Sequence[Oper
         "friction_power_first": first.friction_power,
         "friction_torque": last.friction_torque,
         "friction_torque_first": first.friction_torque,
+        **_step_metric_scalars(first, last),
     }
