@@ -182,6 +182,21 @@ def _write_pvd(path: Path, entries) -> None:
     tmp.replace(path)  # the collection on disk is always complete
 
 
+def _add_field_data(path: Path, scalars: Mapping) -> None:
+    """Add ``{name: float}`` to a VTU file as its field data (one Float64 tuple each;
+    meshio 5.3 writes none). Non-finite values are written as NaN."""
+    tree = ET.parse(path)
+    grid = tree.getroot().find("UnstructuredGrid")
+    fd = ET.Element("FieldData")
+    for key, v in scalars.items():
+        da = ET.SubElement(fd, "DataArray", type="Float64", Name=str(key), NumberOfTuples="1",
+                           format="ascii")
+        v = float(v)
+        da.text = repr(v) if math.isfinite(v) else "nan"
+    grid.insert(0, fd)
+    tree.write(path, xml_declaration=True, encoding="utf-8")
+
+
 def write_vtu_series(
     path, mesh, steps: Iterable, *, file_format: str = "auto", geometry: str = "plane"
 ) -> Path:
@@ -192,9 +207,12 @@ def write_vtu_series(
     path : str or Path
         The series' index file; its suffix is set by the format (``.xdmf`` or ``.pvd``).
     mesh : FilmMesh
-    steps : iterable of (float, dict)
+    steps : iterable of (float, dict) or (float, dict, dict)
         ``(t, {name: array})`` per step, arrays of shape (n_dofs,) or (n_nodes,), SI;
-        consumed lazily (a generator of solutions works).
+        consumed lazily (a generator of solutions works). A third entry
+        ``{name: float}`` is written as the step's VTU field data (one value per
+        file: where the smallest gap is, ...); the XDMF formats have no field data
+        and leave it out.
     file_format : {"auto", "xdmf", "xdmf-xml", "pvd"}
         "xdmf": XDMF + HDF5 (needs h5py); "xdmf-xml": XDMF with the data inline as
         text (no h5py; exact, but large); "pvd": ``<stem>_NNNN.vtu`` files and a
@@ -227,18 +245,20 @@ def write_vtu_series(
         path = path.with_suffix(".xdmf")
         with _xdmf_writer(path, "HDF" if fmt == "xdmf" else "XML") as writer:
             writer.write_points_cells(points, cells)
-            for t, fields in steps:
+            for t, fields, *_ in steps:
                 writer.write_data(float(t), point_data=_nodal_fields(mesh, fields))
         return path
     path = path.with_suffix(".pvd")
     entries = []
-    for k, (t, fields) in enumerate(steps):
+    for k, (t, fields, *extra) in enumerate(steps):
         name = f"{path.stem}_{k:04d}.vtu"
         meshio.write(
             path.parent / name,
             meshio.Mesh(points, cells, point_data=_nodal_fields(mesh, fields)),
             file_format="vtu",
         )
+        if extra and extra[0]:
+            _add_field_data(path.parent / name, extra[0])
         entries.append((float(t), name))
         _write_pvd(path, entries)
     if not entries:
@@ -253,6 +273,7 @@ def write_solution_series(
     fields=_DEFAULT_FIELDS,
     file_format: str = "auto",
     geometry: str = "plane",
+    field_data=None,
 ) -> Path:
     """Write film solutions at several instants (one mesh) as a time series.
 
@@ -268,6 +289,9 @@ def write_solution_series(
         ``"fill_fraction"``, ``"gap"``, ``"asperity_pressure"``, ...), SI.
     file_format, geometry :
         As for :func:`write_vtu_series`.
+    field_data : callable, optional
+        ``sol -> {name: float}``, written as each step's field data (VTU series only,
+        e.g. :func:`ehdfem.film.results.film_metrics`: where the extremes are).
 
     Returns
     -------
@@ -283,7 +307,8 @@ def write_solution_series(
     return write_vtu_series(
         path,
         mesh,
-        ((t, {name: getattr(sol, name) for name in fields}) for t, sol in steps),
+        ((t, {name: getattr(sol, name) for name in fields},
+          {} if field_data is None else field_data(sol)) for t, sol in steps),
         file_format=file_format,
         geometry=geometry,
     )

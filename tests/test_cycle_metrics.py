@@ -273,3 +273,21 @@ def test_running_in_history_and_summary_carry_the_step_metrics(cycle):
     for head in ("h mid (um)", "h -B/2 (um)", "A h<0 (mm2)", "M_h (N m)", "M_c (N m)", "Q +B/2"):
         assert head in text
     assert "mid-plane gap (cycle min), last" in text
+
+
+def test_vtu_series_carries_the_metrics_as_field_data(cycle, tmp_path):
+    """Each VTU of a snapshot series holds its film's metrics as field data (one value
+    each, read back as written; XDMF has no field data)."""
+    import meshio
+
+    from ehdfem.io import read_vtu_series, write_solution_series
+
+    _, _, res = cycle
+    sols = sorted(res.snapshots.items())
+    index = write_solution_series(tmp_path / "cycle", sols, file_format="pvd",
+                                  field_data=film_metrics)
+    assert len(read_vtu_series(index)) == len(sols)
+    for j, (_, sol) in enumerate(sols):
+        fd = meshio.read(tmp_path / f"cycle_{j:04d}.vtu").field_data
+        for k, v in film_metrics(sol).items():
+            np.testing.assert_equal(float(fd[k][0]), v, err_msg=k)

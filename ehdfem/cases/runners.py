@@ -434,7 +434,8 @@ def _write_snapshot_files(run: _CycleRun, out_dir: Path) -> dict:
         () if run.contact is None else ("asperity_pressure",)
     )
     index = write_solution_series(
-        out_dir / "cycle", [(k * dt, sol) for _, k, sol in snaps], fields=fields
+        out_dir / "cycle", [(k * dt, sol) for _, k, sol in snaps], fields=fields,
+        field_data=film_metrics,
     )
     files["series"] = index
     files.update(_series_files(index, len(snaps)))
