@@ -117,3 +117,10 @@ def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}
     assert names == tested
+
+
+def test_ex12_where_the_contact_is():
+    ex = load("ex12_where_the_contact_is")
+    assert ex.line_gaps["edge_z1"] == pytest.approx(0.2, abs=1e-9)  # exact at the nodes
+    # the overlap area within the P1 bound of the arc's ends (measured -3.8e-3, -1.8e-3)
+    assert abs(ex.errors[0]) < 1.3e-2 and abs(ex.errors[1]) < 3.2e-3

@@ -116,6 +116,7 @@ def _stage1(results: dict, figures: dict) -> list[str]:
             f"| {_f(h['max_wear_depth'][i], 1e6)} | {_f(h['max_wear_z'][i], 1e3)} |")
     lines += ["", "Each step's numbers are those of the load cycle the step was computed on (the "
               "wear of the step comes after it); the operating time is after the step."]
+    lines += _stage1_metrics(h)
     fp = s.get("final_peak_load")
     if fp:
         lines += ["", f"On the worn shell at the peak load ({np.linalg.norm(fp['load']) * 1e-3:.3g} "
@@ -151,6 +152,39 @@ _COLUMNS = [
     ("wear_rate_edge", 1e6, "at the edges (um/h)"),
     ("wear_rate_mid_plane", 1e6, "mid-plane (um/h)"),
 ]
+
+
+def _stage1_metrics(h: dict) -> list[str]:
+    """Where the film is thinnest, the contact areas, the friction split and the flows of each
+    step's load cycle (a run written before they were kept has none: no table)."""
+    if "gap_min_mid_plane_cycle_min" not in h:
+        return []
+    lines = [
+        "",
+        "Where the contact is, per step: the smallest gap over the cycle on the mid-plane and "
+        "on each edge (cycle minima); the largest overlap area (nominal gap < 0) and "
+        "asperity-carrying area (asperity pressure above 1 % of its peak) over the cycle; the "
+        "cycle-mean asperity share of the load; the cycle-mean film-shear and asperity friction "
+        "torques; the cycle-mean supply inflow and outflow through each edge.",
+        "",
+        "| step | gap mid-plane, min (um) | gap z = -B/2, min (um) | gap z = +B/2, min (um) "
+        "| overlap area, max (mm^2) | asperity area, max (mm^2) | share, mean (%) "
+        "| film torque, mean (N m) | asperity torque, mean (N m) | supply, mean (l/min) "
+        "| out z = -B/2 (l/min) | out z = +B/2 (l/min) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for i in range(len(h["step"])):
+        def v(k, scale=1.0, i=i):
+            return _f(h.get(k, [None] * (i + 1))[i], scale)
+        lines.append(
+            f"| {h['step'][i]} | {v('gap_min_mid_plane_cycle_min', 1e6)} "
+            f"| {v('gap_min_edge_z0_cycle_min', 1e6)} | {v('gap_min_edge_z1_cycle_min', 1e6)} "
+            f"| {v('contact_area_cycle_max', 1e6)} | {v('asperity_area_cycle_max', 1e6)} "
+            f"| {v('asperity_load_share_cycle_mean', 100)} "
+            f"| {v('friction_torque_hydrodynamic_cycle_mean')} "
+            f"| {v('friction_torque_asperity_cycle_mean')} | {v('supply_flow_cycle_mean', 6e4)} "
+            f"| {v('side_flow_z0_cycle_mean', 6e4)} | {v('side_flow_z1_cycle_mean', 6e4)} |")
+    return lines
 
 
 def _series_table(stage2: dict, name: str, settings, series_of) -> list[str]:
