@@ -10,8 +10,15 @@ from scipy.optimize import brentq
 import ehdfem as ef
 from ehdfem.cases.summary import RESULT_UNITS, format_table, unit_of
 from ehdfem.contact import ContactModel
-from ehdfem.ehd.load_cycle import KINDS, LEGACY_KINDS, METRIC_SERIES, LoadCycle, kind_of, metric_keys, \
-    run_load_cycle
+from ehdfem.ehd.load_cycle import (
+    KINDS,
+    LEGACY_KINDS,
+    METRIC_SERIES,
+    LoadCycle,
+    kind_of,
+    metric_keys,
+    run_load_cycle,
+)
 from ehdfem.film.results import ASPERITY_AREA_FRACTION, film_metrics, negative_area
 from ehdfem.running_in.loop import RunningInRecord
 from ehdfem.running_in.summary import STEP_METRICS, step_history, summarize
@@ -177,7 +184,7 @@ def test_cycle_summary_labels_every_scalar(cycle):
     _, _, res = cycle
     s = res.summary()
     kinds = s["kinds"]
-    for k, v in s.items():
+    for k in s:
         if k in ("history", "kinds"):
             continue
         assert k in kinds, k

@@ -32,8 +32,9 @@ tilt = 0.3 * C / (geom.width / 2)
 tilted = film_metrics(ef.solve_film(mesh, geom, oil, eccentricity=(0.0, 0.5 * C), speed=300.0,
                                     options=ef.FilmOptions(tilt=(0.0, tilt))))
 line_gaps = {k: tilted[f"gap_min_{k}"] / C for k in ("mid_plane", "edge_z0", "edge_z1")}
-print("tilted journal: smallest gap / c on the mid-plane %.6f, at z = -B/2 %.6f, at z = +B/2 %.6f"
-      % tuple(line_gaps.values()))
+mid, low, high = line_gaps.values()
+print(f"tilted journal: smallest gap / c on the mid-plane {mid:.6f}, at z = -B/2 {low:.6f}, "
+      f"at z = +B/2 {high:.6f}")
 print(f"  the film's smallest gap at phi = {np.degrees(tilted['gap_min_phi']):.1f} deg, "
       f"z = {tilted['gap_min_z'] * 1e3:.2f} mm; p_max at z = {tilted['p_max_z'] * 1e3:.2f} mm")
 for key, exact in (("mid_plane", 0.5), ("edge_z0", 0.8), ("edge_z1", 0.2)):
