@@ -76,13 +76,13 @@ def test_overlap_and_asperity_areas_against_the_arc(rig, n_circ):
     bound = dphi**2 / (8 * np.tan(alpha)) / alpha  # relative: shift of both ends over alpha
     assert abs(m["contact_area"] / exact - 1) < bound  # measured 3.8e-3 (96), 1.8e-3 (192)
     assert m["contact_area"] == negative_area(mesh, sol.gap)
-    # the asperity pressure is a decreasing function of the gap: it exceeds 1 % of its
-    # peak where the gap is below h_f, pc(h_f) = 0.01 pc_peak, an arc again
-    h_f = brentq(lambda h: contact.pressure(h) - ASPERITY_AREA_FRACTION * sol.peak_asperity_pressure,
-                 C - e, 5e-6)
+    # the asperity pressure is a decreasing function of the gap: it exceeds 1 % of the
+    # specific load where the gap is below h_f, pc(h_f) = 0.01 abs(F) / (D B), an arc again
+    specific = np.linalg.norm(sol.force) / (geom.diameter * geom.width)
+    h_f = brentq(lambda h: contact.pressure(h) - ASPERITY_AREA_FRACTION * specific, C - e, 5e-6)
     exact_c = 2 * np.arccos((C - h_f) / e) * geom.radius * geom.width
-    # from the nodal (lumped-projected) asperity pressure: second order, measured +12 %
-    # at 96 and +2.9 % at 192 cells around
+    # from the nodal (lumped-projected) asperity pressure: second order, measured +8.6 %
+    # at 96, +2.0 % at 192 and +0.37 % at 384 cells around
     assert abs(m["asperity_area"] / exact_c - 1) < {96: 0.2, 192: 0.05}[n_circ]
     # where: the gap is smallest on the load line, at a node; the peak asperity pressure
     # at the quadrature point nearest it (within a cell)

@@ -241,7 +241,7 @@ class CycleResult:
         pressure).
     contact_area, asperity_area : ndarray
         Per step, the nominal area where the mean planes overlap (gap < 0) and where
-        the asperity pressure exceeds 1 % of its peak, m^2
+        the asperity pressure exceeds 1 % of the specific load abs(F) / (D B), m^2
         (:func:`ehdfem.film.results.film_metrics`).
     gap_min_mid_plane, gap_min_edge_z0, gap_min_edge_z1 : ndarray
         Per step, the smallest gap on the axial station nearest z = 0 and on the edges

@@ -331,8 +331,8 @@ def film_solution(fm: FilmMesh, prob, p, s, eta_q, gap_q, *, sliding_speed: floa
     )
 
 
-#: the asperity-carrying area is where the asperity pressure exceeds this fraction of its
-#: peak at that instant (:func:`film_metrics`)
+#: the asperity-carrying area is where the asperity pressure exceeds this fraction of the
+#: specific load abs(F) / (D B) at that instant (:func:`film_metrics`)
 ASPERITY_AREA_FRACTION = 0.01
 
 
@@ -397,7 +397,8 @@ def film_metrics(sol: FilmSolution) -> dict:
         nearest the mid-plane; ``contact_area`` (m^2, where
         the nominal gap is negative: the rough surfaces' mean planes overlap, from the P1
         gap exactly); ``asperity_area`` (m^2, where the asperity pressure exceeds
-        :data:`ASPERITY_AREA_FRACTION` of its peak, from the nodal asperity pressure);
+        :data:`ASPERITY_AREA_FRACTION` of the specific load abs(F) / (D B), F the
+        film's total force; from the nodal asperity pressure);
         ``gap_min_mid_plane`` and ``gap_min_mid_plane_phi`` (the smallest gap on the
         axial station nearest z = 0), ``gap_min_edge_z0``, ``gap_min_edge_z0_phi``
         (on the edge z = -B/2), ``gap_min_edge_z1``, ``gap_min_edge_z1_phi`` (z = +B/2);
@@ -434,8 +435,9 @@ def film_metrics(sol: FilmSolution) -> dict:
             j = _argmax_mid(sol.asperity_pressure, z, z_mid)
             out["peak_asperity_pressure_phi"], out["peak_asperity_pressure_z"] = (
                 float(phi[j]), float(z[j]))
+        specific = float(np.linalg.norm(sol.force)) / (2 * fm.radius * fm.width)
         out["asperity_area"] = negative_area(
-            fm, ASPERITY_AREA_FRACTION * peak - np.asarray(sol.asperity_pressure, dtype=float))
+            fm, ASPERITY_AREA_FRACTION * specific - np.asarray(sol.asperity_pressure, dtype=float))
     tol = 1e-9 * fm.width
     zs = np.unique(np.round(z / fm.width, 12)) * fm.width
     z_mid = zs[int(np.argmin(np.abs(zs - (fm.z_min + 0.5 * fm.width))))]

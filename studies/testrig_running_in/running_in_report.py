@@ -163,7 +163,8 @@ def _stage1_metrics(h: dict) -> list[str]:
         "",
         "Where the contact is, per step: the smallest gap over the cycle on the mid-plane and "
         "on each edge (cycle minima); the largest overlap area (nominal gap < 0) and "
-        "asperity-carrying area (asperity pressure above 1 % of its peak) over the cycle; the "
+        "asperity-carrying area (asperity pressure above 1 % of the specific load) over the "
+        "cycle; the "
         "cycle-mean asperity share of the load; the cycle-mean film-shear and asperity friction "
         "torques; the cycle-mean supply inflow and outflow through each edge.",
         "",
