@@ -17,7 +17,7 @@ import importlib.util
 import inspect
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,7 @@ from ..io import (
 from ..running_in.checkpoint import CHECKPOINT_CASE_NAME, CheckpointMismatchError, open_case_checkpoint
 from ..running_in.loop import running_in, save_profile
 from ..running_in.summary import WORN_ZONE_THRESHOLD, step_history, summarize
+from ..thermal import HeatBalanceResult, solve_heat_balance
 from .build import (
     SolveError,
     bearing_from_case,
@@ -110,15 +111,22 @@ def run_static(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[di
     load = np.asarray(op.load, dtype=float)
     contact = contact_from_case(case)
     opts = film_options_from_case(case, mesh, contact)
+
+    def solve(options, previous):
+        start = None if previous is None else previous.eccentricity
+        return static_equilibrium(mesh, geom, oil, load=load, speed=op.speed,
+                                  cavitation=op.cavitation, initial_eccentricity=start,
+                                  options=options)
+
     try:
-        eq = static_equilibrium(mesh, geom, oil, load=load, speed=op.speed, cavitation=op.cavitation,
-                                options=opts)
+        eq, heat = _solve_point(case, oil, opts, solve)
     except (ConvergenceError, ValueError) as err:
         raise SolveError(f"static equilibrium failed: {err}") from err
     sol = eq.solution
     results = eq.summary()
     results["equilibrium_iterations"] = len(eq.history) - 1
-    results.update(_film_point_results(sol, mesh, geom, oil, op, load))
+    results.update(_film_point_results(sol, mesh, geom, oil, op, load, _temperature_of(op, heat)))
+    results.update(_thermal_results(heat))
     files = {}
     for path in plot.plot_film_maps(sol, out_dir, title=case.name):
         files[path.stem + "_map"] = path
@@ -130,17 +138,19 @@ def run_static(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[di
     return results, files
 
 
-def _film_point_results(sol, mesh, geom, oil, op, load) -> dict:
-    """Results of a film at one operating point beyond ``sol.summary()`` (as kind "static")."""
+def _film_point_results(sol, mesh, geom, oil, op, load, temperature=None) -> dict:
+    """Results of a film at one operating point beyond ``sol.summary()`` (as kind "static");
+    ``temperature`` (degC): the film's, default ``op.temperature_C``."""
+    temperature = op.temperature_C if temperature is None else temperature
     W = float(np.linalg.norm(load))
     k = int(np.argmax(sol.pressure))
     return {
         "applied_load": [float(v) for v in load],
         "speed": op.speed,
-        "viscosity": float(oil.viscosity(temperature=op.temperature_C)),
+        "viscosity": float(oil.viscosity(temperature=temperature)),
         "specific_load": nondim.specific_load(geom, W),
         "sommerfeld_number": nondim.sommerfeld_number(
-            geom, oil, speed=op.speed, load=W, temperature=op.temperature_C
+            geom, oil, speed=op.speed, load=W, temperature=temperature
         ),
         "friction_coefficient": sol.friction_force / W,
         "gap_min_phi": _wrap_angle(sol.gap_min_location[0] / geom.radius),
@@ -172,9 +182,13 @@ def run_ehd(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict,
     elastic, info = elastic_from_case(case, mesh)
     opts = film_options_from_case(case, mesh, contact)
     profile = opts.profile
+
+    def solve(options, previous):
+        return ehd_equilibrium(mesh, geom, oil, load, op.speed, elastic, cavitation=op.cavitation,
+                               initial=previous, options=options)
+
     try:
-        r = ehd_equilibrium(mesh, geom, oil, load, op.speed, elastic, cavitation=op.cavitation,
-                            options=opts)
+        r, heat = _solve_point(case, oil, opts, solve)
     except (ConvergenceError, ValueError) as err:
         raise SolveError(f"EHD equilibrium failed: {err}") from err
     sol = r.solution
@@ -184,8 +198,9 @@ def run_ehd(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict,
         {
             "attitude_angle": nondim.attitude_angle(load, r.eccentricity),
             "equilibrium_residual": float(np.linalg.norm(np.asarray(sol.force) + load) / W),
-            **_film_point_results(sol, mesh, geom, oil, op, load),
+            **_film_point_results(sol, mesh, geom, oil, op, load, _temperature_of(op, heat)),
             "continuation": [[str(kind), float(v)] for kind, v in r.continuation],
+            **_thermal_results(heat),
         }
     )
     if r.deflection is not None:
@@ -218,6 +233,75 @@ def run_ehd(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict,
     files["fields_npz"] = save_solution(out_dir / "film.npz", sol)
     return results, files
 
+
+# ---------------------------------------------------------------------------------------------
+# the heat balance ([thermal])
+
+
+def _heat_balance(case: Case, oil):
+    """The case's :class:`ehdfem.thermal.HeatBalance`, or None ([thermal] absent or off)."""
+    sec = case.sections.get("thermal")
+    if sec is None or not sec.enabled:
+        return None
+    return sec.build(float(oil.density))
+
+
+def _first_guess(case: Case, balance) -> float:
+    """The first temperature of the iteration: ``operating.temperature_C`` (T_in + 10 K without)."""
+    t = case.operating.temperature_C
+    return balance.supply_temperature + 10.0 if t is None else float(t)
+
+
+class _LastSolve:
+    """``evaluate(T)`` of :func:`ehdfem.thermal.solve_heat_balance` for one operating point: the
+    film solved at T (warm-started from the previous temperature's), kept as ``self.last``."""
+
+    def __init__(self, options: FilmOptions, solve):
+        self.options, self.solve, self.last = options, solve, None
+
+    def __call__(self, temperature: float) -> tuple:
+        options = replace(self.options, temperature=temperature)
+        try:
+            r = self.solve(options, self.last)
+        except ConvergenceError:
+            if self.last is None:
+                raise
+            logger.info("the warm-started solve at %.3f degC failed; solving from the start",
+                        temperature)
+            r = self.solve(options, None)
+        self.last = r
+        s = r.solution
+        return s.friction_power, s.side_flow, s.supply_flow
+
+
+def _solve_point(case: Case, oil, options: FilmOptions, solve):
+    """``(result, heat)``: ``solve(options, previous)`` at the case's temperature
+    (``heat`` None), or with [thermal] on at the effective temperature of the heat
+    balance, each evaluation a full solve (``heat`` the HeatBalanceResult).
+
+    Raises ConvergenceError (the temperatures and residuals in its message and
+    ``history``) when the balance does not converge."""
+    balance = _heat_balance(case, oil)
+    if balance is None:
+        return solve(options, None), None
+    evaluate = _LastSolve(options, solve)
+    try:
+        heat = solve_heat_balance(balance, evaluate, _first_guess(case, balance))
+    except ConvergenceError as err:
+        raise ConvergenceError(f"heat balance: {err}", history=err.history) from err
+    logger.info("heat balance: T_eff %.2f degC, T_out %.2f degC after %d film solves",
+                heat.effective_temperature, heat.outlet_temperature, heat.iterations)
+    return evaluate.last, heat
+
+
+def _temperature_of(op, heat: HeatBalanceResult | None):
+    """The film's temperature, degC: T_eff of the balance, else ``op.temperature_C``."""
+    return op.temperature_C if heat is None else heat.effective_temperature
+
+
+def _thermal_results(heat: HeatBalanceResult | None) -> dict:
+    """The heat balance's results (none without [thermal])."""
+    return {} if heat is None else heat.summary()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -279,8 +363,9 @@ class _CycleRun:
     snaps: list  # (fraction of the period, step, film solution)
 
 
-def _solve_load_cycle(case: Case, progress: bool) -> _CycleRun:
-    """Set up and run the load cycles of a case until they repeat."""
+def _solve_load_cycle(case: Case, progress: bool, temperature: float | None = None) -> _CycleRun:
+    """Set up and run the load cycles of a case until they repeat (the film at
+    ``temperature``, degC, default ``operating.temperature_C``)."""
     geom, oil, mesh = bearing_from_case(case)
     op = case.operating
     lc = case.load_cycle
@@ -292,7 +377,8 @@ def _solve_load_cycle(case: Case, progress: bool) -> _CycleRun:
     steps = lc.snapshot_steps
     # run_load_cycle keeps the film after steps 1..n; step 0 is step n of the periodic cycle
     requested = [(k if k > 0 else n) * dt for k in steps]
-    film = FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure,
+    temperature = op.temperature_C if temperature is None else temperature
+    film = FilmOptions(temperature=temperature, ambient_pressure=op.ambient_pressure,
                        contact=contact, profile=profile_from_case(case, mesh))
     try:
         res = run_load_cycle(
@@ -453,9 +539,45 @@ def run_load_cycle_case(case: Case, out_dir: Path, *, progress: bool = False) ->
     files : dict
         Label -> written path.
     """
-    run = _solve_load_cycle(case, progress)
+    run, heat = _solve_load_cycle_thermal(case, progress)
     results = _load_cycle_results(run)
+    if heat is not None:
+        results["viscosity"] = float(run.oil.viscosity(temperature=heat.effective_temperature))
+        results.update(_thermal_results(heat))
     return results, _write_load_cycle_files(run, results["history"], out_dir)
+
+
+class _CycleSolve:
+    """``evaluate(T)`` for a load cycle: the cycles run to periodicity at T, and their
+    cycle means of friction power, side and supply flow; the run kept as ``self.last``."""
+
+    def __init__(self, case: Case, progress: bool):
+        self.case, self.progress, self.last = case, progress, None
+
+    def __call__(self, temperature: float) -> tuple:
+        run = _solve_load_cycle(self.case, self.progress, temperature)
+        self.last = run
+        res = run.result
+        t = np.asarray(res.time, dtype=float)
+        return (_cycle_mean(res.friction_power, t), _cycle_mean(res.side_flow, t),
+                _cycle_mean(res.supply_flow, t))
+
+
+def _solve_load_cycle_thermal(case: Case, progress: bool):
+    """``(run, heat)``: the load cycle at the case's temperature (``heat`` None) or, with
+    [thermal] on, at the one effective temperature per cycle that balances the cycle-mean
+    friction power with the cycle-mean outflow; each evaluation runs the cycles to
+    periodicity at its temperature."""
+    oil = case.lubricant.build(case.operating.temperature_C)
+    balance = _heat_balance(case, oil)
+    if balance is None:
+        return _solve_load_cycle(case, progress), None
+    evaluate = _CycleSolve(case, progress)
+    try:
+        heat = solve_heat_balance(balance, evaluate, _first_guess(case, balance))
+    except ConvergenceError as err:
+        raise SolveError(f"load cycle: heat balance failed: {err}") from err
+    return evaluate.last, heat
 
 
 # ---------------------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ from ..lubricant import DENSITY_LAWS, PRESSURE_LAWS, Lubricant
 from ..running_in.loop import Criteria, OperatingPoint, rig_programme
 from ..structure.housing import ElasticMaterial, Support, load_housing
 from ..structure.shaft import Shaft, ShaftMaterial, ShaftSection, ShaftSupport
+from ..thermal import HeatBalance
 from ..wear import WearModel
 from .schema import (
     POSITIVE,
@@ -74,6 +75,8 @@ __all__ = [
     "ShaftSegmentEntry",
     "SupplyGrooveEntry",
     "SupplyHoleEntry",
+    "THERMAL_SECTION",
+    "ThermalSection",
     "WearSection",
 ]
 
@@ -1351,3 +1354,103 @@ CYCLE_OPERATING_SECTION = Section(
     doc=(CycleOperatingSection.__doc__ or "").strip(),
     schema=CycleOperatingSection,
 )
+
+
+# ---------------------------------------------------------------------------------------------
+# the heat balance (optional for the static, ehd and load_cycle kinds)
+
+
+@dataclass(frozen=True)
+class ThermalSection:
+    """``[thermal]``: the effective film temperature from a global heat balance (docs/thermal.md).
+
+    Off unless ``enabled = true``; then ``operating.temperature_C`` is only the first
+    guess and the film runs at the temperature where its friction heat leaves with
+    the oil and through journal and housing (:class:`ehdfem.thermal.HeatBalance`).
+    """
+
+    enabled: bool = key(False, Flag(), "-", "iterate the film temperature to the heat balance")
+    supply_temperature_C: float | None = key(
+        None,
+        Real(min=-273.15, min_inclusive=False),
+        "degC",
+        "oil supply (inlet) temperature T_in (required with enabled = true)",
+    )
+    conduction_share: float = key(
+        0.0,
+        Real(min=0.0, max=1.0, max_inclusive=False),
+        "-",
+        "share of the friction power conducted away through journal and housing",
+    )
+    heat_transfer_coefficient: float | None = key(
+        None,
+        Real(min=0.0),
+        "W/(m^2 K)",
+        "convective variant: k_A in k_A A (T_eff - T_amb) (with the area and ambient keys)",
+    )
+    heat_transfer_area: float | None = key(
+        None, POSITIVE, "m^2", "convective variant: the housing surface that gives the heat off"
+    )
+    ambient_temperature_C: float | None = key(
+        None,
+        Real(min=-273.15, min_inclusive=False),
+        "degC",
+        "convective variant: ambient temperature T_amb",
+    )
+    mixing_coefficient: float = key(
+        0.5,
+        Real(min=0.0, max=1.0, min_inclusive=False),
+        "-",
+        "k in T_eff = T_in + k (T_out - T_in) (0.5: mean of inlet and outlet)",
+    )
+    specific_heat: float = key(
+        2100.0, POSITIVE, "J/(kg K)", "oil specific heat c_p (a mineral engine oil near 80 degC)"
+    )
+    density: float | None = key(
+        None, POSITIVE, "kg/m^3", "oil density in the balance (default: the lubricant's)"
+    )
+    tolerance: float = key(0.01, POSITIVE, "K", "converged when |g(T) - T| is below this")
+    max_iterations: int = key(30, Integer(min=2, max=1000), "-", "film solves allowed")
+
+    def validate(self, k: str) -> None:
+        if not self.enabled:
+            return
+        if self.supply_temperature_C is None:
+            raise CaseError(f"{k}.supply_temperature_C", "is required with enabled = true")
+        names = ("heat_transfer_coefficient", "heat_transfer_area", "ambient_temperature_C")
+        given = [n for n in names if getattr(self, n) is not None]
+        if given and len(given) < 3:
+            missing = next(n for n in names if n not in given)
+            raise CaseError(
+                f"{k}.{missing}",
+                f"is required with {', '.join(given)} (the convective variant takes all three)",
+            )
+        if given and self.conduction_share != 0.0:
+            raise CaseError(
+                f"{k}.conduction_share",
+                "must be 0 with the convective variant (heat_transfer_coefficient, "
+                "heat_transfer_area, ambient_temperature_C)",
+                self.conduction_share,
+            )
+        with _rejected_as(k):  # what HeatBalance checks beyond the schema
+            self.build(850.0)
+
+    def build(self, oil_density: float) -> HeatBalance:
+        """The :class:`ehdfem.thermal.HeatBalance` (``oil_density``, kg/m^3, where
+        ``density`` is not given)."""
+        return HeatBalance(
+            supply_temperature=self.supply_temperature_C,
+            density=oil_density if self.density is None else self.density,
+            specific_heat=self.specific_heat,
+            conduction_share=self.conduction_share,
+            heat_transfer_coefficient=self.heat_transfer_coefficient,
+            heat_transfer_area=self.heat_transfer_area,
+            ambient_temperature=self.ambient_temperature_C,
+            mixing=self.mixing_coefficient,
+            tolerance=self.tolerance,
+            max_iterations=self.max_iterations,
+        )
+
+
+#: ``[thermal]``: absent -> None (the film at ``operating.temperature_C``).
+THERMAL_SECTION = section(ThermalSection, absent_is_none=True)

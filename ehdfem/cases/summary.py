@@ -120,6 +120,18 @@ RESULT_UNITS = {
     "friction_power_first": "W",
     "friction_torque_first": "N m",
     "final_peak_load": "per entry",
+    # the heat balance ([thermal])
+    "effective_temperature": "degC",
+    "outlet_temperature": "degC",
+    "supply_temperature": "degC",
+    "heat_to_oil": "W",
+    "heat_conducted": "W",
+    "energy_balance_residual": "-",
+    "thermal_iterations": "-",
+    "thermal_history": "per entry",
+    "temperature": "degC",
+    "implied_temperature": "degC",
+    "residual": "K",
     # composite results: their units are given per entry (a table in summary.json's units)
     "history": "per series",
     "snapshots": "per entry",
@@ -150,6 +162,17 @@ _CONTACT_TABLE = [
     ("peak_asperity_pressure", "peak asperity pressure", 1e-6, "MPa", ".4g"),
     ("asperity_load_share", "asperity share of the load", 1.0, "-", ".4g"),
     ("friction_torque_asperity", "  asperity friction torque", 1.0, "N m", ".4g"),
+]
+
+# rows shown only when the case's [thermal] heat balance is on
+_THERMAL_TABLE = [
+    ("effective_temperature", "effective film temperature", 1.0, "degC", ".2f"),
+    ("supply_temperature", "  supply temperature", 1.0, "degC", ".2f"),
+    ("outlet_temperature", "  outlet temperature", 1.0, "degC", ".2f"),
+    ("heat_to_oil", "heat carried by the oil", 1.0, "W", ".4g"),
+    ("heat_conducted", "heat conducted (journal, housing)", 1.0, "W", ".4g"),
+    ("energy_balance_residual", "energy balance residual", 1.0, "-", ".1e"),
+    ("thermal_iterations", "  film solves of the balance", None, "-", "d"),
 ]
 
 _CYCLE_TABLE = [
@@ -301,6 +324,7 @@ def format_table(summary: dict, out_dir: Path) -> str:
     rows = list(TABLES.get(summary["kind"], _TABLE))
     if (summary.get("case") or {}).get("contact") and summary["kind"] != "running_in":
         rows += _CONTACT_TABLE
+    rows += _thermal_rows(summary)
     width = max(len(label) for _, label, *_ in rows)
     for key, label, factor, unit, fmt in rows:
         v = _lookup(res, key)
@@ -314,6 +338,12 @@ def format_table(summary: dict, out_dir: Path) -> str:
         lines += _step_table(res.get("history") or {})
     lines.append(f"wrote {len(summary['files'])} files to {out_dir}/: " + _file_list(summary))
     return "\n".join(lines)
+
+
+def _thermal_rows(summary: dict) -> list:
+    """The heat balance's rows of the table when the case's [thermal] is on."""
+    thermal = (summary.get("case") or {}).get("thermal") or {}
+    return list(_THERMAL_TABLE) if thermal.get("enabled") else []
 
 
 def _lookup(res: Mapping, key: str):
