@@ -1362,7 +1362,7 @@ CYCLE_OPERATING_SECTION = Section(
 
 @dataclass(frozen=True)
 class ThermalSection:
-    """``[thermal]``: the effective film temperature from a global heat balance (docs/thermal.md).
+    """``[thermal]``: One effective film temperature from a global heat balance (docs/thermal.md).
 
     Off unless ``enabled = true``; then ``operating.temperature_C`` is only the first
     guess and the film runs at the temperature where its friction heat leaves with
@@ -1409,7 +1409,7 @@ class ThermalSection:
     density: float | None = key(
         None, POSITIVE, "kg/m^3", "oil density in the balance (default: the lubricant's)"
     )
-    tolerance: float = key(0.01, POSITIVE, "K", "converged when |g(T) - T| is below this")
+    tolerance: float = key(0.01, POSITIVE, "K", "converged when the balance's temperature residual g(T) - T is within this")
     max_iterations: int = key(30, Integer(min=2, max=1000), "-", "film solves allowed")
 
     def validate(self, k: str) -> None:
