@@ -79,7 +79,7 @@ class HeatBalance:
         k in ``T_eff = T_in + k (T_out - T_in)``, 0 < k <= 1 (0.5: the mean of inlet
         and outlet, as ISO 7902-2 and DIN 31652-2 take it).
     tolerance : float
-        Converged when |g(T) - T| <= tolerance, K.
+        Converged when ``abs(g(T) - T) <= tolerance``, K.
     max_iterations : int
         Film solves allowed (evaluations of g), >= 2.
     relaxation : float
@@ -245,8 +245,9 @@ class HeatBalanceResult:
     heat_conducted : float
         Through journal and housing, W.
     energy_balance_residual : float
-        (P_f - heat_to_oil - heat_conducted) / P_f: what is left of the balance at
-        the last film solve (its size follows from ``tolerance``).
+        (P_f - heat_to_oil - heat_conducted) / abs(P_f) (divided by 1 W where P_f = 0):
+        what is left of the balance at the last film solve (its size follows from
+        ``tolerance``).
     history : tuple of ThermalIterate
         Every evaluation, in order; the last is the film at T_eff.
     """
@@ -289,7 +290,8 @@ def _close(balance: HeatBalance, last: ThermalIterate, history: list) -> HeatBal
     to_oil = balance.density * balance.specific_heat * last.side_flow * (t_out - t_in)
     conducted = balance.conducted(last.friction_power, T)
     P = last.friction_power
-    residual = (P - to_oil - conducted) / P if P != 0.0 else to_oil + conducted
+    scale = abs(P) if P != 0.0 else 1.0  # without friction: the imbalance in W
+    residual = (P - to_oil - conducted) / scale
     return HeatBalanceResult(
         effective_temperature=T,
         outlet_temperature=t_out,
@@ -347,7 +349,7 @@ def solve_heat_balance(
     Returns
     -------
     HeatBalanceResult
-        Of the last evaluation, whose |g(T) - T| <= ``balance.tolerance``.
+        Of the last evaluation, whose ``abs(g(T) - T) <= balance.tolerance``.
 
     Raises
     ------

@@ -113,6 +113,15 @@ def test_ex11_nested_start():
     assert max(r["nested_its"] for r in ex.rows) <= 4          # measured 4, 2, 3
 
 
+def test_ex12_heat_balance():
+    ex = load("ex12_heat_balance")
+    # secant stop at 0.01 K: within 0.01 K of brentq's root (1e-4 K), measured 1e-3 K
+    assert abs(ex.heat.effective_temperature - ex.root) < 0.02
+    assert ex.energy_error < 1e-3                              # measured 1.1e-5
+    assert ex.heat.iterations <= 5 < ex.brentq_solves          # measured 4 and 7
+    assert 90.0 < ex.heat.effective_temperature < ex.heat.outlet_temperature
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}

@@ -320,3 +320,72 @@ n_steps = 16
         float(Lubricant.sae_0w20(100.0).viscosity(temperature=s["effective_temperature"])),
         rel=1e-12)
     assert np.isfinite(s["energy_balance_residual"])
+
+
+SHAFT = """
+[shaft]
+supports = [-23.1e-3, 23.1e-3]
+
+[[shaft.sections]]
+z_start = -35.6e-3
+z_end = -10.6e-3
+diameter = 54e-3
+E = 210e9
+nu = 0.3
+
+[[shaft.sections]]
+z_start = -10.6e-3
+z_end = 10.6e-3
+diameter = 47.8e-3
+E = 210e9
+nu = 0.3
+
+[[shaft.sections]]
+z_start = 10.6e-3
+z_end = 35.6e-3
+diameter = 54e-3
+E = 210e9
+nu = 0.3
+"""
+
+
+def test_ehd_kind_iterates_the_temperature(tmp_path):
+    text = f"""
+[case]
+kind = "ehd"
+{OIL}
+{mesh_table()}
+{SHAFT}
+[operating]
+speed_rpm = 5000.0
+load_N = [0.0, 8000.0]
+temperature_C = 100.0
+{THERMAL}
+conduction_share = 0.1
+"""
+    s = run_case(parse_case(tomllib.loads(text)), tmp_path)
+    T, t_out = s["effective_temperature"], s["outlet_temperature"]
+    rho = float(Lubricant.sae_0w20(100.0).density)
+    to_oil = rho * 2100.0 * s["side_flow"] * (t_out - 90.0)
+    # the elastic film's own P_f and Q close the balance (1 %, as the static case)
+    assert to_oil + 0.1 * s["friction_power"] == pytest.approx(s["friction_power"], rel=0.01)
+    assert s["viscosity"] == pytest.approx(
+        float(Lubricant.sae_0w20(100.0).viscosity(temperature=T)), rel=1e-12)
+    assert 90.0 < T < t_out
+    assert s["equilibrium_residual"] < 1e-6
+
+
+def test_the_study_case_sweeps_over_speed(tmp_path):
+    from pathlib import Path
+
+    from ehdfem.cases import load_case
+    from ehdfem.cases.sweep import sweep
+
+    case = load_case(Path(__file__).resolve().parents[1] / "studies/testrig/static_thermal.toml")
+    result = sweep(case, ["speed=2000,6000", "mesh.n_circumferential=24", "mesh.n_axial=6"],
+                   out_dir=tmp_path, scheduler="serial", progress=False)
+    rows = result.rows
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert rows[0]["effective_temperature"] < rows[1]["effective_temperature"]
+    assert result.units["effective_temperature"] == "degC"
+    assert "thermal_iterations" in result.columns
