@@ -97,7 +97,10 @@ def run_static(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[di
     """Static equilibrium of the rigid bearing at one operating point.
 
     With a ``[contact]`` section the asperities share the load (mixed lubrication).
-    ``progress`` is accepted for the runner protocol (the static solve shows none).
+    With ``[thermal] enabled = true`` the film runs at the effective temperature of the
+    heat balance (:mod:`ehdfem.thermal`; one equilibrium per trial temperature, each
+    started from the previous one). ``progress`` is accepted for the runner protocol
+    (the static solve shows none).
 
     Returns
     -------
@@ -166,7 +169,10 @@ def run_ehd(case: Case, out_dir: Path, *, progress: bool = False) -> tuple[dict,
     Pressure, fill fraction, journal position, the shaft's bending ([shaft]) and the
     housing's deformation ([housing]) in one Newton, from the rigid equilibrium at a
     tenth of the load by continuation. With ``[contact]`` the asperities share the
-    load. ``progress`` is accepted for the runner protocol (the solve shows none).
+    load; with ``[thermal] enabled = true`` the film runs at the effective temperature
+    of the heat balance (one coupled solve per trial temperature, each started from
+    the previous one). ``progress`` is accepted for the runner protocol (the solve
+    shows none).
 
     Returns
     -------
@@ -530,6 +536,9 @@ def run_load_cycle_case(case: Case, out_dir: Path, *, progress: bool = False) ->
     The film is saved at the steps nearest ``load_cycle.snapshot_fractions`` of the
     period; the one at t = 0 is the film at the end of the periodic cycle (t = T,
     the same state to ``periodic_tol``).
+    With ``[thermal] enabled = true`` one effective temperature holds for the cycle:
+    the one at which the cycle-mean friction power balances the cycle-mean outflow;
+    each trial temperature runs the cycles to periodicity.
 
     Returns
     -------
