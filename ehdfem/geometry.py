@@ -11,66 +11,122 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import finite, positive
+from ._validation import choice, finite, positive
+
+#: what a supply hole is fixed to: the shell (the film's frame) or the journal (a crankpin drilling)
+HOLE_FRAMES = ("shell", "journal")
 
 
 @dataclass(frozen=True)
 class SupplyHole:
-    """A circular oil supply hole in the shell.
+    """A circular oil supply hole in the shell, or in the journal (a crankpin drilling).
 
     Parameters
     ----------
     angle : float
-        Circumferential position of the hole centre, rad from +X.
+        Circumferential position of the hole centre in the shell frame, rad from +X;
+        for a hole that rotates with the journal, its position when the journal has
+        turned by 0 against the shell (``FilmOptions.journal_angle = 0``).
     diameter : float
         Hole diameter, m.
     pressure : float
         Supply pressure (gauge), Pa.
     z : float
         Axial position of the hole centre, m.
+    rotates_with : {"shell", "journal"}
+        "shell" (default): the hole is fixed in the shell, the film's frame, and the
+        film mesh puts nodes on its circle. "journal": the hole is drilled in the
+        journal and turns with it; in the shell frame its centre is at
+        ``angle + FilmOptions.journal_angle``, the angle the journal has turned
+        against the shell (the integral of omega_J - omega_B over time). The mesh
+        cannot follow it, so its supply nodes are the fixed mesh nodes inside the
+        circle at that angle (:meth:`ehdfem.film.mesh.FilmMesh.at_journal_angle`).
     """
 
     angle: float
     diameter: float
     pressure: float = 0.0
     z: float = 0.0
+    rotates_with: str = "shell"
 
     def __post_init__(self):
         finite("SupplyHole.angle", self.angle)
         positive("SupplyHole.diameter", self.diameter)
         positive("SupplyHole.pressure", self.pressure, allow_zero=True)
         finite("SupplyHole.z", self.z)
+        choice("SupplyHole.rotates_with", self.rotates_with, HOLE_FRAMES)
+
+    @property
+    def rotating(self) -> bool:
+        """True for a hole that turns with the journal."""
+        return self.rotates_with == "journal"
 
 
 @dataclass(frozen=True)
 class SupplyGroove:
-    """A rectangular oil supply groove (a strip on the unwrapped film).
+    """A rectangular oil supply groove (a strip on the unwrapped film), partial or full.
+
+    A full circumferential groove (an engine main bearing's 360 deg groove) is the
+    same strip with ``arc_width = 2 pi``: one class, because the film treats both
+    alike (every film node inside the strip is held at the supply pressure) and a
+    case file has one groove entry; :meth:`circumferential` builds one from its
+    axial position and width. A full groove cuts the film into two lands that are
+    coupled only through the groove pressure.
 
     Parameters
     ----------
     angle : float
-        Circumferential position of the groove centre line, rad from +X.
+        Circumferential position of the groove centre line, rad from +X (any value
+        for a full groove).
     arc_width : float
-        Circumferential width of the groove, rad.
+        Circumferential width of the groove, rad, in (0, 2 pi]; 2 pi (to 1e-9
+        relative) is a full circumferential groove.
     pressure : float
         Supply pressure (gauge), Pa.
     axial_length : float or None
-        Axial length of the groove centred on z = 0, m; None spans the whole width.
+        Axial width of the groove, m; None spans the whole bearing width (a partial
+        groove only: a full groove across the whole width would leave no film).
+    axial_position : float
+        Axial position of the groove's centre line, m (0: the mid-plane); the groove
+        must lie inside the bearing width.
     """
 
     angle: float
     arc_width: float
     pressure: float = 0.0
     axial_length: float | None = None
+    axial_position: float = 0.0
 
     def __post_init__(self):
         finite("SupplyGroove.angle", self.angle)
         w = positive("SupplyGroove.arc_width", self.arc_width)
-        if w >= 2 * np.pi:
-            raise ValueError(f"SupplyGroove.arc_width must be below 2 pi rad, got {self.arc_width!r}")
+        if w > 2 * np.pi * (1 + 1e-9):
+            raise ValueError(f"SupplyGroove.arc_width must be at most 2 pi rad, got {self.arc_width!r}")
+        if w >= 2 * np.pi * (1 - 1e-9):
+            object.__setattr__(self, "arc_width", 2 * np.pi)
         positive("SupplyGroove.pressure", self.pressure, allow_zero=True)
         if self.axial_length is not None:
             positive("SupplyGroove.axial_length", self.axial_length)
+        finite("SupplyGroove.axial_position", self.axial_position)
+        if self.axial_length is None and self.axial_position != 0.0:
+            raise ValueError(f"SupplyGroove.axial_position={self.axial_position!r} needs an "
+                             "axial_length (a groove without one spans the whole width)")
+        if self.full and self.axial_length is None:
+            raise ValueError("SupplyGroove: a full circumferential groove (arc_width = 2 pi) needs an "
+                             "axial_length below the bearing width, got axial_length=None")
+
+    @property
+    def full(self) -> bool:
+        """True for a full circumferential (360 deg) groove."""
+        return self.arc_width == 2 * np.pi
+
+    @classmethod
+    def circumferential(cls, axial_position: float, axial_length: float,
+                        pressure: float = 0.0) -> SupplyGroove:
+        """A full 360 deg groove centred at ``axial_position`` (m), ``axial_length`` (m)
+        wide, at the supply ``pressure`` (Pa)."""
+        return cls(angle=0.0, arc_width=2 * np.pi, pressure=pressure, axial_length=axial_length,
+                   axial_position=axial_position)
 
 
 @dataclass(frozen=True)
@@ -120,10 +176,21 @@ class BearingGeometry:
                     )
                 if s.diameter >= np.pi * d / 2:
                     raise ValueError(f"supply[{k}]: hole diameter={s.diameter!r} too large")
-            elif s.axial_length is not None and s.axial_length > self.width:
-                raise ValueError(
-                    f"supply[{k}]: groove axial_length={s.axial_length!r} exceeds width {self.width!r}"
-                )
+            elif s.axial_length is not None:
+                if s.axial_length > self.width:
+                    raise ValueError(
+                        f"supply[{k}]: groove axial_length={s.axial_length!r} exceeds width {self.width!r}"
+                    )
+                if abs(s.axial_position) + s.axial_length / 2 > self.width / 2 * (1 + 1e-12):
+                    raise ValueError(
+                        f"supply[{k}]: groove at axial_position={s.axial_position!r} with "
+                        f"axial_length={s.axial_length!r} does not fit inside the width {self.width!r}"
+                    )
+                if s.full and s.axial_length >= self.width * (1 - 1e-12):
+                    raise ValueError(
+                        f"supply[{k}]: a full circumferential groove with axial_length="
+                        f"{s.axial_length!r} covers the whole width {self.width!r}: no film is left"
+                    )
         object.__setattr__(self, "supply", supply)
         if self.profile is not None and not callable(self.profile):
             raise TypeError(f"profile must be a callable s(phi, z) or None, got {self.profile!r}")

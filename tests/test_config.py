@@ -85,6 +85,7 @@ def test_good_file_resolves_with_defaults(tmp_path):
         "diameter": 5e-3,
         "pressure": 3e5,
         "z": 0.0,
+        "rotates_with": "shell",
     }
     assert d["lubricant"]["model"] == "newtonian"
     assert d["assumptions"] == {"clearance": "24 um, assumed"}
@@ -159,9 +160,15 @@ def test_reference_case_file_is_valid():
         ),
         (
             "arc_width_deg = 10.0",
-            "arc_width_deg = 360.0",
+            "arc_width_deg = 360.5",
             "geometry.supply[1].arc_width_deg",
-            "360.0",
+            "360.5",
+        ),
+        (  # 360 deg is a full circumferential groove: it needs its axial width
+            "arc_width_deg = 10.0",
+            "arc_width_deg = 360.0",
+            "geometry.supply[1].axial_length",
+            "is required",
         ),
         ("pressure = 3e5", "pressure = -1.0", "geometry.supply[0].pressure", "-1.0"),
         ("diameter = 5e-3", "diameter = 20e-3", "geometry.supply[0].diameter", "0.02"),

@@ -20,7 +20,7 @@ from typing import ClassVar
 from ..contact import ContactModel
 from ..ehd.load_cycle import LoadCycle
 from ..film.mesh import film_mesh
-from ..geometry import BearingGeometry, SupplyGroove, SupplyHole
+from ..geometry import HOLE_FRAMES, BearingGeometry, SupplyGroove, SupplyHole
 from ..lubricant import DENSITY_LAWS, PRESSURE_LAWS, Lubricant
 from ..running_in.loop import Criteria, OperatingPoint, rig_programme
 from ..structure.housing import ElasticMaterial, Support, load_housing
@@ -90,11 +90,19 @@ class SupplyHoleEntry:
     angle_deg: float = key(
         type=Real(),
         unit="deg",
-        doc="circumferential position of the hole centre, from +X towards +Y",
+        doc="circumferential position of the hole centre, from +X towards +Y (a rotating hole: "
+        "where it is when the journal has not turned against the shell)",
     )
     diameter: float = key(type=POSITIVE, unit="m", doc="hole diameter")
     pressure: float = key(0.0, Real(min=0.0), "Pa", "supply pressure (gauge)")
     z: float = key(0.0, Real(), "m", "axial position of the hole centre (0: mid-plane)")
+    rotates_with: str = key(
+        "shell",
+        Choice(HOLE_FRAMES),
+        "-",
+        "\"shell\": fixed in the shell; \"journal\": drilled in the journal (a crankpin "
+        "drilling), at angle_deg plus the journal's turn against the shell",
+    )
 
     @property
     def angle(self) -> float:
@@ -103,29 +111,38 @@ class SupplyHoleEntry:
 
     def build(self):
         return SupplyHole(
-            angle=self.angle, diameter=self.diameter, pressure=self.pressure, z=self.z
+            angle=self.angle,
+            diameter=self.diameter,
+            pressure=self.pressure,
+            z=self.z,
+            rotates_with=self.rotates_with,
         )
 
 
 @dataclass(frozen=True)
 class SupplyGrooveEntry:
-    """``[[geometry.supply]] type = "groove"``: a circumferential supply groove."""
+    """``[[geometry.supply]] type = "groove"``: a supply groove, partial or full (360 deg)."""
 
     TAG: ClassVar = ("type", "groove")
     angle_deg: float = key(
-        type=Real(), unit="deg", doc="circumferential position of the groove centre line"
+        type=Real(),
+        unit="deg",
+        doc="circumferential position of the groove centre line (any value for a full groove)",
     )
     arc_width_deg: float = key(
-        type=Real(min=0.0, max=360.0, min_inclusive=False, max_inclusive=False),
+        type=Real(min=0.0, max=360.0, min_inclusive=False),
         unit="deg",
-        doc="circumferential width of the groove",
+        doc="circumferential width of the groove; 360 for a full circumferential groove",
     )
     pressure: float = key(0.0, Real(min=0.0), "Pa", "supply pressure (gauge)")
     axial_length: float | None = key(
         None,
         POSITIVE,
         "m",
-        "axial length centred on z = 0; omit for the full width",
+        "axial width of the groove; omit for the full bearing width (not with arc_width_deg = 360)",
+    )
+    axial_position: float = key(
+        0.0, Real(), "m", "axial position of the groove centre line (0: mid-plane)"
     )
 
     @property
@@ -139,6 +156,7 @@ class SupplyGrooveEntry:
             arc_width=math.radians(self.arc_width_deg),
             pressure=self.pressure,
             axial_length=self.axial_length,
+            axial_position=self.axial_position,
         )
 
 
@@ -185,10 +203,8 @@ class GeometrySection:
                         f"the hole at z = {s.z:g} m does not fit inside the width {self.width:g} m",
                         s.diameter,
                     )
-            elif s.axial_length is not None and s.axial_length > self.width:
-                raise CaseError(
-                    f"{kk}.axial_length", f"exceeds the width {self.width:g} m", s.axial_length
-                )
+            else:
+                self._validate_groove(kk, s)
         if self.profile_file is not None and not self.profile_file.endswith(".npz"):
             raise CaseError(
                 f"{k}.profile_file",
@@ -197,6 +213,40 @@ class GeometrySection:
             )
         with _rejected_as(k):  # anything BearingGeometry knows and we do not
             self.build()
+
+    def _validate_groove(self, kk: str, s: SupplyGrooveEntry) -> None:
+        full = s.arc_width_deg == 360.0
+        if s.axial_length is None:
+            if full:
+                raise CaseError(
+                    f"{kk}.axial_length",
+                    "is required for a full circumferential groove (arc_width_deg = 360)",
+                )
+            if s.axial_position != 0.0:
+                raise CaseError(
+                    f"{kk}.axial_position",
+                    "needs axial_length (a groove without one spans the whole width)",
+                    s.axial_position,
+                )
+            return
+        if s.axial_length > self.width:
+            raise CaseError(
+                f"{kk}.axial_length", f"exceeds the width {self.width:g} m", s.axial_length
+            )
+        if full and s.axial_length >= self.width:
+            raise CaseError(
+                f"{kk}.axial_length",
+                f"a full circumferential groove as wide as the bearing ({self.width:g} m) "
+                "leaves no film",
+                s.axial_length,
+            )
+        if abs(s.axial_position) + s.axial_length / 2 > self.width / 2 * (1 + 1e-12):
+            raise CaseError(
+                f"{kk}.axial_position",
+                f"the groove, {s.axial_length:g} m wide, does not fit inside the width "
+                f"{self.width:g} m there",
+                s.axial_position,
+            )
 
     def build(self):
         """The :class:`ehdfem.BearingGeometry` (SI, angles in rad; ``profile_file`` is read
@@ -482,8 +532,29 @@ def _cavitation_key():
     )
 
 
+@dataclass(frozen=True)
+class _EdgePressures:
+    """A pressure >= 0 for both axial edges, or an array of two (edge z0, edge z1)."""
+
+    def parse(self, v, k: str):
+        if isinstance(v, list | tuple):
+            if len(v) != 2:
+                raise CaseError(k, "must be a number or an array of 2 numbers (z0 edge, z1 edge)", v)
+            a, b = (Real(min=0.0).parse(x, f"{k}[{i}]") for i, x in enumerate(v))
+            return a if a == b else (a, b)
+        return Real(min=0.0).parse(v, k)
+
+    def describe(self) -> str:
+        return "float >= 0, or array of 2 floats >= 0"
+
+
 def _ambient_key():
-    return key(0.0, Real(min=0.0), "Pa", "gauge pressure at the axial edges")
+    return key(
+        0.0,
+        _EdgePressures(),
+        "Pa",
+        "gauge pressure at the axial edges: one value, or [z0 edge (z = -B/2), z1 edge (z = +B/2)]",
+    )
 
 
 class _Speeds:
@@ -520,7 +591,7 @@ class OperatingSection(_Speeds):
     shell_speed_rpm: float = _shell_speed_key()
     temperature_C: float | None = _temperature_key()
     cavitation: str = _cavitation_key()
-    ambient_pressure: float = _ambient_key()
+    ambient_pressure: float | tuple = _ambient_key()
 
     def validate(self, k: str):
         if self.load_N is not None and (
@@ -565,7 +636,7 @@ class CycleOperatingSection(_Speeds):
     shell_speed_rpm: float = _shell_speed_key()
     temperature_C: float | None = _temperature_key()
     cavitation: str = _cavitation_key()
-    ambient_pressure: float = _ambient_key()
+    ambient_pressure: float | tuple = _ambient_key()
 
 
 _STATIC_LOAD_KEYS = ("load_N", "load_magnitude_N", "load_direction_deg")
@@ -1104,7 +1175,7 @@ class RunningInOperatingSection:
 
     temperature_C: float | None = _temperature_key()
     cavitation: str = _cavitation_key()
-    ambient_pressure: float = _ambient_key()
+    ambient_pressure: float | tuple = _ambient_key()
 
 
 _PROGRAMME_KEYS = ("speed_rpm", "shell_speed_rpm", *_STATIC_LOAD_KEYS)

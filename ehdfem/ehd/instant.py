@@ -169,8 +169,11 @@ class BearingFilm:
         self.u_slide = geom.radius * (speed - shell_speed)
         self.temperature = options.temperature
         # "closed": no-flux axial edges (the long-bearing limit, for validation)
-        self.bc = {} if options.edges == "closed" else {"z0": options.ambient_pressure,
-                                                        "z1": options.ambient_pressure}
+        p_z0, p_z1 = options.edge_pressures
+        self.bc = {} if options.edges == "closed" else {"z0": p_z0, "z1": p_z1}
+        # the film's supply dofs: the rotating holes where the journal has turned them
+        # (the mesh itself without any); the structure and its caches stay on ``mesh``
+        self.supply_mesh = mesh.at_journal_angle(options.journal_angle)
         self.contact = options.contact
         self.displacement, self.deflection = displacement, deflection
         self.tilt = options.tilt
@@ -225,7 +228,7 @@ class BearingFilm:
         if self.contact is not None and self.contact.flow_factors:
             # averaged Reynolds: k(h) and phi_s on the nominal gap, h_T in Couette/storage
             conductance, shear_flow, avg = averaged_film_terms(self.contact, gq, gn, eta, self.u_slide)
-        prob, eta, gfq = assemble(self.mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
+        prob, eta, gfq = assemble(self.supply_mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
                                   self.previous, self.dt, C_up=self.C_up, conductance=conductance,
                                   shear_flow=shear_flow)
         self.C_up = prob.C_up
@@ -280,7 +283,7 @@ class BearingFilm:
 
     def solution(self, st: FilmState, p, s, hist, cavitation, eccentricity):
         rough = None if self.contact is None else self.rough_film(st)
-        sol = film_solution(self.mesh, st.prob, p, s, st.eta_q, st.gap_q, sliding_speed=self.u_slide,
+        sol = film_solution(self.supply_mesh, st.prob, p, s, st.eta_q, st.gap_q, sliding_speed=self.u_slide,
                             history=hist, cavitation=cavitation, asperity_q=st.pc_q,
                             boundary_friction=0.0 if self.contact is None
                             else self.contact.boundary_friction,

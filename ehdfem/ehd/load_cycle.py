@@ -21,7 +21,7 @@ from .._validation import ConvergenceError, choice, finite, finite_array, positi
 from ..contact import GREENWOOD_TRIPP_AREA_LIMIT
 from ..film.results import FilmSolution
 from .instant import ehd_equilibrium, solve_instant, static_equilibrium
-from .options import FilmOptions, as_options
+from .options import FilmOptions, as_options, journal_rotation
 
 logger = logging.getLogger(__name__)
 
@@ -443,7 +443,10 @@ def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, ma
             h = dt / n_sub
             for j in range(n_sub):
                 t = t0 + (j + 1) * h
-                opts = replace(options, shell_speed=cycle.shell_speed(t))
+                # the journal's turn against the shell carries the rotating supply holes
+                opts = replace(options, shell_speed=cycle.shell_speed(t),
+                               journal_angle=options.journal_angle
+                               + journal_rotation(cycle.speed, cycle.shell_speed, t))
                 if elastic is None:
                     sol, e = solve_instant(
                         mesh, geom, oil, cycle.load(t), cycle.speed(t), previous=s, dt=h,

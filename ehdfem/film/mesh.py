@@ -66,6 +66,10 @@ class _MeshCache:
     nested_coarse : FilmMesh or None
         The next coarser mesh of a nested start (None: there is none), once
         ``nested_coarse_known``.
+    supply_at_angle : dict
+        Journal angle (rad, rounded to 1e-12, modulo 2 pi) -> the FilmMesh with the
+        rotating holes' supply dofs at that angle (:meth:`FilmMesh.at_journal_angle`),
+        at most 512; the variants with equal dofs are one object.
     """
 
     spec: tuple | None = None
@@ -81,6 +85,7 @@ class _MeshCache:
     force_functionals: dict = field(default_factory=dict)
     nested_coarse: FilmMesh | None = None
     nested_coarse_known: bool = False
+    supply_at_angle: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +109,10 @@ class FilmMesh:
         True for the unwrapped bearing film (x periodic with period ``length``).
     radius : float or None
         Journal radius for bearing films (phi = x / R), m.
+    rotating_supply : tuple of (int, SupplyHole)
+        The supply holes that rotate with the journal, with their index in
+        ``geom.supply``; ``supply`` holds their dofs at journal angle 0 (see
+        :meth:`at_journal_angle`).
     """
 
     mesh: MeshTri1
@@ -116,7 +125,54 @@ class FilmMesh:
     periodic: bool
     radius: float | None = None
     supply: tuple = field(default_factory=tuple)
+    rotating_supply: tuple = field(default_factory=tuple)
     _cache: _MeshCache = field(default_factory=_MeshCache, repr=False, compare=False)
+
+    #: variants kept per mesh by :meth:`at_journal_angle` (a load cycle needs one per step)
+    MAX_SUPPLY_VARIANTS = 512
+
+    def at_journal_angle(self, journal_angle: float) -> FilmMesh:
+        """This film with the supply holes that rotate with the journal at
+        ``angle + journal_angle`` (rad, the angle the journal has turned against the
+        shell); the mesh itself when it has none.
+
+        The variant shares the triangulation, basis, periodicity and every cached
+        operator (it differs only in ``supply``); the dofs of a rotating hole are the
+        mesh nodes inside its circle at that angle (the mesh does not move with it,
+        so the held area changes by whole nodes as it turns). Variants are cached by
+        angle, and those with the same supply dofs are the same object.
+
+        Raises
+        ------
+        ValueError
+            For a non-finite angle, or when no node lies inside a rotating hole.
+        """
+        if not self.rotating_supply:
+            return self
+        a = float(journal_angle)
+        if not np.isfinite(a):
+            raise ValueError(f"journal_angle must be finite, got {journal_angle!r}")
+        key = round(a % (2 * np.pi), 12)
+        store = self._cache.supply_at_angle
+        out = store.get(key)
+        if out is not None:
+            return out
+        moved = {f"hole{k}": _supply_region(k, s, self.mesh, self.T, self.radius, self.width, a)
+                 for k, s in self.rotating_supply}
+        supply = tuple(moved.get(r.name, r) for r in self.supply)
+        for v in (self, *store.values()):  # the same dofs as a mesh already made: that one
+            if all(np.array_equal(r.dofs, q.dofs) for r, q in zip(supply, v.supply, strict=True)):
+                out = v
+                break
+        else:
+            out = FilmMesh(mesh=self.mesh, basis=self.basis, T=self.T, boundaries=self.boundaries,
+                           length=self.length, width=self.width, z_min=self.z_min,
+                           periodic=self.periodic, radius=self.radius, supply=supply,
+                           rotating_supply=self.rotating_supply, _cache=self._cache)
+        if len(store) >= self.MAX_SUPPLY_VARIANTS:
+            store.clear()
+        store[key] = out
+        return out
 
     @property
     def ops(self) -> P1Operators:
@@ -579,7 +635,20 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     FilmMesh
         Boundaries "z0" (z = -B/2) and "z1" (z = +B/2); supply regions resolved
         by moving grid lines to the edges of grooves and holes and nodes onto
-        the hole circles.
+        the circles of the holes fixed in the shell. A full circumferential groove
+        gets grid lines on its two axial edges only; a hole that rotates with the
+        journal gets its axial edges only, and no nodes on its circle (its supply
+        dofs are the nodes inside it at a given journal angle,
+        :meth:`FilmMesh.at_journal_angle`).
+
+    Raises
+    ------
+    ValueError
+        When an axial edge of a full circumferential groove gets no grid line of its
+        own (both edges in one cell, or an edge in the cell next to a bearing edge:
+        refine; a partial groove narrower than a cell is a line of nodes), when a
+        rotating hole is smaller than a cell's diagonal (it would hold no node at
+        some angles), or when a supply feature holds no node.
     """
     if not isinstance(geom, BearingGeometry):
         raise TypeError(f"geom must be a BearingGeometry, got {type(geom).__name__}")
@@ -591,70 +660,134 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     L = 2 * np.pi * R
     x = np.linspace(0.0, L, n_c + 1)
     z = _graded(n_a, -B / 2, B / 2, float(axial_grading))
-    xt, zt = [], []
-    for s in geom.supply:
-        if isinstance(s, SupplyGroove):
-            xt += [R * (s.angle - s.arc_width / 2), R * (s.angle + s.arc_width / 2)]
-            if s.axial_length is not None and s.axial_length < B:
-                zt += [-s.axial_length / 2, s.axial_length / 2]
-        else:
-            xt += [R * s.angle - s.diameter / 2, R * s.angle + s.diameter / 2]
-            zt += [s.z - s.diameter / 2, s.z + s.diameter / 2]
+    xt, zt = _supply_lines(geom)
     x = _insert_lines(x, xt, periodic_length=L)
     z = _insert_lines(z, zt)
-    holes = [s for s in geom.supply if isinstance(s, SupplyHole)]
+    _check_supply_resolved(geom, x, z)
+    holes = [s for s in geom.supply if isinstance(s, SupplyHole) and not s.rotating]
     # with a hole the nodes move before the basis is built (once)
     mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R, with_basis=not holes)
-    p = mesh.p.copy()
-    # snap nodes near each hole circle onto it (the hole is then resolved by the mesh)
     if holes:
-        hx = np.diff(x).min()
-        hz = np.diff(z).min()
-        for s in holes:
-            r = s.diameter / 2
-            cx = (R * s.angle) % L
-            dx = (p[0] - cx + L / 2) % L - L / 2
-            dz = p[1] - s.z
-            d = np.hypot(dx / 1.0, dz)
-            band = 0.3 * min(hx, hz)
-            seam = np.isclose(p[0], 0.0, atol=1e-12 * L) | np.isclose(p[0], L, atol=1e-12 * L)
-            near = (np.abs(d - r) < band) & (d > 0) & ~seam
-            p[0, near] = cx + dx[near] * r / d[near]
-            p[1, near] = s.z + dz[near] * r / d[near]
-        sign0 = np.sign(_signed_areas(mesh))
-        mesh = MeshTri1(p, mesh.t)
-        if np.any(np.sign(_signed_areas(mesh)) != sign0):
-            raise RuntimeError("snapping nodes to a supply hole inverted elements; refine the mesh")
+        mesh = _snap_to_holes(mesh, holes, x, z, R)
         basis = p1_basis(mesh, intorder)  # the only basis of this mesh
     tol = 1e-12 * max(L, B)
     b = {
         "z0": _dofs_where(mesh, T, np.abs(mesh.p[1] + B / 2) < tol),
         "z1": _dofs_where(mesh, T, np.abs(mesh.p[1] - B / 2) < tol),
     }
-    regions = []
-    for k, s in enumerate(geom.supply):
-        px, pz = mesh.p
-        if isinstance(s, SupplyGroove):
-            dphi = (px / R - s.angle + np.pi) % (2 * np.pi) - np.pi
-            inside = np.abs(dphi) <= s.arc_width / 2 * (1 + 1e-9)
-            if s.axial_length is not None:
-                inside &= np.abs(pz) <= s.axial_length / 2 * (1 + 1e-9)
-            name = f"groove{k}"
-        else:
-            dx = (px - R * s.angle + L / 2) % L - L / 2
-            inside = np.hypot(dx, pz - s.z) <= s.diameter / 2 * (1 + 1e-9)
-            name = f"hole{k}"
-        dofs = _dofs_where(mesh, T, inside)
-        if dofs.size == 0:
-            raise ValueError(f"supply[{k}] ({name}) is not resolved by the mesh: refine it")
-        regions.append(SupplyRegion(name=name, dofs=dofs, pressure=float(s.pressure)))
+    regions = tuple(_supply_region(k, s, mesh, T, R, B) for k, s in enumerate(geom.supply))
+    rotating = tuple((k, s) for k, s in enumerate(geom.supply)
+                     if isinstance(s, SupplyHole) and s.rotating)
     fm = FilmMesh(mesh=mesh, basis=basis, T=T, boundaries=b, length=L, width=B, z_min=-B / 2,
-                  periodic=True, radius=R, supply=tuple(regions))
+                  periodic=True, radius=R, supply=regions, rotating_supply=rotating)
     # how it was made, so a solver can build the coarser mesh of a nested start
     fm._cache.spec = (geom, n_c, n_a, float(axial_grading), intorder)
     if not holes:  # a tensor-product grid (dof k on x[k // nz], z[k % nz]): its grid lines
         fm._cache.grid_lines = (np.asarray(x[:-1], dtype=float), np.asarray(z, dtype=float))
     return fm
+
+
+def _supply_lines(geom: BearingGeometry) -> tuple[list, list]:
+    """The x and z coordinates (m) the grid lines of a film mesh are moved onto: the edges
+    of the grooves (a full groove: its axial edges only) and of the fixed holes; a rotating
+    hole gets its axial edges only (it moves along x)."""
+    R, B = geom.radius, geom.width
+    xt, zt = [], []
+    for s in geom.supply:
+        if isinstance(s, SupplyGroove):
+            if not s.full:
+                xt += [R * (s.angle - s.arc_width / 2), R * (s.angle + s.arc_width / 2)]
+            if s.axial_length is not None and s.axial_length < B:
+                zt += [s.axial_position - s.axial_length / 2, s.axial_position + s.axial_length / 2]
+        else:
+            if not s.rotating:
+                xt += [R * s.angle - s.diameter / 2, R * s.angle + s.diameter / 2]
+            zt += [s.z - s.diameter / 2, s.z + s.diameter / 2]
+    return xt, zt
+
+
+def _check_supply_resolved(geom: BearingGeometry, x: np.ndarray, z: np.ndarray) -> None:
+    """ValueError unless both axial edges of every full circumferential groove lie on grid
+    lines (after :func:`_insert_lines`) and every rotating hole holds a node at every angle.
+
+    A full groove's edge that no grid line could be moved onto (both edges in one cell,
+    an edge in the cell at a bearing edge) would make the groove, and with it both lands,
+    wider or narrower by up to a cell. A partial groove keeps the nodes inside it as they
+    come: narrower than a cell it is a line of nodes (a supply line), which is how it is
+    used. A circle of diameter d holds a node of a grid wherever it sits if every cell's
+    diagonal is at most d.
+    """
+    B = geom.width
+    for k, s in enumerate(geom.supply):
+        if isinstance(s, SupplyGroove) and s.full:
+            for e in (s.axial_position - s.axial_length / 2, s.axial_position + s.axial_length / 2):
+                if min(abs(e + B / 2), abs(e - B / 2)) <= 1e-9 * B:
+                    continue  # at a bearing edge: the mesh boundary
+                d = float(np.abs(z - e).min())
+                if d > 1e-9 * B:
+                    raise ValueError(
+                        f"supply[{k}] (groove{k}, full circumferential): its edge at z={e!r} m is "
+                        f"not on a grid line (nearest {d:.3g} m away; n_axial={z.size - 1}): refine "
+                        "the axial mesh so that each groove edge has a grid line of its own")
+        elif isinstance(s, SupplyHole) and s.rotating:
+            cell = float(np.hypot(np.diff(x).max(), np.diff(z).max()))
+            if cell > s.diameter:
+                raise ValueError(
+                    f"supply[{k}] (hole{k}, rotating with the journal): the mesh cells' diagonal "
+                    f"{cell:.3g} m exceeds the hole diameter {s.diameter!r} m, so the hole would hold "
+                    "no node at some angles: refine the mesh")
+
+
+def _snap_to_holes(mesh: MeshTri1, holes: list, x: np.ndarray, z: np.ndarray, R: float) -> MeshTri1:
+    """The mesh with the nodes near each fixed hole's circle moved onto it (the hole is
+    then resolved by the mesh); RuntimeError if that inverts an element."""
+    p = mesh.p.copy()
+    L = 2 * np.pi * R
+    hx = np.diff(x).min()
+    hz = np.diff(z).min()
+    for s in holes:
+        r = s.diameter / 2
+        cx = (R * s.angle) % L
+        dx = (p[0] - cx + L / 2) % L - L / 2
+        dz = p[1] - s.z
+        d = np.hypot(dx / 1.0, dz)
+        band = 0.3 * min(hx, hz)
+        seam = np.isclose(p[0], 0.0, atol=1e-12 * L) | np.isclose(p[0], L, atol=1e-12 * L)
+        near = (np.abs(d - r) < band) & (d > 0) & ~seam
+        p[0, near] = cx + dx[near] * r / d[near]
+        p[1, near] = s.z + dz[near] * r / d[near]
+    sign0 = np.sign(_signed_areas(mesh))
+    mesh = MeshTri1(p, mesh.t)
+    if np.any(np.sign(_signed_areas(mesh)) != sign0):
+        raise RuntimeError("snapping nodes to a supply hole inverted elements; refine the mesh")
+    return mesh
+
+
+def _supply_region(k: int, s, mesh: MeshTri1, T: sp.csr_matrix, R: float, B: float,
+                   journal_angle: float = 0.0) -> SupplyRegion:
+    """The dofs of supply feature ``k`` (a groove, or a hole: a rotating one with its
+    centre at ``angle + journal_angle``); ValueError if the mesh has none there."""
+    px, pz = mesh.p
+    L = 2 * np.pi * R
+    if isinstance(s, SupplyGroove):
+        if s.full:
+            inside = np.ones(px.size, dtype=bool)
+        else:
+            dphi = (px / R - s.angle + np.pi) % (2 * np.pi) - np.pi
+            inside = np.abs(dphi) <= s.arc_width / 2 * (1 + 1e-9)
+        if s.axial_length is not None:
+            inside &= np.abs(pz - s.axial_position) <= s.axial_length / 2 + 1e-9 * B
+        name = f"groove{k}"
+    else:
+        angle = s.angle + (journal_angle if s.rotating else 0.0)
+        dx = (px - R * angle + L / 2) % L - L / 2
+        inside = np.hypot(dx, pz - s.z) <= s.diameter / 2 * (1 + 1e-9)
+        name = f"hole{k}"
+    dofs = _dofs_where(mesh, T, inside)
+    if dofs.size == 0:
+        where = f" at journal angle {journal_angle!r} rad" if journal_angle else ""
+        raise ValueError(f"supply[{k}] ({name}) is not resolved by the mesh{where}: refine it")
+    return SupplyRegion(name=name, dofs=dofs, pressure=float(s.pressure))
 
 
 def _signed_areas(mesh: MeshTri1) -> np.ndarray:
