@@ -113,6 +113,15 @@ def test_ex11_nested_start():
     assert max(r["nested_its"] for r in ex.rows) <= 4          # measured 4, 2, 3
 
 
+def test_ex13_main_bearing_groove():
+    ex = load("ex13_main_bearing_groove")
+    assert abs(ex.mass_balance) < 1e-6  # Newton tolerance; measured 2e-11
+    assert abs(ex.flow_imbalance) < 1e-4  # content change over the cycle; measured 5e-11
+    assert ex.edge_asymmetry < 1e-9  # mirror-symmetric lands
+    assert ex.full_fraction_grooved > 0.85 and ex.full_fraction_plain < 0.6  # 91 % vs 52 %
+    assert ex.grooved.periodic
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}
