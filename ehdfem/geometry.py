@@ -7,7 +7,7 @@ axial positions z in m with the bearing spanning [-B/2, B/2] (docs/theory.md, "F
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -17,7 +17,17 @@ from ._validation import choice, finite, positive
 HOLE_FRAMES = ("shell", "journal")
 
 
-@dataclass(frozen=True)
+def _repr_without_new_defaults(obj, new: dict) -> str:
+    """The dataclass repr of ``obj`` without the fields of ``new`` (name -> default) that
+    hold their default: a feature made without them reads as it did before they existed,
+    so the fingerprints that hash the repr (running-in checkpoints) stay those of older
+    runs."""
+    parts = [f"{f.name}={getattr(obj, f.name)!r}" for f in fields(obj)
+             if not (f.name in new and getattr(obj, f.name) == new[f.name])]
+    return f"{type(obj).__name__}({', '.join(parts)})"
+
+
+@dataclass(frozen=True, repr=False)
 class SupplyHole:
     """A circular oil supply hole in the shell, or in the journal (a crankpin drilling).
 
@@ -61,8 +71,11 @@ class SupplyHole:
         """True for a hole that turns with the journal."""
         return self.rotates_with == "journal"
 
+    def __repr__(self) -> str:
+        return _repr_without_new_defaults(self, {"rotates_with": "shell"})
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, repr=False)
 class SupplyGroove:
     """A rectangular oil supply groove (a strip on the unwrapped film), partial or full.
 
@@ -114,6 +127,9 @@ class SupplyGroove:
         if self.full and self.axial_length is None:
             raise ValueError("SupplyGroove: a full circumferential groove (arc_width = 2 pi) needs an "
                              "axial_length below the bearing width, got axial_length=None")
+
+    def __repr__(self) -> str:
+        return _repr_without_new_defaults(self, {"axial_position": 0.0})
 
     @property
     def full(self) -> bool:
