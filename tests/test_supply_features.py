@@ -6,6 +6,7 @@ conservation of oil (steady and over a load cycle), the frame change of a hole
 that does not turn against the shell, the closed-form axial Poiseuille slot.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -340,8 +341,7 @@ CASE = {
 
 
 def _case(**edits):
-    import copy
-
+    """CASE with ``section__key__index__key=value`` edits."""
     d = copy.deepcopy(CASE)
     for path, value in edits.items():
         sec, *rest = path.split("__")
