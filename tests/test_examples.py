@@ -122,6 +122,15 @@ def test_ex13_heat_balance():
     assert 90.0 < ex.heat.effective_temperature < ex.heat.outlet_temperature
 
 
+def test_ex14_main_bearing_groove():
+    ex = load("ex14_main_bearing_groove")
+    assert abs(ex.mass_balance) < 1e-6  # Newton tolerance; measured 2e-11
+    assert abs(ex.flow_imbalance) < 1e-4  # content change over the cycle; measured 5e-11
+    assert ex.edge_asymmetry < 1e-9  # mirror-symmetric lands
+    assert ex.full_fraction_grooved > 0.85 and ex.full_fraction_plain < 0.6  # 91 % vs 52 %
+    assert ex.grooved.periodic
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}

@@ -173,8 +173,11 @@ class BearingFilm:
         self.u_slide = geom.radius * (speed - shell_speed)
         self.temperature = options.temperature
         # "closed": no-flux axial edges (the long-bearing limit, for validation)
-        self.bc = {} if options.edges == "closed" else {"z0": options.ambient_pressure,
-                                                        "z1": options.ambient_pressure}
+        p_z0, p_z1 = options.edge_pressures
+        self.bc = {} if options.edges == "closed" else {"z0": p_z0, "z1": p_z1}
+        # the film's supply dofs: the rotating holes where the journal has turned them
+        # (the mesh itself without any); the structure and its caches stay on ``mesh``
+        self.supply_mesh = mesh.at_journal_angle(options.journal_angle)
         self.contact = options.contact
         self.displacement, self.deflection = displacement, deflection
         self.tilt = options.tilt
@@ -262,7 +265,7 @@ class BearingFilm:
             # the AveragedFilm's coefficients carry rho / rho_0 (eta / rho there)
             conductance, shear_flow, avg = averaged_film_terms(self.contact, gq, gn,
                                                                eta if rho is None else eta / rho, self.u_slide)
-        prob, eta, gfq = assemble(self.mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
+        prob, eta, gfq = assemble(self.supply_mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
                                   self.previous, self.dt, C_up=self.C_up, conductance=conductance,
                                   shear_flow=shear_flow, density=rho)
         self.C_up = prob.C_up
@@ -337,7 +340,7 @@ class BearingFilm:
 
     def solution(self, st: FilmState, p, s, hist, cavitation, eccentricity):
         rough = None if self.contact is None else self.rough_film(st)
-        sol = film_solution(self.mesh, st.prob, p, s, st.eta_q, st.gap_q, sliding_speed=self.u_slide,
+        sol = film_solution(self.supply_mesh, st.prob, p, s, st.eta_q, st.gap_q, sliding_speed=self.u_slide,
                             history=hist, cavitation=cavitation, asperity_q=st.pc_q,
                             boundary_friction=0.0 if self.contact is None
                             else self.contact.boundary_friction,
