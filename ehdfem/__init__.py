@@ -12,6 +12,7 @@ module or subpackage    responsibility
 ``friction``            shear stress laws of the film and the asperities
 ``wear``                Archard wear at quadrature points, nodal projection
 ``nondim``              Sommerfeld number and the other dimensionless groups
+``crank``               slider-crank kinematics, big-end and main-bearing loads
 ``film``                film mesh, gap, Reynolds forms, flow factors, the JFO
                         complementarity and its Newton driver, results
 ``linalg``              the solvers' settings, sparse LU and AMG solves,
@@ -67,7 +68,7 @@ __all__ = [
 
 #: Modules and subpackages that load on first attribute access (``ehdfem.cases``).
 SUBMODULES = (
-    "geometry", "lubricant", "contact", "friction", "wear", "nondim", "film", "linalg",
+    "geometry", "lubricant", "contact", "friction", "wear", "nondim", "crank", "film", "linalg",
     "structure", "ehd", "running_in", "cases", "validation", "io", "plot", "cli",
 )
 

@@ -39,7 +39,8 @@ LAZY_ALLOWED = {
 }
 
 #: Pure model modules: functions and frozen dataclasses on arrays.
-PURE_MODELS = ("geometry", "lubricant", "contact", "friction", "wear", "nondim", "_validation")
+PURE_MODELS = ("geometry", "lubricant", "contact", "friction", "wear", "nondim", "crank",
+               "_validation")
 
 #: What the pure models may import from the package.
 PURE_MAY_IMPORT = ("ehdfem._validation", "ehdfem.geometry")
