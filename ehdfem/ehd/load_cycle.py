@@ -19,6 +19,8 @@ from tqdm.auto import tqdm
 
 from .._validation import ConvergenceError, choice, finite, finite_array, positive
 from ..contact import GREENWOOD_TRIPP_AREA_LIMIT
+from ..crank import CrankTrain, big_end_load, main_bearing_load
+from ..crank import kinematics as crank_kinematics
 from ..film.results import FilmSolution
 from .instant import ehd_equilibrium, solve_instant, static_equilibrium
 from .options import FilmOptions, as_options
@@ -51,24 +53,109 @@ class LoadCycle:
         Journal angular speed, rad/s.
     shell_speed : callable t -> omega_B
         Shell angular speed, rad/s.
+    frame_speed : callable t -> Omega
+        Angular speed of the frame the load, the speeds and the orbit are given in,
+        relative to an inertial frame, rad/s (default 0: an inertial frame; the big
+        end of a connecting rod: the rod's beta'). With a journal mass the mass
+        equation gains the frame's Coriolis, centrifugal and Euler forces
+        (:func:`frame_force`); without one it does not enter.
+    frame_acceleration : callable t -> dOmega/dt, optional
+        rad/s^2 (default: the central difference of ``frame_speed`` over 1e-6 of the
+        period).
     """
 
     period: float
     load: Callable
     speed: Callable
     shell_speed: Callable = field(default=lambda t: 0.0)
+    frame_speed: Callable = field(default=lambda t: 0.0)
+    frame_acceleration: Callable | None = None
 
     def __post_init__(self):
         positive("period", self.period)
-        for name in ("load", "speed", "shell_speed"):
+        for name in ("load", "speed", "shell_speed", "frame_speed"):
             f = getattr(self, name)
             if not callable(f):
                 shape = (2,) if name == "load" else ()
                 object.__setattr__(self, name, _as_time_function(name, f, shape))
+        if self.frame_acceleration is None:
+            h, fs = 1e-6 * self.period, self.frame_speed
+            object.__setattr__(self, "frame_acceleration",
+                               lambda t: (fs(t + h) - fs(t - h)) / (2.0 * h))
+        elif not callable(self.frame_acceleration):
+            object.__setattr__(self, "frame_acceleration",
+                               _as_time_function("frame_acceleration", self.frame_acceleration, ()))
         for t in np.linspace(0.0, self.period, 7):
             finite_array("load(t)", self.load(t), shape=(2,))
             finite("speed(t)", self.speed(t))
             finite("shell_speed(t)", self.shell_speed(t))
+            finite("frame_speed(t)", self.frame_speed(t))
+            finite("frame_acceleration(t)", self.frame_acceleration(t))
+
+    @classmethod
+    def big_end(cls, train: CrankTrain, start_deg: float = 0.0) -> LoadCycle:
+        """The big-end bearing of a crank train, in the rod frame.
+
+        The shell is the rod's big-end eye, the journal the crankpin. The load is
+        F_B, the force the crankpin exerts on the rod (:func:`ehdfem.crank.big_end_load`),
+        in the rod frame (x from the big end towards the small end). The speeds are
+        relative to the rod frame: journal omega_crank - beta', shell 0; the frame
+        turns at beta' (``frame_speed``, with its exact derivative beta'').
+
+        Parameters
+        ----------
+        train : CrankTrain
+        start_deg : float
+            Crank angle at t = 0, deg (theta = start + omega t).
+
+        Returns
+        -------
+        LoadCycle
+            Period: one working cycle (720 deg: two revolutions).
+        """
+        if not isinstance(train, CrankTrain):
+            raise TypeError(f"train must be a CrankTrain, got {train!r}")
+        th0 = finite("start_deg", start_deg)
+        w = train.speed
+
+        def theta(t):
+            return train.angle(t, th0)
+
+        def kin(t):
+            return crank_kinematics(train, theta(t))
+
+        return cls(period=train.period,
+                   load=lambda t: big_end_load(train, theta(t), frame="rod")[0],
+                   speed=lambda t: w - float(kin(t).beta_dot),
+                   shell_speed=_constant(0.0),
+                   frame_speed=lambda t: float(kin(t).beta_dot),
+                   frame_acceleration=lambda t: float(kin(t).beta_ddot))
+
+    @classmethod
+    def main_bearing(cls, train: CrankTrain, share: float = 1.0, start_deg: float = 0.0) -> LoadCycle:
+        """A main bearing of a single-throw crank, in the block frame.
+
+        The load is :func:`ehdfem.crank.main_bearing_load` (the rod's push on the
+        crankpin and the crank's centrifugal force, times ``share``: 1 for one
+        bearing taking all of it, else the lever rule's :func:`ehdfem.crank.lever_share`);
+        the journal turns at the crank speed, the shell (block) is at rest.
+
+        Parameters
+        ----------
+        train : CrankTrain
+        share : float
+            In (0, 1].
+        start_deg : float
+            Crank angle at t = 0, deg.
+        """
+        if not isinstance(train, CrankTrain):
+            raise TypeError(f"train must be a CrankTrain, got {train!r}")
+        th0 = finite("start_deg", start_deg)
+        main_bearing_load(train, 0.0, share)  # checks share
+        w = train.speed
+        return cls(period=train.period,
+                   load=lambda t: main_bearing_load(train, train.angle(t, th0), share)[0],
+                   speed=_constant(w), shell_speed=_constant(0.0))
 
     @classmethod
     def from_table(cls, times, loads, speed, shell_speed=0.0, period=None) -> LoadCycle:
@@ -147,6 +234,39 @@ class LoadCycle:
         return cls(period=2 * np.pi / abs(oml),
                    load=lambda t: W * np.array([np.cos(oml * t + phase), np.sin(oml * t + phase)]),
                    speed=lambda t: om)
+
+
+def frame_force(cycle: LoadCycle, mass: float, t: float, dt: float, e_history) -> np.ndarray:
+    """The frame's inertial forces on the journal mass in the step that ends at t, N.
+
+    In a frame turning at Omega(t) about +Z the journal's m e'' = W + F_film gains
+
+        F = m (Omega^2 e - 2 Omega z x e' - Omega' z x e)
+
+    (centrifugal, Coriolis, Euler; z x (a, b) = (-b, a)). The step evaluates them
+    explicitly, at the new time's Omega and Omega' but with the last known position
+    e = e_1 and velocity e' = (e_1 - e_2) / dt (``e_history`` = (e_1, e_2), the two
+    positions before the step), and adds them to the load: with the second backward
+    difference of the positions the step is first order in time, as without them.
+
+    Parameters
+    ----------
+    cycle : LoadCycle
+    mass : float
+        Journal mass, kg.
+    t : float
+        End of the step, s.
+    dt : float
+        The step, s.
+    e_history : (array (2,), array (2,))
+        (e_1, e_2), m.
+    """
+    e1, e2 = (np.asarray(v, dtype=float) for v in e_history)
+    om = float(cycle.frame_speed(t))
+    omd = float(cycle.frame_acceleration(t))
+    v = (e1 - e2) / dt
+    z_cross = lambda a: np.array([-a[1], a[0]])  # noqa: E731
+    return mass * (om**2 * e1 - 2.0 * om * z_cross(v) - omd * z_cross(e1))
 
 
 @dataclass(frozen=True)
@@ -445,8 +565,11 @@ def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, ma
                 t = t0 + (j + 1) * h
                 opts = replace(options, shell_speed=cycle.shell_speed(t))
                 if elastic is None:
+                    W = cycle.load(t)
+                    if mass:  # a turning frame's inertial forces (zero in an inertial frame)
+                        W = W + frame_force(cycle, mass, t, h, (ep, ep2))
                     sol, e = solve_instant(
-                        mesh, geom, oil, cycle.load(t), cycle.speed(t), previous=s, dt=h,
+                        mesh, geom, oil, W, cycle.speed(t), previous=s, dt=h,
                         eccentricity0=np.asarray(s.extras["eccentricity"]), cavitation=cavitation,
                         initial=s, mass=mass, e_history=(ep, ep2) if mass else None, tol=tol,
                         previous2=previous2 if n_sub == 1 else None, options=opts)
