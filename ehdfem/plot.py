@@ -8,7 +8,8 @@ caller has selected.
 Axes: bearing films are drawn over (phi in deg, z in mm); plain rectangles over
 (x in mm, z in mm). Load cycles: :func:`plot_orbit` draws the journal orbit inside
 the clearance circle (um), :func:`plot_cycle_history` the histories over the cycle
-(from the arrays of ``summary.json``'s ``history``, SI). Elastic bearings:
+(from the arrays of ``summary.json``'s ``history``, SI), :func:`plot_polar_load` a
+polar load diagram (a crank train's bearing load). Elastic bearings:
 :func:`plot_shaft_deflection`. Running-in: :func:`plot_wear_map`, the wear profiles
 along a line (:func:`plot_axial_wear_profile`, :func:`plot_circumferential_wear_profile`)
 and :func:`plot_running_in_history` over the running-in steps.
@@ -29,6 +30,7 @@ __all__ = [
     "plot_field",
     "plot_film_maps",
     "plot_orbit",
+    "plot_polar_load",
     "plot_running_in_history",
     "plot_shaft_deflection",
     "plot_wear_map",
@@ -977,5 +979,75 @@ def plot_running_in_history(
         if s.size <= 30:
             ax.set_xticks(s)
     fig.suptitle(title or "running-in: the load cycle of each step")
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def plot_polar_load(
+    load,
+    path,
+    *,
+    angle_deg=None,
+    frame: str = "rod frame",
+    title: str | None = None,
+    figsize=(8.0, 5.0),
+    dpi: int = 150,
+) -> Path:
+    """Write a PNG of a polar load diagram: the tip of the load vector (kN) over a cycle.
+
+    Parameters
+    ----------
+    load : array, shape (n, 2)
+        The load's components in the frame named by ``frame``, N.
+    path : str or Path
+        Output ``.png``.
+    angle_deg : array, shape (n,), optional
+        Crank angle of each row, deg; the curve is coloured by it and every 90 deg
+        is labelled (default: the row index).
+    frame : str
+        Axis label: the frame the components are in.
+    title : str, optional
+
+    Returns
+    -------
+    Path
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+
+    W = 1e-3 * np.asarray(load, dtype=float)
+    if W.ndim != 2 or W.shape[1] != 2 or len(W) < 2:
+        raise ValueError(f"load must have shape (n >= 2, 2), got {W.shape}")
+    ang = np.arange(len(W), dtype=float) if angle_deg is None else np.asarray(angle_deg, dtype=float)
+    if ang.shape != (len(W),):
+        raise ValueError(f"angle_deg must have shape ({len(W)},), got {ang.shape}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.subplots()
+    ax.axhline(0.0, color="0.8", lw=0.8, zorder=0)
+    ax.axvline(0.0, color="0.8", lw=0.8, zorder=0)
+    lc = LineCollection(np.stack([W[:-1], W[1:]], axis=1), cmap="viridis", lw=2.0)
+    lc.set_array(0.5 * (ang[1:] + ang[:-1]))
+    ax.add_collection(lc)
+    fig.colorbar(lc, ax=ax, label="crank angle (deg)" if angle_deg is not None else "row",
+                 orientation="horizontal", shrink=0.6)
+    if angle_deg is not None:
+        closed = np.allclose(W[0], W[-1], rtol=1e-9, atol=1e-12)  # the end repeats the start
+        last = ang.max() - (1e-9 if closed else -1e-9)
+        for a in np.arange(np.ceil(ang.min() / 90.0) * 90.0, last, 90.0):
+            i = int(np.argmin(np.abs(ang - a)))
+            ax.plot([W[i, 0]], [W[i, 1]], "o", color="black", ms=3)
+            ax.annotate(f"{a:.0f}°", (W[i, 0], W[i, 1]), xytext=(4, 4), textcoords="offset points",
+                        fontsize=7)
+    k = int(np.argmax(np.linalg.norm(W, axis=1)))
+    ax.annotate("", xy=(W[k, 0], W[k, 1]), xytext=(0.0, 0.0),
+                arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.2})
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")  # true directions; the limits grow, not the box
+    ax.set_xlabel(f"load x, {frame} (kN)")
+    ax.set_ylabel(f"load y, {frame} (kN)")
+    ax.grid(True, color="0.92", lw=0.6)
+    ax.set_title(title or f"polar load diagram ({frame}); largest {np.linalg.norm(W[k]):.3g} kN")
     fig.savefig(path, dpi=dpi)
     return path

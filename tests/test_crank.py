@@ -383,3 +383,17 @@ def test_bad_load_cycle_input():
         kinematics(tr, np.nan)
     with pytest.raises(ValueError, match="distance_this"):
         lever_share(-1.0, 1.0)
+
+
+def test_polar_load_picture(tmp_path):
+    pytest.importorskip("matplotlib")
+    from ehdfem.plot import plot_polar_load
+
+    th = np.deg2rad(np.arange(0.0, 721.0, 10.0))
+    path = plot_polar_load(big_end_load(train(), th), tmp_path / "polar.png",
+                           angle_deg=np.rad2deg(th))
+    assert path.exists() and path.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="load"):
+        plot_polar_load(np.zeros((5, 3)), tmp_path / "bad.png")
+    with pytest.raises(ValueError, match="angle_deg"):
+        plot_polar_load(np.zeros((5, 2)), tmp_path / "bad.png", angle_deg=np.zeros(4))
