@@ -113,6 +113,19 @@ def test_ex11_nested_start():
     assert max(r["nested_its"] for r in ex.rows) <= 4          # measured 4, 2, 3
 
 
+def test_ex12_big_end_crank_train(tmp_path, monkeypatch):
+    monkeypatch.setenv("EHDFEM_EXAMPLES_OUT", str(tmp_path))
+    ex = load("ex12_big_end_crank_train")
+    # the table as specified: 100 bar at about 370 deg
+    assert ex.peak_pressure_bar == pytest.approx(100.0, abs=1.0) and abs(ex.peak_angle_deg - 370) <= 3
+    assert ex.gas_error < 1e-12  # p A / cos(beta) along the rod, round-off (measured 1e-16)
+    assert ex.work_error < 1e-6  # crank work = gas work, trapezoid O(h^2) (measured 7e-9)
+    assert 8.0 < ex.imep_bar < 20.0  # a turbocharged petrol engine at full load (measured 13.2)
+    assert abs(ex.largest_load_direction_deg) < 5.0 and 360 < ex.largest_load_deg < 380
+    assert ex.res.periodic and ex.min_gap_um > 0.0 and ex.e_fire[0] > 0.5
+    assert all(p.exists() for p in ex.pictures)
+
+
 def test_every_example_is_tested():
     names = {p.stem for p in EXAMPLES.glob("ex*.py")}
     tested = {n.removeprefix("test_") for n in globals() if n.startswith("test_ex")}
