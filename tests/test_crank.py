@@ -180,7 +180,7 @@ def test_two_mass_rod_against_the_exact_rod():
     dF = Fx.big_end - F2.big_end
     assert dF[:, 1] == pytest.approx(-dJ * k.beta_ddot / (L * np.cos(k.beta)), rel=1e-9, abs=1e-9 * scale)
     assert np.abs(dF[:, 0]).max() < 1e-9 * scale
-    assert 0.001 < np.abs(dF).max() / scale < 0.05  # small, but there (~1 %)
+    assert 0.001 < np.abs(dF).max() / scale < 0.05  # small, but there (measured 0.37 %)
 
 
 def test_momentum_balance_of_the_whole_mechanism():
