@@ -5,6 +5,8 @@ momentum and energy balances of the rigid bodies, the two-mass equivalence of a 
 and the analytic motion of a free mass seen from a turning frame.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -248,16 +250,19 @@ def test_load_cycle_constructors():
         assert cyc.speed(ti) == pytest.approx(W - k.beta_dot[i], rel=1e-14)
         assert cyc.shell_speed(ti) == 0.0
         assert cyc.frame_speed(ti) == pytest.approx(k.beta_dot[i], rel=1e-14)
-        assert cyc.frame_acceleration(ti) == pytest.approx(k.beta_ddot[i], rel=1e-14)
+        assert cyc.frame_acceleration_at(ti) == pytest.approx(k.beta_ddot[i], rel=1e-14)
     # the frame speed's default derivative (central difference) agrees with beta''
     num = LoadCycle(period=cyc.period, load=cyc.load, speed=cyc.speed, frame_speed=cyc.frame_speed)
     for ti in t[1:-1]:
-        assert num.frame_acceleration(ti) == pytest.approx(cyc.frame_acceleration(ti), rel=1e-6,
-                                                           abs=1e-6 * W**2)
+        assert num.frame_acceleration_at(ti) == pytest.approx(cyc.frame_acceleration_at(ti),
+                                                              rel=1e-6, abs=1e-6 * W**2)
+    # a replaced frame speed brings its own default derivative
+    spun = replace(num, frame_speed=lambda t: 50.0 * t)
+    assert spun.frame_acceleration_at(0.01) == pytest.approx(50.0, rel=1e-8)
     main = LoadCycle.main_bearing(tr, share=0.5)
     assert main.load(0.01) == pytest.approx(main_bearing_load(tr, W * 0.01, 0.5)[0], rel=1e-14)
     assert (main.speed(0.01), main.shell_speed(0.01), main.frame_speed(0.01)) == (W, 0.0, 0.0)
-    assert main.frame_acceleration(0.01) == 0.0
+    assert main.frame_acceleration_at(0.01) == 0.0
 
 
 def _free_mass(omega, alpha, n_per_rev, revs=1.0, m=2.0):

@@ -60,8 +60,8 @@ class LoadCycle:
         equation gains the frame's Coriolis, centrifugal and Euler forces
         (:func:`frame_force`); without one it does not enter.
     frame_acceleration : callable t -> dOmega/dt, optional
-        rad/s^2 (default: the central difference of ``frame_speed`` over 1e-6 of the
-        period).
+        rad/s^2 (default None: the central difference of ``frame_speed`` over 1e-6 of
+        the period; :meth:`frame_acceleration_at` gives either).
     """
 
     period: float
@@ -78,11 +78,7 @@ class LoadCycle:
             if not callable(f):
                 shape = (2,) if name == "load" else ()
                 object.__setattr__(self, name, _as_time_function(name, f, shape))
-        if self.frame_acceleration is None:
-            h, fs = 1e-6 * self.period, self.frame_speed
-            object.__setattr__(self, "frame_acceleration",
-                               lambda t: (fs(t + h) - fs(t - h)) / (2.0 * h))
-        elif not callable(self.frame_acceleration):
+        if self.frame_acceleration is not None and not callable(self.frame_acceleration):
             object.__setattr__(self, "frame_acceleration",
                                _as_time_function("frame_acceleration", self.frame_acceleration, ()))
         for t in np.linspace(0.0, self.period, 7):
@@ -90,7 +86,15 @@ class LoadCycle:
             finite("speed(t)", self.speed(t))
             finite("shell_speed(t)", self.shell_speed(t))
             finite("frame_speed(t)", self.frame_speed(t))
-            finite("frame_acceleration(t)", self.frame_acceleration(t))
+            finite("frame_acceleration(t)", self.frame_acceleration_at(t))
+
+    def frame_acceleration_at(self, t: float) -> float:
+        """dOmega/dt at t, rad/s^2: ``frame_acceleration(t)``, or without it the central
+        difference of ``frame_speed`` over 1e-6 of the period."""
+        if self.frame_acceleration is not None:
+            return float(self.frame_acceleration(t))
+        h = 1e-6 * self.period
+        return float((self.frame_speed(t + h) - self.frame_speed(t - h)) / (2.0 * h))
 
     @classmethod
     def big_end(cls, train: CrankTrain, start_deg: float = 0.0) -> LoadCycle:
@@ -263,7 +267,7 @@ def frame_force(cycle: LoadCycle, mass: float, t: float, dt: float, e_history) -
     """
     e1, e2 = (np.asarray(v, dtype=float) for v in e_history)
     om = float(cycle.frame_speed(t))
-    omd = float(cycle.frame_acceleration(t))
+    omd = cycle.frame_acceleration_at(t)
     v = (e1 - e2) / dt
     z_cross = lambda a: np.array([-a[1], a[0]])  # noqa: E731
     return mass * (om**2 * e1 - 2.0 * om * z_cross(v) - omd * z_cross(e1))
@@ -435,7 +439,9 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         Warm start (e.g. the previous cycle of a running-in step). Default: the
         static equilibrium under the load at t = 0.
     mass : float, optional
-        Journal mass, kg (default: quasi-static).
+        Journal mass, kg (default: quasi-static). In a turning frame
+        (``cycle.frame_speed``) the frame's inertial forces join the mass equation
+        (:func:`frame_force`).
     snapshot_times : sequence of float
         Instants within the cycle (s) whose film solutions are kept.
     progress : bool
