@@ -13,6 +13,7 @@ module or subpackage    responsibility
 ``wear``                Archard wear at quadrature points, nodal projection
 ``nondim``              Sommerfeld number and the other dimensionless groups
 ``thermal``             the global heat balance: an effective film temperature
+``crank``               slider-crank kinematics, big-end and main-bearing loads
 ``film``                film mesh, gap, Reynolds forms, flow factors, the JFO
                         complementarity and its Newton driver, results
 ``linalg``              the solvers' settings, sparse LU and AMG solves,
@@ -68,7 +69,7 @@ __all__ = [
 
 #: Modules and subpackages that load on first attribute access (``ehdfem.cases``).
 SUBMODULES = (
-    "geometry", "lubricant", "contact", "friction", "wear", "nondim", "thermal", "film", "linalg",
+    "geometry", "lubricant", "contact", "friction", "wear", "nondim", "thermal", "crank", "film", "linalg",
     "structure", "ehd", "running_in", "cases", "validation", "io", "plot", "cli",
 )
 
