@@ -14,6 +14,8 @@ from ehdfem.linalg.settings import NestedSettings, NewtonSettings, SolverSetting
 OMEGA = 3000 * 2 * np.pi / 60
 #: the local active-set rounds off
 NO_LOCAL_ROUNDS = SolverSettings(newton=NewtonSettings(local_max_rounds=0))
+#: the local active-set rounds at every size (by default only from NewtonSettings.local_min_dofs)
+LOCAL_ROUNDS = SolverSettings(newton=NewtonSettings(local_min_dofs=0))
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +87,8 @@ def test_fine_iterations_independent_of_the_mesh(rig):
 
 
 def test_local_rounds_keep_the_cold_start_flat(rig):
-    # The local active-set rounds (NewtonSettings.local_max_rounds, SuperLU): from the
+    # The local active-set rounds (NewtonSettings.local_max_rounds, SuperLU; here at every
+    # size, local_min_dofs 0): from the
     # clipped linear start, without them the test rig takes 7, 9, 12 Newton iterations
     # from 3.7e3 to 5.3e4 dofs; with them 6, 5, 5, with 2 to 17 band solves in between.
     # The answer is the same discrete solution: both converge to the Newton tolerance
@@ -96,7 +99,7 @@ def test_local_rounds_keep_the_cold_start_flat(rig):
     for n in [(120, 30), (240, 60), (480, 110)]:
         mesh = ef.film_mesh(geom, *n)
         a = ef.solve_film(mesh, geom, oil, solver_settings=NO_LOCAL_ROUNDS, **kw)
-        b = ef.solve_film(mesh, geom, oil, **kw)
+        b = ef.solve_film(mesh, geom, oil, solver_settings=LOCAL_ROUNDS, **kw)
         assert a.history.local_solves == 0 and b.history.local_solves > 0
         assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
         plain.append(a.history.iterations)
@@ -122,15 +125,29 @@ def test_local_rounds_with_amg(rig):
     assert np.max(np.abs(on.pressure - off.pressure)) < 1e-8 * off.p_max
 
 
+def test_local_rounds_only_on_large_films(rig):
+    # below NewtonSettings.local_min_dofs free dofs (default 8000) the rounds are not taken:
+    # there the Newton steps they save cost less than the rounds (docs/dev/small_films.md);
+    # the answer is the same discrete solution (Newton tolerance 1e-10; measured 1.4e-15)
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 120, 30)  # 3720 dofs
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=False)
+    a = ef.solve_film(mesh, geom, oil, **kw)
+    b = ef.solve_film(mesh, geom, oil, solver_settings=LOCAL_ROUNDS, **kw)
+    assert NewtonSettings().local_min_dofs > mesh.n_dofs
+    assert a.history.local_solves == 0 and b.history.local_solves > 0
+    assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
+
+
 def test_local_rounds_skip_a_band_too_large(rig):
     # a band above NewtonSettings.local_max_fraction of the free dofs is left to the global steps:
     # with the fraction 0 no band is solved, and the answer is the same
     geom, oil = rig
     mesh = ef.film_mesh(geom, 120, 30)
     kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA, nested=False)
-    a = ef.solve_film(mesh, geom, oil, **kw)
-    b = ef.solve_film(mesh, geom, oil, **kw,
-                      solver_settings=SolverSettings(newton=NewtonSettings(local_max_fraction=0.0)))
+    a = ef.solve_film(mesh, geom, oil, solver_settings=LOCAL_ROUNDS, **kw)
+    b = ef.solve_film(mesh, geom, oil, **kw, solver_settings=SolverSettings(
+        newton=NewtonSettings(local_max_fraction=0.0, local_min_dofs=0)))
     assert a.history.local_solves > 0 and b.history.local_solves == 0
     assert np.max(np.abs(a.pressure - b.pressure)) < 1e-9 * a.p_max
 

@@ -187,15 +187,25 @@ def test_housing_factorisation_in_the_order():
 
 
 def test_the_order_is_built_only_for_direct_solves():
-    """An AMG solve never builds the mesh's order (1.4 s at 1e6 dofs); the first
-    direct solve does, and keeps it on the mesh."""
+    """An AMG solve never builds the mesh's order (1.4 s at 1e6 dofs), nor does a direct
+    solve of a film below ``DirectSettings.mesh_order_min_dofs`` unknowns (SuperLU's
+    minimum degree there); the first direct solve that uses it builds it and keeps it on
+    the mesh. The three give the same film (Newton tolerance 1e-10: pressures within
+    1e-9 of p_max; AMG's inexact steps within 1e-8)."""
     geom = ef.BearingGeometry(diameter=0.1, width=0.05, radial_clearance=1e-4)
     oil = ef.Lubricant.newtonian(viscosity=0.01)
     fm = ef.film_mesh(geom, 48, 12)
-    ef.solve_film(fm, geom, oil, eccentricity=(6e-5, 0.0), speed=100.0, linear_solver="amg")
+    kw = dict(eccentricity=(6e-5, 0.0), speed=100.0)
+    amg = ef.solve_film(fm, geom, oil, linear_solver="amg", **kw)
     assert fm._cache.elimination_order is None
-    ef.solve_film(fm, geom, oil, eccentricity=(6e-5, 0.0), speed=100.0)
+    small = ef.solve_film(fm, geom, oil, **kw)
+    assert fm.n_dofs < DirectSettings().mesh_order_min_dofs
+    assert fm._cache.elimination_order is None
+    ordered = ef.solve_film(fm, geom, oil, **kw,
+                            solver_settings=SolverSettings(direct=DirectSettings(mesh_order_min_dofs=0)))
     assert fm._cache.elimination_order.shape == (fm.n_dofs,)
+    assert np.abs(small.pressure - ordered.pressure).max() < 1e-9 * ordered.p_max
+    assert np.abs(amg.pressure - ordered.pressure).max() < 1e-8 * ordered.p_max
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -307,12 +317,14 @@ def test_cavity_last_does_not_change_the_answer():
     tolerance 1e-10), and the residual of the ordered LU is round-off (1e-12)."""
     geom = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4,
                               supply=[ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0)])
-    caps, sol = _newton_matrices(geom, (90, 30), (0.6e-4, 0.0), 100.0)
+    # 2790 dofs: the mesh order only with mesh_order_min_dofs below that
+    caps, sol = _newton_matrices(geom, (90, 30), (0.6e-4, 0.0), 100.0,
+                                 SolverSettings(direct=DirectSettings(mesh_order_min_dofs=0)))
     A, _, _, chosen = caps[-1]
     b = np.random.default_rng(3).standard_normal(A.shape[0])
     x = solvers.factorize(A, order=chosen).solve(b)
     assert np.linalg.norm(A @ x - b) < 1e-12 * np.linalg.norm(b)
-    mesh_order_only = SolverSettings(direct=DirectSettings(cavity_last=False))
+    mesh_order_only = SolverSettings(direct=DirectSettings(cavity_last=False, mesh_order_min_dofs=0))
     caps0, sol0 = _newton_matrices(geom, (90, 30), (0.6e-4, 0.0), 100.0, mesh_order_only)
     assert all(c[3] is c[1] for c in caps0)
     assert any(c[3] is not c[1] for c in caps)

@@ -6,10 +6,11 @@ From the clipped linear solution (``nested=False``) the active-set Newton moves 
 cavitation boundary a few node rows per iteration, so without help its iteration
 count grows with the mesh. Two things keep it flat:
 
-- the local active-set rounds (``NewtonSettings.local_max_rounds``, on by default): after
+- the local active-set rounds (``NewtonSettings.local_max_rounds``, on by default from
+  ``NewtonSettings.local_min_dofs`` = 8000 free dofs, here on at every size): after
   each Newton step the nodes whose active set changed, widened by 4 rings, are solved
   again on their own, everything else held, until their active set settles;
-- the nested start (``nested=None``: on from 3000 dofs) solves the same film on
+- the nested start (``nested=None``: on from 2000 dofs) solves the same film on
   meshes of half the resolution first and interpolates each level's solution onto
   the next finer mesh.
 
@@ -36,6 +37,7 @@ geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=24e-6,
 oil = ef.Lubricant.newtonian(viscosity=0.008)
 position = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60)
 no_local_rounds = ef.SolverSettings(newton=NewtonSettings(local_max_rounds=0))
+local_rounds = ef.SolverSettings(newton=NewtonSettings(local_min_dofs=0))  # at every size
 
 rows = []
 for n in [(120, 30), (240, 60), (480, 110)]:
@@ -43,7 +45,7 @@ for n in [(120, 30), (240, 60), (480, 110)]:
     t0 = time.process_time()
     plain = ef.solve_film(mesh, geom, oil, nested=False, solver_settings=no_local_rounds, **position)
     t1 = time.process_time()
-    cold = ef.solve_film(mesh, geom, oil, nested=False, **position)
+    cold = ef.solve_film(mesh, geom, oil, nested=False, solver_settings=local_rounds, **position)
     t2 = time.process_time()
     nested = ef.solve_film(mesh, geom, oil, **position)  # the default start
     t3 = time.process_time()

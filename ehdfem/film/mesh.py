@@ -66,6 +66,9 @@ class _MeshCache:
     nested_coarse : FilmMesh or None
         The next coarser mesh of a nested start (None: there is none), once
         ``nested_coarse_known``.
+    solver_workspace : dict
+        What the film's Newton solves keep between calls on this mesh: pattern maps and
+        permuted patterns (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
     """
 
     spec: tuple | None = None
@@ -81,6 +84,7 @@ class _MeshCache:
     force_functionals: dict = field(default_factory=dict)
     nested_coarse: FilmMesh | None = None
     nested_coarse_known: bool = False
+    solver_workspace: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,7 @@ import scipy.sparse.linalg as spla
 from .._validation import ConvergenceError
 from ..linalg.settings import KrylovSettings, SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS, LinearSolver, free_order, free_position, linear_solve
-from ..linalg.sparse import col_scaled_csc, col_scaled_csr, principal_block, rings
+from ..linalg.sparse import ColumnScaledSum, col_scaled_csc, principal_block, rings
 from .cavitation import complementarity, eliminate_complementarity, fischer_burmeister, min_function
 
 logger = logging.getLogger(__name__)
@@ -104,15 +104,17 @@ def free_dofs(prob) -> np.ndarray:
 
 
 def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
-                    rtol: float = 1e-12) -> np.ndarray:
+                    rtol: float = 1e-12, Kff: sp.spmatrix | None = None) -> np.ndarray:
     """The linear Reynolds solution (no cavitation, s = 0) at all dofs, Pa: SuperLU in its
     symmetric mode (K is symmetric positive definite), or ``solver`` when it is iterative
-    (to the relative residual ``rtol``)."""
+    (to the relative residual ``rtol``). ``Kff``: the block ``K[free][:, free]`` where the
+    caller has it."""
     n = prob.K.shape[0]
     p = np.zeros(n)
     p[prob.dirichlet] = prob.p_dirichlet
     rhs = -(prob.residual(p, np.zeros(n)))[free]
-    Kff = prob.K[free][:, free]
+    if Kff is None:
+        Kff = prob.K[free][:, free]
     if free.size:
         if solver is None or not solver.iterative:
             p[free] = linear_solve(Kff, rhs, symmetric=True)
@@ -156,10 +158,21 @@ def _film(prob, cavitation, coupling, free, p, q, pressure_scale, tol, settings)
     P = float(pressure_scale)
     D = np.abs(prob.K.diagonal()) * P
     if cavitation == "jfo":
-        D = D + np.abs(prob.jacobian_s().diagonal())
+        D = D + np.abs(_void_diagonal(prob))
     D = np.where(D > 0, D, 1.0)
     return _Film(cavitation=cavitation, coupling=coupling, free=free, P=P, D=D, dinv=1.0 / D[free],
                  tol=tol, m=0 if q is None else q.size, settings=settings)
+
+
+def _void_diagonal(prob) -> np.ndarray:
+    """The diagonal of dR/ds (:meth:`~ehdfem.film.reynolds.FilmProblem.jacobian_s`), m^3/s,
+    without building the matrix."""
+    d = -prob.C_up.diagonal() * prob.gap
+    if prob.C_shear is not None:
+        d = d - prob.C_shear.diagonal() * prob.shear_gap
+    if prob.dt is not None:
+        d = d - prob.M * prob.gap / prob.dt
+    return d
 
 
 class _FreeBlocks:
@@ -169,21 +182,54 @@ class _FreeBlocks:
     through a map rebuilt only when A's sparsity pattern changes (the coupled trials
     reassemble K on one pattern)."""
 
-    def __init__(self, n: int, free: np.ndarray):
+    def __init__(self, n: int, free: np.ndarray, workspace: dict | None = None, in_place: bool = True):
         self.n, self.nfree = n, free.size
         self.isfree = np.zeros(n, dtype=bool)
         self.isfree[free] = True
         self.renum = np.cumsum(self.isfree) - 1  # dof -> free index (free is sorted)
-        self._slicing = {}  # (name, pattern size) -> where the free-free block sits in the data
+        workspace = {} if workspace is None else workspace
+        # what stays valid for every solve on the same mesh and free dofs, kept in the workspace:
+        # (name, pattern size) -> where the free-free block sits in the data, and the Newton
+        # matrices' fixed-pattern sums
+        shared = workspace.setdefault(("free_blocks", n, free.size, hash(free.tobytes())),
+                                      {"slicing": {}, "sums": []})
+        self._slicing, self._sums = shared["slicing"], shared["sums"]
         self._blocks = {}  # name -> (owner, block) of the last Newton direction
+        self._in_place = in_place  # the Newton matrix's values overwritten at every step
+        self._matrix = None  # (sum, its matrix) of this solve
 
-    def get(self, name: str, owner, build, scale: np.ndarray, factor: float = 1.0) -> sp.csr_matrix:
+    def newton_matrix(self, Ja: sp.csr_matrix, Da: np.ndarray, Jsd: sp.csr_matrix,
+                      Ds: np.ndarray) -> sp.csr_matrix:
+        """``Ja diag(Da) + Jsd diag(Ds)`` on the blocks' fixed union pattern (built once per
+        pattern pair and kept in the workspace); with ``in_place`` into one matrix of this
+        solve (the caller keeps no earlier step's matrix)."""
+        for k, cs in enumerate(self._sums):
+            if cs.matches(Ja, Jsd):
+                if k:
+                    self._sums.insert(0, self._sums.pop(k))
+                break
+        else:
+            cs = ColumnScaledSum(Ja, Jsd)
+            self._sums.insert(0, cs)
+            del self._sums[4:]
+        if not self._in_place:  # (AMG) a new matrix, the eliminated unknowns' zeros dropped
+            A = cs.fill(Ja, Da, Jsd, Ds)
+            A.eliminate_zeros()
+            return A
+        if self._matrix is None or self._matrix[0] is not cs:
+            self._matrix = (cs, cs.new_matrix())
+        return cs.fill(Ja, Da, Jsd, Ds, out=self._matrix[1])
+
+    def get(self, name: str, owner, build, scale: np.ndarray, factor: float = 1.0,
+            pattern: str | None = None) -> sp.csr_matrix:
+        """The block ``name``, built from ``build()`` unless kept for the same ``owner``;
+        ``pattern``: the name whose slice map it shares (default ``name``)."""
         hit = self._blocks.get(name)
         if hit is not None and hit[0] is owner:
             return hit[1]
         A = build()
         A = A.tocsr() if sp.issparse(A) else sp.csr_matrix(A)
-        _, _, sel, sub_indices, sub_indptr = self._slice_map(name, A)
+        _, _, sel, sub_indices, sub_indptr = self._slice_map(name if pattern is None else pattern, A)
         data = A.data[sel] * np.repeat(scale, np.diff(sub_indptr))
         if factor != 1.0:
             data *= factor
@@ -333,7 +379,7 @@ def _film_system(film: _Film, blocks: _FreeBlocks, it: Iterate, K) -> tuple:
     if film.jfo:
         keep_a, Da, ca, Ds, cs = eliminate_complementarity(it.fb, it.da, it.db)
         Jsd = blocks.get("Js", it.prob, it.prob.jacobian_s, film.dinv)  # D^-1 (dR/ds)_ff
-        A = (col_scaled_csr(Ja, Da) + col_scaled_csr(Jsd, Ds)).tocsr()
+        A = blocks.newton_matrix(Ja, Da, Jsd, Ds)
         return A, -it.R - Ja @ ca - Jsd @ cs, keep_a, (Da, ca, Ds, cs)
     elim = (np.ones(nf), np.zeros(nf), np.zeros(nf), np.zeros(nf))
     if film.linear:
@@ -444,7 +490,7 @@ def _local_rounds_apply(film: _Film, state: _NewtonState) -> bool:
     """Whether the active-set phase takes local rounds (JFO without global unknowns)."""
     newton = film.settings.newton
     return film.jfo and film.coupling is None and newton.local_max_rounds > 0 and \
-        (newton.local_rounds_amg or not state.solver.iterative)
+        film.free.size >= newton.local_min_dofs and (newton.local_rounds_amg or not state.solver.iterative)
 
 
 def _local_rounds(film: _Film, state: _NewtonState, used: np.ndarray) -> Iterate:
@@ -553,7 +599,7 @@ def _linear_solution(prob, free: np.ndarray, solver: LinearSolver, tol: float) -
 
 
 def _start(prob, cavitation: str, free: np.ndarray, solver: LinearSolver, initial, q, coupling,
-           jfo_kw: dict) -> tuple:
+           jfo_kw: dict, blocks: _FreeBlocks) -> tuple:
     """The Newton start: (p, s, q, prob, warm history or None). From ``initial``; for
     "reynolds" from the mass-conserving solution, which the active-set phase reaches in a
     few steps at any resolution (from the clipped linear solution the Swift-Stieber active
@@ -581,7 +627,8 @@ def _start(prob, cavitation: str, free: np.ndarray, solver: LinearSolver, initia
             p, warm = np.maximum(linear_pressure(prob, free, solver, rtol=1e-6), 0.0), err.history
     else:
         # the start needs only its sign pattern and rough values: rtol 1e-6
-        p_lin = linear_pressure(prob, free, solver, rtol=1e-6)
+        Kff = blocks.get("K_start", prob.K, lambda: prob.K, np.ones(free.size), pattern="K")
+        p_lin = linear_pressure(prob, free, solver, rtol=1e-6, Kff=Kff)
         p = np.maximum(p_lin, 0.0) if cavitation != "none" else p_lin
         if cavitation == "jfo":
             s = np.where(p_lin > 0, 0.0, 0.5)
@@ -687,21 +734,25 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         q = np.array(coupling.q0, dtype=float)
         prob = coupling.problem(q, None)
     free = free_dofs(prob)
+    # the patterns are kept with the mesh below the AMG crossover, where the per-call cost
+    # matters; a large film's maps (hundreds of MB at 1e6 dofs) live only for this solve
+    workspace = prob.workspace if free.size < settings.amg.min_dofs else None
     solver = LinearSolver(linear_solver, free.size, maxiter=krylov_maxiter,
                           order=lambda: free_order(prob.elimination_order(), free),
                           position=lambda: free_position(prob.flow_position(), free),
-                          border=0 if q is None else q.size, settings=settings)
+                          border=0 if q is None else q.size, settings=settings, workspace=workspace)
     if cavitation == "none" and coupling is None:
         return _linear_solution(prob, free, solver, tol)
     jfo_kw = dict(tol=tol, max_iter=max_iter, pressure_scale=pressure_scale, linear_solver=linear_solver,
                   krylov_maxiter=krylov_maxiter, settings=settings)
-    p, s, q, prob, warm = _start(prob, cavitation, free, solver, initial, q, coupling, jfo_kw)
+    blocks = _FreeBlocks(prob.K.shape[0], free, workspace, in_place=not solver.iterative)
+    p, s, q, prob, warm = _start(prob, cavitation, free, solver, initial, q, coupling, jfo_kw, blocks)
     film = _film(prob, cavitation, coupling, free, p, q, pressure_scale, tol, settings)
     it = _iterate(film, prob, p, s, q)
     residuals, steps = [it.norm()], []
     if warm is not None:  # count the warm start's iterations as this solve's
         residuals, steps = list(warm.residuals[:-1]) + residuals, list(warm.steps)
-    state = _NewtonState(it=it, solver=solver, blocks=_FreeBlocks(prob.K.shape[0], free),
+    state = _NewtonState(it=it, solver=solver, blocks=blocks,
                          residuals=residuals, steps=steps, n_start=len(residuals),
                          converged=residuals[-1] < tol)
     try:

@@ -197,6 +197,11 @@ class FilmProblem:
         (``assemble``: the mesh's). The direct solves of the JFO Newton systems put the
         cavitated unknowns last in this order (:func:`ehdfem.linalg.ordering.cavity_last`);
         None: the order alone.
+    workspace : dict, optional
+        Where the Newton solves keep what depends only on the sparsity patterns (the
+        free-free block maps, the Newton matrices' union pattern, the permuted patterns of
+        the LU), for later solves on the same mesh (``assemble``: the mesh's); None: each
+        solve builds its own.
     """
 
     K: sp.csr_matrix
@@ -213,6 +218,7 @@ class FilmProblem:
     position: tuple | Callable[[], tuple] | None = field(default=None, repr=False)
     C_shear: sp.csr_matrix | None = field(default=None, repr=False)
     shear_gap: np.ndarray | None = field(default=None, repr=False)
+    workspace: dict | None = field(default=None, repr=False, compare=False)
 
     def elimination_order(self) -> np.ndarray | None:
         """The elimination order of the dofs (``order``, evaluated if it is a function)."""
@@ -366,7 +372,7 @@ def assemble(fm: FilmMesh, gap, speed: float, viscosity, pressure_bc: dict | Non
     prob = FilmProblem(K=K, G=G, C_up=C_up, gap=gn, M=M, Mg=Mg, dirichlet=d, p_dirichlet=v, dt=dt,
                        content_old=content_old, order=functools.partial(getattr, fm, "elimination_order"),
                        position=functools.partial(_flow_position, fm), C_shear=C_shear,
-                       shear_gap=shear_gap)
+                       shear_gap=shear_gap, workspace=fm._cache.solver_workspace)
     return prob, eta, gq
 
 

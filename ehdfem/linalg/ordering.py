@@ -26,7 +26,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
-__all__ = ["nested_dissection", "cavity_last", "cavity_coupling_pairs", "OrderedLU", "fill_in"]
+__all__ = ["nested_dissection", "cavity_last", "cavity_coupling_pairs", "OrderedLU", "PermutedPattern",
+           "fill_in"]
 
 #: boxes of at most this many nodes are not cut further (their nodes keep their
 #: numbering). On the test rig's Newton matrix at 2.1e5 dofs leaves of 16, 32 and 64
@@ -275,6 +276,43 @@ def permuted(A: sp.spmatrix, order: np.ndarray) -> sp.csc_matrix:
     return sp.csr_matrix((Ar.data, inv[Ar.indices], Ar.indptr), shape=A.shape).tocsc()
 
 
+class PermutedPattern:
+    """``A[order][:, order]`` in CSC for a fixed CSR pattern of A and a fixed order: the
+    permuted index arrays and the map of A's stored values into them, built once, so that
+    every later matrix on the same pattern is permuted by one gather of its values.
+
+    Parameters
+    ----------
+    A : csr_matrix (n, n)
+        The pattern (its values are not used).
+    order : ndarray of int, shape (n,)
+    """
+
+    def __init__(self, A: sp.csr_matrix, order: np.ndarray):
+        order = np.asarray(order)
+        n = A.shape[0]
+        if order.shape != (n,):
+            raise ValueError(f"order: {order.shape[0]} entries for a {n}-dof matrix")
+        # the permutation of the entries' positions, by scipy's own (compiled) row gather
+        # and CSR -> CSC conversion of their numbers (exact in float64 below 2^53)
+        numbered = sp.csr_matrix((np.arange(A.indices.size, dtype=float), A.indices, A.indptr), shape=A.shape)
+        P = permuted(numbered, order)
+        self.src = P.data.astype(np.int64)
+        self.indices, self.indptr = P.indices, P.indptr
+        self.order = order.copy()
+        self.shape = A.shape
+        self._pattern = (A.indptr.copy(), A.indices.copy())
+
+    def matches(self, A: sp.csr_matrix, order: np.ndarray) -> bool:
+        """Whether A has this pattern and ``order`` is this order."""
+        return (A.shape == self.shape and np.array_equal(order, self.order)
+                and np.array_equal(A.indptr, self._pattern[0]) and np.array_equal(A.indices, self._pattern[1]))
+
+    def permute(self, A: sp.csr_matrix) -> sp.csc_matrix:
+        """``A[order][:, order]`` in CSC, for A on this pattern."""
+        return sp.csc_matrix((A.data[self.src], self.indices, self.indptr), shape=self.shape)
+
+
 class OrderedLU:
     """SuperLU factors of ``A[order][:, order]`` in SuperLU's natural column order, so
     that the order's fill survives; :meth:`solve` takes and returns A's numbering.
@@ -288,6 +326,9 @@ class OrderedLU:
         SuperLU's threshold for keeping the diagonal pivot (0: always).
     drop_zeros : bool
         Drop stored zeros before factorising.
+    pattern : PermutedPattern, optional
+        The permutation of A's pattern in ``order``, built beforehand (A must be a CSR
+        matrix on it): A is then permuted by one gather of its values.
 
     Raises
     ------
@@ -296,8 +337,8 @@ class OrderedLU:
     """
 
     def __init__(self, A: sp.spmatrix, order: np.ndarray, *, diag_pivot_thresh: float = 0.1,
-                 drop_zeros: bool = False):
-        Ap = permuted(A, order)
+                 drop_zeros: bool = False, pattern: PermutedPattern | None = None):
+        Ap = permuted(A, order) if pattern is None else pattern.permute(A)
         if drop_zeros:
             Ap.eliminate_zeros()
         self.order = np.asarray(order)

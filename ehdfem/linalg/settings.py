@@ -98,6 +98,11 @@ class DirectSettings:
     ----------
     ordered_pivot_threshold : float
         0.1. Diagonal pivot threshold in the mesh order (0.1 and 0.01 gave the same fill).
+    mesh_order_min_dofs : int
+        3000. Newton matrices with fewer unknowns are factorised in SuperLU's minimum-degree
+        order of A^T + A (symmetric mode, the same pivot threshold) instead of the mesh's
+        nested dissection: below it that order has 12 to 28 % less fill, factorises as fast
+        (0.92 to 1.07 times the time) and spares the mesh order's construction.
     cavity_last : bool
         True. Eliminate the cavitated unknowns last, in the flow order, when predicted to
         have less fill (False: the mesh order always).
@@ -112,6 +117,7 @@ class DirectSettings:
     """
 
     ordered_pivot_threshold: float = 0.1
+    mesh_order_min_dofs: int = 3000
     cavity_last: bool = True
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
@@ -132,12 +138,16 @@ class NewtonSettings:
         0.1. ... only while the band has at most this fraction of the free dofs.
     local_rounds_amg : bool
         True. The rounds also between AMG Newton steps (fewer fine steps, less time above 4e5 dofs).
+    local_min_dofs : int
+        8000. The rounds only on films with at least this many free dofs: below, the Newton
+        steps they save cost less than the rounds (measured crossover between 4.9e3 and 9.4e3).
     """
 
     local_rings: int = 4
     local_max_rounds: int = 10
     local_max_fraction: float = 0.1
     local_rounds_amg: bool = True
+    local_min_dofs: int = 8000
 
 
 @dataclass(frozen=True)
@@ -149,13 +159,15 @@ class NestedSettings:
     min_dofs : int
         2000. A mesh from this many dofs up gets a coarser level (the coarsest has 500 to 2000).
     auto_dofs : int
-        3000. ``nested=None`` takes the nested start from this many dofs up (faster from about 4e3).
+        2000. ``nested=None`` takes the nested start from this many dofs up: wherever there is a
+        coarser level (0.74 to 0.92 times the cold start's time from 2.4e3 dofs, the mesh built
+        in every call; docs/dev/small_films.md).
     coarse_tol : float
         1e-6. The coarse levels' Newton tolerance (at most), far below their interpolation error.
     """
 
     min_dofs: int = 2000
-    auto_dofs: int = 3000
+    auto_dofs: int = 2000
     coarse_tol: float = 1e-6
 
 

@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
-from .ordering import OrderedLU, cavity_coupling_pairs, cavity_last
+from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
 logger = logging.getLogger(__name__)
@@ -51,7 +51,8 @@ class KrylovHistory:
 
 
 def factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | None = None,
-              pivot_threshold: float = DirectSettings.ordered_pivot_threshold):
+              pivot_threshold: float = DirectSettings.ordered_pivot_threshold,
+              pattern: PermutedPattern | None = None, minimum_degree: bool = False):
     """SuperLU factorisation of A.
 
     ``order`` (the film mesh's nested dissection restricted to A's dofs,
@@ -67,6 +68,14 @@ def factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | No
     of A^T + A and the diagonal pivots (SuperLU's symmetric mode): less than half the
     fill of COLAMD (docs/performance.md). Returns None if that factorisation fails,
     so the caller falls back to the default one.
+
+    ``pattern``: A's pattern permuted in ``order`` beforehand (a CSR A on it), see
+    :class:`~ehdfem.linalg.ordering.PermutedPattern`.
+
+    ``minimum_degree=True`` (without an order; the small Newton matrices,
+    ``DirectSettings.mesh_order_min_dofs``): SuperLU's minimum-degree order of A^T + A with
+    diagonal pivots preferred (threshold ``pivot_threshold``); COLAMD with partial pivoting
+    if that fails.
     """
     if symmetric:
         Ac = sp.csc_matrix(A, copy=True)  # a copy: the caller's pattern stays as it is
@@ -77,10 +86,16 @@ def factorize(A: sp.spmatrix, *, symmetric: bool = False, order: np.ndarray | No
         except RuntimeError as err:  # an exactly singular diagonal pivot
             logger.debug("symmetric-mode LU failed (%s); COLAMD with partial pivoting instead", err)
             return None
+    if order is None and minimum_degree:
+        try:
+            return spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=pivot_threshold,
+                             options={"SymmetricMode": True})
+        except RuntimeError as err:  # an exactly singular pivot
+            logger.debug("minimum-degree LU failed (%s); COLAMD with partial pivoting instead", err)
     if order is None:
         return spla.splu(A.tocsc())
     try:
-        return OrderedLU(A, order, diag_pivot_thresh=pivot_threshold)
+        return OrderedLU(A, order, diag_pivot_thresh=pivot_threshold, pattern=pattern)
     except RuntimeError as err:  # an exactly singular pivot
         logger.debug("LU in the mesh order failed (%s); COLAMD with partial pivoting instead", err)
         return spla.splu(A.tocsc())
@@ -134,6 +149,10 @@ class LinearSolver:
         (``settings.direct.cavity_last``).
     settings : SolverSettings, optional
         The tuning (None: the defaults).
+    workspace : dict, optional
+        Where the permuted patterns of the direct solves are kept for later solves on the
+        same patterns (a film mesh's, :attr:`~ehdfem.film.reynolds.FilmProblem.workspace`);
+        None: this solver's own.
 
     Notes
     -----
@@ -145,7 +164,7 @@ class LinearSolver:
 
     def __init__(self, kind: str, n: int, *, maxiter: int | None = None, reuse: bool = True,
                  order: np.ndarray | None = None, border: int = 0, position=None,
-                 settings: SolverSettings | None = None):
+                 settings: SolverSettings | None = None, workspace: dict | None = None):
         if kind not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {list(LINEAR_SOLVERS)}, got {kind!r}")
         self.settings = settings = SolverSettings() if settings is None else settings
@@ -168,6 +187,7 @@ class LinearSolver:
         self.reuses = 0
         self.fallbacks = 0
         self.lu = None  # (SuperLU factors, the CSR matrix they factorise) of the last direct solve
+        self._workspace = {} if workspace is None else workspace
         self.factorizations = 0
         self.lu_updates = 0
 
@@ -373,19 +393,51 @@ class LinearSolver:
         return max(2, int(np.ceil(1.5 * need - 1e-9)))
 
     def _direct(self, A: sp.spmatrix, B: np.ndarray, keep: bool) -> np.ndarray:
-        """SuperLU; a matrix close to the last factorised one (in at most
-        ``settings.direct.lu_update_max_rank`` columns) by that LU and a Woodbury correction."""
+        """SuperLU (in :meth:`newton_order`, or below ``settings.direct.mesh_order_min_dofs``
+        unknowns in SuperLU's minimum-degree order); a matrix close to the last factorised
+        one (in at most ``settings.direct.lu_update_max_rank`` columns) by that LU and a
+        Woodbury correction."""
         direct = self.settings.direct
         if keep and self.lu is not None and direct.lu_update_max_rank > 0:
             x = low_rank_update_solve(*self.lu, A, B, direct.lu_update_max_rank, direct.lu_update_tol)
             if x is not None:
                 self.lu_updates += 1
                 return x
-        lu = factorize(A, order=self.newton_order(A), pivot_threshold=direct.ordered_pivot_threshold)
+        # a fixed-pattern Newton matrix stores the eliminated unknowns' columns as zeros: SuperLU
+        # and the cavity-last predictor would take them for entries (more fill)
+        Af = _without_zeros(A)
+        if A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
+            lu = factorize(Af, pivot_threshold=direct.ordered_pivot_threshold, minimum_degree=True)
+        else:
+            order = self.newton_order(Af)
+            pattern = self._permuted_pattern(Af, order)
+            lu = factorize(Af, order=order, pivot_threshold=direct.ordered_pivot_threshold, pattern=pattern)
         if keep:
             self.factorizations += 1
             self.lu = (lu, sp.csr_matrix(A, copy=True))
         return lu.solve(B)
+
+    def _permuted_pattern(self, A: sp.spmatrix, order: np.ndarray | None) -> PermutedPattern | None:
+        """A's CSR pattern permuted in ``order``, from the workspace when it has it (built and
+        kept there when not: at most ``_MAX_PATTERNS``, the oldest dropped); None without an
+        order or for a matrix not in CSR."""
+        if order is None or not sp.isspmatrix_csr(A):
+            return None
+        kept = self._workspace.setdefault("permuted_patterns", [])
+        for k, pp in enumerate(kept):
+            if pp.matches(A, order):
+                if k:
+                    kept.insert(0, kept.pop(k))  # most recent first
+                return pp
+        pp = PermutedPattern(A, order)
+        kept.insert(0, pp)
+        del kept[_MAX_PATTERNS:]
+        return pp
+
+
+#: permuted patterns a workspace keeps: the Newton steps of a JFO solve use the mesh
+#: order and a few cavity-last orders
+_MAX_PATTERNS = 6
 
 
 def low_rank_update_solve(lu, A0: sp.spmatrix, A: sp.spmatrix, B: np.ndarray, max_rank: int,
@@ -406,13 +458,23 @@ def low_rank_update_solve(lu, A0: sp.spmatrix, A: sp.spmatrix, B: np.ndarray, ma
     if A.shape != A0.shape:
         return None
     A = sp.csr_matrix(A)
-    dA = A - A0
-    cols = np.unique(dA.indices[dA.data != 0.0])
-    if cols.size > max_rank:
-        return None
+    if _same_pattern(A, A0):  # the Newton matrices of one film: the values differ, not the pattern
+        changed = np.flatnonzero(A.data != A0.data)
+        cols = np.unique(A.indices[changed])
+        if cols.size > max_rank:
+            return None
+        U = np.zeros((A.shape[0], cols.size))
+        rows = np.searchsorted(A.indptr, changed, side="right") - 1
+        np.add.at(U, (rows, np.searchsorted(cols, A.indices[changed])), A.data[changed] - A0.data[changed])
+    else:
+        dA = A - A0
+        cols = np.unique(dA.indices[dA.data != 0.0])
+        if cols.size > max_rank:
+            return None
+        U = dA[:, cols].toarray()
     Y = lu.solve(B)
     if cols.size:
-        W = lu.solve(np.ascontiguousarray(dA[:, cols].toarray()))
+        W = lu.solve(U)
         cap = np.eye(cols.size) + W[cols]
         try:
             Y = Y - W @ np.linalg.solve(cap, Y[cols])
@@ -420,7 +482,9 @@ def low_rank_update_solve(lu, A0: sp.spmatrix, A: sp.spmatrix, B: np.ndarray, ma
             return None
     if not np.all(np.isfinite(Y)):
         return None
-    scale = float(abs(A).sum(axis=1).max()) * float(np.abs(Y).max(initial=0.0)) + \
+    row_sums = np.bincount(np.repeat(np.arange(A.shape[0]), np.diff(A.indptr)), weights=np.abs(A.data),
+                           minlength=A.shape[0])
+    scale = float(row_sums.max(initial=0.0)) * float(np.abs(Y).max(initial=0.0)) + \
         float(np.abs(B).max(initial=0.0))
     err = float(np.abs(B - A @ Y).max(initial=0.0))
     if err > tol * scale:
@@ -428,6 +492,21 @@ def low_rank_update_solve(lu, A0: sp.spmatrix, A: sp.spmatrix, B: np.ndarray, ma
                      err / max(scale, 1e-300))
         return None
     return Y
+
+
+def _without_zeros(A: sp.spmatrix) -> sp.spmatrix:
+    """A without its stored zeros (a copy if it has any; A itself if not)."""
+    if not sp.issparse(A) or np.all(A.data != 0.0):
+        return A
+    A = A.copy()
+    A.eliminate_zeros()
+    return A
+
+
+def _same_pattern(A: sp.csr_matrix, A0: sp.csr_matrix) -> bool:
+    """Whether two CSR matrices store the same entries (their index arrays are equal)."""
+    return A.indices.size == A0.indices.size and np.array_equal(A.indptr, A0.indptr) and \
+        np.array_equal(A.indices, A0.indices)
 
 
 def linear_solve(A: sp.spmatrix, b: np.ndarray, *, symmetric: bool = False,

@@ -1,4 +1,5 @@
-"""Sparse helpers of the local active-set rounds: graph rings, row gathers, principal blocks."""
+"""Sparse helpers: graph rings, row gathers and principal blocks (the local active-set rounds),
+and fixed-pattern sums of column-scaled matrices (the Newton matrices)."""
 
 from __future__ import annotations
 
@@ -50,3 +51,71 @@ def col_scaled_csc(B: sp.csc_matrix, v: np.ndarray) -> sp.csc_matrix:
 def col_scaled_csr(B: sp.csr_matrix, v: np.ndarray) -> sp.csr_matrix:
     """B diag(v) for a CSR B (a new matrix, B unchanged)."""
     return sp.csr_matrix((B.data * v[B.indices], B.indices, B.indptr), shape=B.shape)
+
+
+def _pattern_rows(B: sp.csr_matrix) -> np.ndarray:
+    """The row of every stored entry of a CSR matrix."""
+    return np.repeat(np.arange(B.shape[0]), np.diff(B.indptr))
+
+
+class ColumnScaledSum:
+    """``B1 diag(v1) + B2 diag(v2)`` on the fixed union pattern of two CSR matrices.
+
+    The Newton matrices of the JFO film are this sum of the two Jacobian blocks with the
+    elimination's column factors; the blocks' patterns are fixed during a solve (and on
+    one mesh), only the factors change. The union pattern and the scatter of either
+    block's entries into it are built once (and not changed after: one object can serve
+    several solves); :meth:`fill` then only computes the values.
+
+    Parameters
+    ----------
+    B1, B2 : csr_matrix, same shape
+        The patterns (stored zeros included; duplicate entries are summed by :meth:`fill`).
+    """
+
+    def __init__(self, B1: sp.csr_matrix, B2: sp.csr_matrix):
+        if B1.shape != B2.shape:
+            raise ValueError(f"B2: shape {B2.shape} differs from B1's {B1.shape}")
+        n, m = B1.shape
+        self.shape = B1.shape
+        self._patterns = tuple((B.indptr.copy(), B.indices.copy()) for B in (B1, B2))
+        k1 = _pattern_rows(B1).astype(np.int64) * m + B1.indices
+        k2 = _pattern_rows(B2).astype(np.int64) * m + B2.indices
+        keys = np.sort(np.concatenate((k1, k2)))  # row-major with sorted columns: CSR's canonical order
+        keys = keys[np.concatenate(([True], keys[1:] != keys[:-1]))]  # (np.union1d hashes: 10x slower)
+        self._pos = (np.searchsorted(keys, k1), np.searchsorted(keys, k2))
+        self._cols = (B1.indices.copy(), B2.indices.copy())
+        # B1's pattern is the union (the film's K holds C_up's pattern): its values go straight in
+        self._first_is_union = keys.size == k1.size and np.array_equal(self._pos[0], np.arange(keys.size))
+        indptr = np.concatenate(([0], np.cumsum(np.bincount(keys // m, minlength=n))))
+        self.indices = (keys % m).astype(B1.indices.dtype)
+        self.indptr = indptr.astype(B1.indptr.dtype)
+
+    def matches(self, B1: sp.csr_matrix, B2: sp.csr_matrix) -> bool:
+        """Whether B1 and B2 have the patterns this sum was built for."""
+        return all(B.shape == self.shape and np.array_equal(B.indptr, ip) and np.array_equal(B.indices, ix)
+                   for B, (ip, ix) in zip((B1, B2), self._patterns))
+
+    def new_matrix(self) -> sp.csr_matrix:
+        """A matrix on the union pattern (zero values), for :meth:`fill`'s ``out``."""
+        M = sp.csr_matrix((np.zeros(self.indices.size), self.indices.copy(), self.indptr.copy()),
+                          shape=self.shape)
+        M.has_sorted_indices = True
+        return M
+
+    def fill(self, B1: sp.csr_matrix, v1: np.ndarray, B2: sp.csr_matrix, v2: np.ndarray, *,
+             out: sp.csr_matrix | None = None) -> sp.csr_matrix:
+        """``B1 diag(v1) + B2 diag(v2)`` for B1, B2 on the patterns of :meth:`matches`.
+
+        ``out``: a matrix of :meth:`new_matrix` whose values are overwritten in place (and
+        returned); None: a new matrix."""
+        size = self.indices.size
+        if self._first_is_union:
+            data = B1.data * v1[self._cols[0]]
+        else:
+            data = np.bincount(self._pos[0], weights=B1.data * v1[self._cols[0]], minlength=size)
+        data += np.bincount(self._pos[1], weights=B2.data * v2[self._cols[1]], minlength=size)
+        if out is None:
+            out = self.new_matrix()
+        out.data = data
+        return out

@@ -1,0 +1,195 @@
+"""The small film's per-call cost: fixed-pattern Newton matrices, kept permutations, the
+size thresholds of the nested start, the local rounds and the mesh order, and the LU count.
+
+Every change here is arithmetic bookkeeping or a choice of elimination order and start:
+the films they give are the same discrete solutions as before (Newton tolerance 1e-10 on
+the scaled residuals, so pressures agree to 1e-9 of p_max, the margin of the other
+solver-equivalence tests in tests/test_nested.py and tests/test_ordering.py).
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import ehdfem as ef
+from ehdfem.linalg import ordering, solvers
+from ehdfem.linalg.ordering import OrderedLU, PermutedPattern, permuted
+from ehdfem.linalg.settings import DirectSettings, NestedSettings, NewtonSettings, SolverSettings
+from ehdfem.linalg.sparse import ColumnScaledSum
+
+#: the ROSS comparison's bearing (studies/benchmarks/bench_ross.py): L/D = 1, c = 0.1 mm,
+#: eps = 0.6, 100 rad/s, a supply line of zero gauge pressure at h_max
+R, C = 0.05, 1e-4
+KW = dict(eccentricity=(0.6 * C, 0.0), speed=100.0)
+#: the defaults before the small-film path: the mesh order at every size, local rounds at
+#: every size, the nested start from 3000 dofs
+OLD_PATH = SolverSettings(direct=DirectSettings(mesh_order_min_dofs=0),
+                          newton=NewtonSettings(local_min_dofs=0),
+                          nested=NestedSettings(auto_dofs=3000))
+
+
+@pytest.fixture(scope="module")
+def bearing():
+    geom = ef.BearingGeometry(diameter=2 * R, width=0.1, radial_clearance=C,
+                              supply=[ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0)])
+    return geom, ef.Lubricant.newtonian(viscosity=0.01)
+
+
+def _pair(seed, n=60):
+    """Two random CSR matrices, the second with duplicate entries (unsummed) or sharing the
+    first's pattern."""
+    rng = np.random.default_rng(seed)
+    B1 = (sp.random(n, n, 0.08, format="csr", random_state=seed) + sp.eye(n)).tocsr()
+    if seed % 2:
+        B2 = sp.random(n, n, 0.05, format="coo", random_state=seed + 50)
+        B2 = sp.csr_matrix((np.r_[B2.data, B2.data], (np.r_[B2.row, B2.row], np.r_[B2.col, B2.col])),
+                           shape=(n, n))  # duplicates: csr_matrix sums them only on request
+    else:
+        B2 = B1.copy()
+        B2.data = rng.standard_normal(B2.data.size)
+    return B1, B2, rng.standard_normal(n), rng.standard_normal(n)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_column_scaled_sum_is_scipys_sum(seed):
+    """B1 diag(v1) + B2 diag(v2) on the kept union pattern equals scipy's product and sum
+    to round-off (1e-14 of the largest entry: one addition per entry), also when filled
+    in place into one matrix again and again, and with duplicate entries in B2."""
+    B1, B2, v1, v2 = _pair(seed)
+    cs = ColumnScaledSum(B1, B2)
+    assert cs.matches(B1, B2)
+    out = cs.new_matrix()
+    for k in range(3):
+        w1, w2 = v1 * (k + 1), v2 - k
+        ref = (B1 @ sp.diags(w1) + B2 @ sp.diags(w2)).toarray()
+        for A in (cs.fill(B1, w1, B2, w2), cs.fill(B1, w1, B2, w2, out=out)):
+            assert np.abs(A.toarray() - ref).max() <= 1e-14 * np.abs(ref).max()
+    assert cs.fill(B1, v1, B2, v2, out=out) is out
+    other = B1[:, ::-1].tocsr()
+    assert not cs.matches(other, B2)
+    with pytest.raises(ValueError, match="B2"):
+        ColumnScaledSum(B1, B2[:-1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_permuted_pattern_is_the_permutation(seed):
+    """The kept permutation gives A[order][:, order] with exactly the values and index
+    arrays of :func:`permuted`; the LU through it is the same factorisation (the same
+    solution, bit for bit) and solves A to round-off (relative residual 1e-12)."""
+    B1, _, _, _ = _pair(2 * seed)
+    A = (B1 + 3.0 * sp.eye(B1.shape[0])).tocsr()
+    order = np.random.default_rng(seed).permutation(A.shape[0])
+    pp = PermutedPattern(A, order)
+    assert pp.matches(A, order) and not pp.matches(A, order[::-1])
+    P, Q = pp.permute(A), permuted(A, order)
+    np.testing.assert_array_equal(P.data, Q.data)
+    np.testing.assert_array_equal(P.indices, Q.indices)
+    np.testing.assert_array_equal(P.indptr, Q.indptr)
+    b = np.random.default_rng(seed + 10).standard_normal(A.shape[0])
+    x = OrderedLU(A, order, pattern=pp).solve(b)
+    np.testing.assert_array_equal(x, OrderedLU(A, order).solve(b))
+    assert np.linalg.norm(A @ x - b) < 1e-12 * np.linalg.norm(b)
+    with pytest.raises(ValueError, match="order"):
+        PermutedPattern(A, order[:-1])
+
+
+def test_low_rank_update_on_a_shared_pattern():
+    """A matrix on the last factorised one's stored pattern (a fixed-pattern Newton
+    matrix: the changed columns are value changes, zeros included) is solved by the same
+    Woodbury update as through the general difference: both within 1e-12 of the exact
+    solution, relative; a change in more columns than allowed is refused."""
+    rng = np.random.default_rng(4)
+    n = 80
+    A0 = (sp.random(n, n, 0.06, format="csr", random_state=4) + 4.0 * sp.eye(n)).tocsr()
+    A = A0.copy()
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    for j in (3, 17, 41):  # new values in three columns; column 17's off-diagonals zeroed
+        sel = (A.indices == j) & (rows != j)
+        A.data[sel] = 0.0 if j == 17 else rng.standard_normal(np.count_nonzero(sel))
+    assert np.array_equal(A.indices, A0.indices)
+    lu = spla.splu(A0.tocsc())
+    b = rng.standard_normal(n)
+    exact = spla.spsolve(A.tocsc(), b)
+    shared = solvers.low_rank_update_solve(lu, A0, A, b, 16)
+    Az = A.copy()
+    Az.eliminate_zeros()  # another stored pattern: the general path
+    general = solvers.low_rank_update_solve(lu, A0, Az, b, 16)
+    for x in (shared, general):
+        assert x is not None and np.linalg.norm(x - exact) < 1e-12 * np.linalg.norm(exact)
+    assert solvers.low_rank_update_solve(lu, A0, A, b, 2) is None
+
+
+def _count_lu(monkeypatch):
+    """Every SuperLU factorisation, by its size."""
+    sizes = []
+
+    def spy(A, *args, _orig=spla.splu, **kw):
+        sizes.append(A.shape[0])
+        return _orig(A, *args, **kw)
+
+    monkeypatch.setattr(ordering, "splu", spy)
+    monkeypatch.setattr(solvers.spla, "splu", spy)
+    return sizes
+
+
+def test_small_film_lu_count(bearing, monkeypatch):
+    """The ROSS comparison's 120 x 20 film (2520 dofs, 2261 free) as a user solves it, the
+    mesh built for the call: one factorisation of the fine Newton matrix and two LU
+    updates after the nested start's coarse level (531 free dofs: its linear start and two
+    LUs; before: 3 fine LUs, the linear start's and 3 band LUs). Measured 4 factorisations
+    in all, one of them fine-sized; asserted at most 2 fine-sized and 6 in all."""
+    geom, oil = bearing
+    sizes = _count_lu(monkeypatch)
+    mesh = ef.film_mesh(geom, 120, 20)
+    sol = ef.solve_film(mesh, geom, oil, **KW)
+    fine = int(sol.history.factorizations)
+    assert sol.extras["coarse_newton_iterations"] > 0  # the nested start from 2000 dofs
+    assert sol.history.local_solves == 0  # no local rounds below 8000 free dofs
+    assert sum(s == max(sizes) for s in sizes) == fine <= 2
+    assert len(sizes) <= 6
+    assert mesh._cache.elimination_order is None  # below 3000 unknowns: SuperLU's own order
+
+
+@pytest.mark.parametrize("grid", [(60, 20), (120, 20), (120, 40)])
+def test_small_film_path_gives_the_same_film(bearing, grid):
+    """The new defaults and the old path (mesh order, local rounds everywhere, nested from
+    3000 dofs) give the same film: pressures within 1e-9 of p_max, the load within 1e-9
+    (both converged to the Newton tolerance 1e-10; measured below 1e-14)."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, *grid)
+    new = ef.solve_film(mesh, geom, oil, **KW)
+    old = ef.solve_film(ef.film_mesh(geom, *grid), geom, oil, solver_settings=OLD_PATH, **KW)
+    assert np.abs(new.pressure - old.pressure).max() < 1e-9 * old.p_max
+    assert abs(np.hypot(*new.force) / np.hypot(*old.force) - 1) < 1e-9
+    assert np.abs(np.asarray(new.fill_fraction) - np.asarray(old.fill_fraction)).max() < 1e-9
+
+
+def test_patterns_are_kept_with_the_mesh(bearing):
+    """A second solve on the same mesh finds the free-block maps and the Newton matrix's
+    union pattern in the mesh's workspace (it builds none) and gives the same film, bit
+    for bit; a film of another mesh has its own workspace."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, 60, 20)
+    first = ef.solve_film(mesh, geom, oil, **KW)
+    ws = mesh._cache.solver_workspace
+    kept = {k: (len(v["sums"]), id(v["sums"][0])) for k, v in ws.items() if k[0] == "free_blocks"}
+    assert kept and all(n == 1 for n, _ in kept.values())
+    second = ef.solve_film(mesh, geom, oil, **KW)
+    again = {k: (len(v["sums"]), id(v["sums"][0])) for k, v in ws.items() if k[0] == "free_blocks"}
+    assert again == kept
+    np.testing.assert_array_equal(first.pressure, second.pressure)
+    other = ef.film_mesh(geom, 60, 20)
+    assert other._cache.solver_workspace == {}
+
+
+def test_warm_start_from_the_solution_needs_no_factorisation(bearing, monkeypatch):
+    """A warm start (``initial=``) from the converged film of the same problem starts from
+    its active set and values: converged at once, no Newton step and no LU."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    sol = ef.solve_film(mesh, geom, oil, **KW)
+    sizes = _count_lu(monkeypatch)
+    warm = ef.solve_film(mesh, geom, oil, initial=sol, **KW)
+    assert warm.history.iterations == 0 and sizes == []
+    np.testing.assert_array_equal(warm.pressure, sol.pressure)
