@@ -668,8 +668,8 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         coarse meshes are cached on ``mesh``), interpolated level to level. It keeps
         the fine-mesh Newton iterations at 2 to 4 at every size (test rig from the
         cold start: 5 to 6 with the local active-set rounds, 4 at 1e3 dofs to 12 at
-        5.3e4 without them) and is faster from about 4e3 dofs (docs/performance.md).
-        None (default): on from ``NestedSettings.auto_dofs`` (3000) dofs. The coarse levels'
+        5.3e4 without them) and is faster from about 2.4e3 dofs (docs/performance.md).
+        None (default): on from ``NestedSettings.auto_dofs`` (2000) dofs. The coarse levels'
         iterations and their cost in fine-mesh iterations are
         ``extras["coarse_newton_iterations"]`` and ``extras["coarse_work"]`` of the
         solution. Only for cold steady solves (no ``initial``, ``previous``,
