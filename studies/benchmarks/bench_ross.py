@@ -73,7 +73,7 @@ from ehdfem.ehd.instant import force_functionals  # noqa: E402
 R, C, L, MU, OMEGA, EPS = 0.05, 1e-4, 0.1, 0.01, 100.0, 0.6
 #: Raimondi and Boyd (1958), L/D = 1, eps = 0.6 (three digits in S, 0.01 deg in the angle)
 RB_SOMMERFELD, RB_ATTITUDE_DEG = 0.121, 50.58
-GRIDS = [(30, 10), (60, 20), (120, 40), (180, 60), (240, 80)]
+GRIDS = [(30, 10), (60, 20), (120, 20), (120, 40), (180, 60), (240, 80)]  # 120 x 20: the small-film case
 #: FluidFlow's dense N x N system takes 3.3 GB and about 20 s at 240 x 80: fewer repeats there
 FLUIDFLOW_BIG = 15_000
 GRIDS_QUICK = [(30, 10), (60, 20)]
