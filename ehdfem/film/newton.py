@@ -191,8 +191,10 @@ class _FreeBlocks:
         # what stays valid for every solve on the same mesh and free dofs, kept in the workspace:
         # (name, pattern size) -> where the free-free block sits in the data, and the Newton
         # matrices' fixed-pattern sums
-        shared = workspace.setdefault(("free_blocks", n, free.size, hash(free.tobytes())),
-                                      {"slicing": {}, "sums": []})
+        key = ("free_blocks", n, free.size, hash(free.tobytes()))
+        shared = workspace.get(key)
+        if shared is None or not np.array_equal(shared["free"], free):  # (a hash collision)
+            shared = workspace[key] = {"free": free.copy(), "slicing": {}, "sums": []}
         self._slicing, self._sums = shared["slicing"], shared["sums"]
         self._blocks = {}  # name -> (owner, block) of the last Newton direction
         self._in_place = in_place  # the Newton matrix's values overwritten at every step
