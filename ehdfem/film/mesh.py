@@ -70,6 +70,9 @@ class _MeshCache:
         Journal angle (rad, rounded to 1e-12, modulo 2 pi) -> the FilmMesh with the
         rotating holes' supply dofs at that angle (:meth:`FilmMesh.at_journal_angle`),
         at most 512; the variants with equal dofs are one object.
+    solver_workspace : dict
+        What the film's Newton solves keep between calls on this mesh: pattern maps and
+        permuted patterns (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
     """
 
     spec: tuple | None = None
@@ -86,6 +89,7 @@ class _MeshCache:
     nested_coarse: FilmMesh | None = None
     nested_coarse_known: bool = False
     supply_at_angle: dict = field(default_factory=dict)
+    solver_workspace: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
