@@ -162,23 +162,17 @@ def test_rig_peak_load_converges_with_roelands():
     assert s["asperity_load"] < 0.2 * s0["asperity_load"]
 
 
-def test_active_set_steps_of_a_nonlinear_film_must_lower_the_residual():
-    """NewtonSettings.active_set_growth*: a full active-set step of a film that is
-    nonlinear in p (the coupling says so) is taken only below the last residual; a
-    linear film's up to 1e3 times the first one (the cavitation boundary moves)."""
+def test_active_set_steps_bound_and_the_monotone_retry():
+    """NewtonSettings.active_set_growth*: a full active-set step is taken up to 1e3 times
+    the first residual (at least 1); on the retry of a film nonlinear in p that did not
+    converge (``monotone``) only below the last residual."""
     from ehdfem.film.newton import _active_set_bound
     from ehdfem.linalg.settings import NewtonSettings, SolverSettings
 
-    class Coupling:
-        def __init__(self, nonlinear):
-            self.pressure_dependent = nonlinear
-
-    state = SimpleNamespace(residuals=[0.5, 0.2])
-    for nonlinear, expected in ((True, 0.2), (False, 1e3)):
-        film = SimpleNamespace(coupling=Coupling(nonlinear), settings=SolverSettings())
-        assert _active_set_bound(film, state) == pytest.approx(expected)
-    film = SimpleNamespace(coupling=None, settings=SolverSettings())
+    state = SimpleNamespace(residuals=[0.5, 0.2], monotone=False)
+    film = SimpleNamespace(settings=SolverSettings())
     assert _active_set_bound(film, state) == pytest.approx(1e3)  # max(first, 1) x 1e3
-    loose = SolverSettings(newton=NewtonSettings(active_set_growth_nonlinear=10.0))
-    film = SimpleNamespace(coupling=Coupling(True), settings=loose)
-    assert _active_set_bound(film, state) == pytest.approx(2.0)
+    state.monotone = True
+    assert _active_set_bound(film, state) == pytest.approx(0.2)
+    loose = SimpleNamespace(settings=SolverSettings(newton=NewtonSettings(active_set_growth_nonlinear=10.0)))
+    assert _active_set_bound(loose, state) == pytest.approx(2.0)

@@ -347,6 +347,8 @@ class _NewtonState:
     local_solves: int = 0
     graph: sp.csr_matrix | None = None  # the local rounds' band graph, built once
     converged: bool = False
+    monotone: bool = False  # full active-set steps only where they lower the residual
+    failure: str | None = None  # why the phases stopped early (a singular Newton matrix)
 
     def accept(self, it: Iterate, lam: float, tol: float) -> None:
         """Take the step to ``it`` of length ``lam``."""
@@ -558,9 +560,11 @@ def _active_set_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_
 
 
 def _active_set_bound(film: _Film, state: _NewtonState) -> float:
-    """The largest residual a full active-set step may reach (NewtonSettings.active_set_growth*)."""
+    """The largest residual a full active-set step may reach (NewtonSettings.active_set_growth*):
+    ``active_set_growth`` times the first residual (at least 1); on the monotone retry of a
+    film nonlinear in p ``active_set_growth_nonlinear`` times the last one."""
     newton = film.settings.newton
-    if getattr(film.coupling, "pressure_dependent", False):
+    if state.monotone:
         return newton.active_set_growth_nonlinear * state.residuals[-1]
     return newton.active_set_growth * max(state.residuals[0], 1.0)
 
@@ -675,6 +679,20 @@ def _solution(film: _Film, it: Iterate, hist: NewtonHistory) -> FilmProblemSolut
     return FilmProblemSolution(pressure=p, void_fraction=s, history=hist, globals=q)
 
 
+def _run_phases(film: _Film, state: _NewtonState, max_iter: int, n_active_set: int) -> _NewtonState:
+    """The active-set and the line-search phases on ``state``; an exactly singular Newton
+    matrix (a diverged iterate) ends them with ``state.failure`` set."""
+    try:
+        _active_set_phase(film, state, max_iter, n_active_set)
+        _line_search_phase(film, state, max_iter)
+    except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+        if "singular" not in str(err):
+            raise
+        state.failure = str(err)
+        state.converged = False
+    return state
+
+
 def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: float = 1e-10,
                        max_iter: int = 100, pressure_scale: float | None = None,
                        n_active_set: int = 30, coupling=None, linear_solver: str = "direct",
@@ -762,26 +780,34 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     residuals, steps = [it.norm()], []
     if warm is not None:  # count the warm start's iterations as this solve's
         residuals, steps = list(warm.residuals[:-1]) + residuals, list(warm.steps)
-    state = _NewtonState(it=it, solver=solver, blocks=blocks,
-                         residuals=residuals, steps=steps, n_start=len(residuals),
-                         converged=residuals[-1] < tol)
-    try:
-        _active_set_phase(film, state, max_iter, n_active_set)
-        _line_search_phase(film, state, max_iter)
-    except RuntimeError as err:  # SuperLU: an exactly singular Newton matrix (a diverged iterate)
-        if "singular" not in str(err):
-            raise
-        raise ConvergenceError(
-            f"{cavitation} complementarity: the Newton matrix became singular ({err}) after "
-            f"{len(steps)} iterations: residuals {', '.join(f'{r:.2e}' for r in residuals[-8:])} "
-            f"(last 8); tol={tol:g}", history=_history(state, warm)) from err
+    state = _run_phases(film, _NewtonState(it=it, solver=solver, blocks=blocks, residuals=list(residuals),
+                                           steps=list(steps), n_start=len(residuals),
+                                           converged=residuals[-1] < tol),
+                        max_iter, n_active_set)
+    if not state.converged and getattr(coupling, "pressure_dependent", False):
+        # a film nonlinear in p: the full active-set steps that raised the residual may have
+        # thrown the iterate where the line search cannot recover; once more, from the same
+        # start, with steps that must lower it (NewtonSettings.active_set_growth_nonlinear)
+        logger.debug("%s film (nonlinear in p) did not converge (%s); again with monotone "
+                     "active-set steps", cavitation, state.failure)
+        # the start's film problem afresh: the coupling keeps only its latest states
+        it = _iterate(film, coupling.problem(it.q, it.p), it.p, it.s, it.q)
+        again = _run_phases(film, _NewtonState(it=it, solver=solver, blocks=blocks,
+                                               residuals=list(residuals), steps=list(steps),
+                                               n_start=len(residuals), converged=False,
+                                               monotone=True),
+                            max_iter, n_active_set)
+        if again.converged:
+            state = again
     hist = _history(state, warm)
     if not state.converged:
+        residuals, steps = state.residuals, state.steps
+        what = (f": the Newton matrix became singular ({state.failure}) after {len(steps)} iterations"
+                if state.failure else f" did not converge in {len(steps)} Newton iterations")
         raise ConvergenceError(
-            f"{cavitation} complementarity did not converge in {len(steps)} Newton iterations: "
-            f"residuals {', '.join(f'{r:.2e}' for r in residuals[-8:])} (last 8); tol={tol:g}",
-            history=hist,
-        )
+            f"{cavitation} complementarity{what}: residuals "
+            f"{', '.join(f'{r:.2e}' for r in residuals[-8:])} (last 8); tol={tol:g}", history=hist)
+    residuals, steps = state.residuals, state.steps
     logger.debug("%s film solved in %d Newton iterations (residual %.2e)", cavitation, len(steps),
                  residuals[-1])
     return _solution(film, state.it, hist)

@@ -144,14 +144,15 @@ class NewtonSettings:
         steps they save cost less than the rounds (measured crossover between 4.9e3 and 9.4e3).
     active_set_growth : float
         1e3. A full active-set step is taken while its residual stays below this times the
-        solve's first one: moving the cavitation boundary may raise the residual for a step
-        of a film that is linear in p.
+        solve's first one (at least 1): moving the cavitation boundary may raise the
+        residual for a step (measured up to 40-fold on the rig's piezoviscous films, which
+        then converge).
     active_set_growth_nonlinear : float
-        1.0. The same bound, relative to the last residual, where the film is nonlinear in p
-        (a pressure-dependent viscosity or density): measured on the rig's load cycle with
-        Roelands, one full step from a residual of 0.2 went to 171 (film pressures of
-        20 GPa), from where the line search crept for 60 steps; with this bound the step
-        converged in 7.
+        1.0. Where a film nonlinear in p (a pressure-dependent viscosity or density) does
+        not converge, it is solved once more from the same start with full steps taken only
+        below this times the last residual: measured on the rig's load cycle with Roelands,
+        one full step from a residual of 0.2 went to 171 (film pressures of 20 GPa), from
+        where the line search crept for 60 steps; with the monotone steps it converged in 7.
     """
 
     local_rings: int = 4
