@@ -141,6 +141,21 @@ def test_ex15_big_end_crank_train(tmp_path, monkeypatch):
     assert 8.0 < ex.imep_bar < 20.0  # a turbocharged petrol engine at full load (measured 13.2)
     assert abs(ex.largest_load_direction_deg) < 5.0 and 360 < ex.largest_load_deg < 380
     assert ex.res.periodic and ex.min_gap_um > 0.0 and ex.e_fire[0] > 0.5
+    # the drilling returns to where it started: two turns against the rod, quad to 1e-12 rad
+    assert ex.turns == pytest.approx(2.0, abs=1e-9)
+    # oil conserved step by step: Newton tolerance 1e-9 on nodal residuals (measured 1.5e-12);
+    # mean supply = mean side flow to the content's periodicity 1e-3 (measured 1.1e-4)
+    assert abs(ex.res.mass_balance) < 1e-8 and ex.flow_error < 1e-3
+    assert ex.film_full_min > 0.5  # the fed film keeps oil (measured 0.60 of the clearance)
+    # the heat balance to 0.25 K: energy error below 0.25 K / (g - T_in ~ 30 K) (measured 7e-4)
+    assert ex.energy_error < 1e-2 and ex.T_in < ex.T_eff < ex.T_out
+    # where the balance lands (measured 120.9 degC, T_out 151.8 degC): it converges to 0.25 K,
+    # so a root more than 1 K away means the film's friction or flow has changed
+    assert ex.T_eff == pytest.approx(120.9, abs=1.0) and ex.T_out == pytest.approx(151.8, abs=2.0)
+    # warm starts: every evaluation after the first needs at most 2 cycles (measured [3, 2, 2, 2])
+    assert max(ex.cycles_per_evaluation[1:]) <= 2
+    # polar diagram, orbit and h_min map, when matplotlib is there
+    assert len(ex.pictures) == (3 if importlib.util.find_spec("matplotlib") else 0)
     assert all(p.exists() for p in ex.pictures)
 
 

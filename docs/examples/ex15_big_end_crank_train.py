@@ -13,9 +13,22 @@ cycle starts at the gas-exchange TDC (0 deg); the firing TDC is at 360 deg.
 ``ehdfem.crank`` gives the force the crankpin exerts on the rod's big end in the rod
 frame over the 720 deg cycle (the polar load diagram), and ``LoadCycle.big_end`` turns
 it into a load cycle with the speeds relative to the rod: crankpin omega - beta',
-rod eye 0. A coarse film (crankpin 48 mm x 20 mm, clearance 25 um, 0.03 Pa s, no
-supply feature, 24 x 6 cells, 20 deg steps) runs the cycle to its periodic state; the
-numbers of the film are not converged in mesh or step.
+rod eye 0. The crankpin (48 mm x 20 mm, clearance 25 um) is fed through a 6 mm
+drilling at 3 bar that turns with it (``SupplyHole(rotates_with="journal")``): over
+the 720 deg cycle the crankpin turns exactly twice against the rod, so the hole
+returns to where it started and the cycle can be periodic. The film mesh is 36 x 8
+(a cell's diagonal, 4.9 mm, below the hole's diameter, as a rotating hole needs),
+20 deg steps; the numbers of the film are not converged in mesh or step.
+
+The oil is SAE 40-like, a Vogel law through 0.120 Pa s at 40 degC, 12.5 mPa s at
+100 degC and 4.5 mPa s at 150 degC (about 140 and 14.5 mm^2/s at 40 and 100 degC
+for 860 kg/m^3, and an HTHS viscosity of 4.5 mPa s at 150 degC: typical values of
+that grade, not one oil's data). It is supplied at 90 degC. The film runs at one
+effective temperature per cycle, from the heat balance of ``ehdfem.thermal``: the
+cycle-mean friction power goes into the cycle-mean side flow (no conduction, the
+standards' conservative assumption), T_eff = (T_in + T_out) / 2. Each evaluation of
+the balance runs the load cycles to periodicity at its temperature, warm-started
+from the previous evaluation's cycle, to 0.25 K.
 
 Checked:
 
@@ -26,8 +39,14 @@ Checked:
   forces do no net work), to the quadrature error;
 - the firing load points along the rod towards the small end (rod frame +x), and the
   largest load is the firing one;
+- the crankpin turns two revolutions against the rod per cycle (the quadrature of the
+  cycle's speeds, 4 pi to 1e-9);
 - the load cycle reaches its periodic state, keeps a film (gap > 0) and the crankpin is
-  pushed towards the small end at firing.
+  pushed towards the small end at firing;
+- the drilling conserves oil: the cycle's mass balance closes to 1e-8 and the mean
+  supply flow equals the mean side flow; the film stays more than half full;
+- the heat balance closes: the friction power equals rho c_p Q (T_out - T_in) to 1 %,
+  and T_in < T_eff < T_out.
 """
 
 import os
@@ -38,6 +57,9 @@ import numpy as np
 import ehdfem as ef
 from ehdfem.crank import CrankTrain, big_end_load, crank_forces, cylinder_pressure, kinematics
 from ehdfem.ehd.load_cycle import LoadCycle, run_load_cycle
+from ehdfem.ehd.options import journal_rotation
+from ehdfem.lubricant import vogel_from_points
+from ehdfem.thermal import HeatBalance, solve_heat_balance
 
 r, l, bore, rpm = 0.045, 0.145, 0.082, 4000.0
 omega = rpm * np.pi / 30.0
@@ -98,27 +120,72 @@ gas_work = np.trapezoid(cylinder_pressure(train, th_w), area * (r + l - f.kinema
 imep_bar = 1e-5 * gas_work / swept
 work_error = abs(crank_work - gas_work) / gas_work
 
-# the big-end bearing over the cycle
-geom = ef.BearingGeometry(diameter=0.048, width=0.020, radial_clearance=25e-6)
-oil = ef.Lubricant.newtonian(viscosity=0.03)  # an SAE 40 oil at about 70 deg C
-mesh = ef.film_mesh(geom, 24, 6)
+# the big-end bearing over the cycle, fed through a drilling in the crankpin
+drilling = ef.SupplyHole(angle=0.0, diameter=6e-3, pressure=3e5, rotates_with="journal")
+geom = ef.BearingGeometry(diameter=0.048, width=0.020, radial_clearance=25e-6,
+                          supply=[drilling])
+rho_oil = 860.0  # kg/m^3, an SAE 40 oil near 100 degC
+vogel_abc = vogel_from_points([40.0, 100.0, 150.0], [0.120, 0.0125, 0.0045])  # SAE 40-like
+oil = ef.Lubricant.vogel(*vogel_abc, 100.0, density=rho_oil)  # each cycle passes its own T
+mesh = ef.film_mesh(geom, 36, 8)
 cycle = LoadCycle.big_end(train)
-res = run_load_cycle(mesh, geom, oil, cycle, n_steps=36, max_cycles=10, periodic_tol=1e-3)
+turns = journal_rotation(cycle.speed, cycle.shell_speed, cycle.period) / (2 * np.pi)
+
+# the film temperature: one effective temperature per cycle from the heat balance
+T_in = 90.0  # degC, the oil gallery
+balance = HeatBalance(supply_temperature=T_in, density=rho_oil, specific_heat=2100.0,
+                      conduction_share=0.0, tolerance=0.25)
+runs = []
+
+
+def cycle_mean(values, t):
+    """Time average over the cycle (trapezoidal rule)."""
+    return float(np.trapezoid(values, t) / (t[-1] - t[0]))
+
+
+def evaluate(temperature):
+    """Cycle means (friction power, side flow, supply flow) of the periodic cycle at T."""
+    run = run_load_cycle(mesh, geom, oil, cycle, n_steps=36, max_cycles=10, periodic_tol=1e-3,
+                         initial=runs[-1] if runs else None,
+                         options=ef.FilmOptions(temperature=temperature))
+    runs.append(run)
+    return (cycle_mean(run.friction_power, run.time), cycle_mean(run.side_flow, run.time),
+            cycle_mean(run.supply_flow, run.time))
+
+
+heat = solve_heat_balance(balance, evaluate, initial_temperature=T_in + 20.0)
+res = runs[-1]  # the cycle solved at heat.effective_temperature
+cycles_per_evaluation = [r.cycles for r in runs]
+T_eff, T_out = heat.effective_temperature, heat.outlet_temperature
+friction_power = cycle_mean(res.friction_power, res.time)
+side_flow = cycle_mean(res.side_flow, res.time)
+supply_flow = cycle_mean(res.supply_flow, res.time)
+heat_to_oil = rho_oil * 2100.0 * side_flow * (T_out - T_in)
+energy_error = abs(friction_power - heat_to_oil - heat.heat_conducted) / friction_power
+flow_error = abs(supply_flow - side_flow) / side_flow
+viscosity_eff = float(oil.viscosity(temperature=T_eff))
+
 crank_deg = np.rad2deg(train.angle(res.time))
 k_fire = int(np.argmin(np.abs(crank_deg - 370.0)))
 e_fire = res.eccentricity[k_fire] / geom.radial_clearance
 min_gap_um = 1e6 * res.gap_min.min()
 min_gap_deg = crank_deg[int(np.argmin(res.gap_min))]
+clearance_volume = np.pi * geom.diameter * geom.width * geom.radial_clearance
+film_full_min = float(res.film_content.min() / clearance_volume)
 
 # pictures: EHDFEM_EXAMPLES_OUT if set (the test points it at a temporary folder)
 out = Path(os.environ.get("EHDFEM_EXAMPLES_OUT", ".")) / "ex15_output"
 try:
-    from ehdfem.plot import plot_orbit, plot_polar_load
+    from ehdfem.plot import plot_cycle_extremes, plot_orbit, plot_polar_load
 
     pictures = [plot_polar_load(load_rod, out / "polar_load_rod.png", angle_deg=np.rad2deg(theta),
                                 frame="rod frame"),
                 plot_orbit(res.eccentricity, geom.radial_clearance, out / "orbit_rod.png",
-                           time=res.time, load=res.load, title="crankpin orbit, rod frame")]
+                           time=res.time, load=res.load, title="crankpin orbit, rod frame"),
+                plot_cycle_extremes(res.summary()["history"], out / "extremes_rod.png",
+                                    marks=(res.time[k_fire],),
+                                    title=f"big end at T_eff = {T_eff:.0f} degC; "
+                                          "crank angle = 2 x cycle angle")]
 except ImportError:  # matplotlib is optional
     pictures = []
 
@@ -130,9 +197,18 @@ assert gas_error < 1e-12
 assert work_error < 1e-6
 # the largest load is the firing load, along the rod towards the small end
 assert 360.0 < largest_load_deg < 380.0 and abs(largest_load_direction_deg) < 5.0
+# two crankpin turns against the rod per cycle: quad to 1e-12 rad (measured 0)
+assert abs(turns - 2.0) < 1e-9
 # periodic, a film everywhere, the crankpin pushed towards the small end at firing
 assert res.periodic and min_gap_um > 0.0 and res.eccentricity_ratio.max() < 1.0
 assert e_fire[0] > 0.5
+# the drilling conserves oil: Newton tolerance 1e-9 on nodal residuals (measured 1.5e-12);
+# mean inflow = mean outflow over a periodic cycle, to the periodicity 1e-3 of the content
+assert abs(res.mass_balance) < 1e-8 and flow_error < 1e-3
+assert film_full_min > 0.5  # fed: the film keeps oil (measured 0.6)
+# the balance to |g(T) - T| <= 0.25 K: the energy error is that over g(T) - T_in (~30 K),
+# below 0.8 % (measured 7e-4); the means from the cycle's own arrays, as the balance's
+assert energy_error < 1e-2 and T_in < T_eff < T_out
 
 
 if __name__ == "__main__":
@@ -141,6 +217,13 @@ if __name__ == "__main__":
     print(f"largest big-end load {largest_load_kN:.1f} kN at {largest_load_deg:.0f} deg, "
           f"{largest_load_direction_deg:.1f} deg from the rod axis; gas part error {gas_error:.1e}")
     print(f"crank work {crank_work:.2f} J = gas work {gas_work:.2f} J (relative {work_error:.1e})")
+    print(f"crankpin turns {turns:.12f} times against the rod per cycle")
+    print(f"heat balance: T_eff {T_eff:.2f} degC (eta {1e3 * viscosity_eff:.2f} mPa s), "
+          f"T_out {T_out:.2f} degC, {heat.iterations} evaluations, cycles each "
+          f"{cycles_per_evaluation}; P_f {friction_power:.1f} W, Q {6e4 * side_flow:.4f} l/min, "
+          f"energy error {energy_error:.1e}")
+    print(f"drilling: mass balance {res.mass_balance:.1e}, supply - side flow {flow_error:.1e}, "
+          f"film at least {film_full_min:.0%} full")
     print(f"load cycle periodic after {res.cycles} cycles; smallest gap {min_gap_um:.2f} um at "
           f"{min_gap_deg:.0f} deg; largest eccentricity ratio {res.eccentricity_ratio.max():.3f}; "
           f"e/c at 370 deg ({e_fire[0]:.2f}, {e_fire[1]:.2f})")
