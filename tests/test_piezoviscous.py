@@ -176,3 +176,22 @@ def test_active_set_steps_bound_and_the_monotone_retry():
     assert _active_set_bound(film, state) == pytest.approx(0.2)
     loose = SimpleNamespace(settings=SolverSettings(newton=NewtonSettings(active_set_growth_nonlinear=10.0)))
     assert _active_set_bound(loose, state) == pytest.approx(2.0)
+
+
+def test_a_creeping_first_attempt_of_a_nonlinear_film_stops_early():
+    """_stalled: 8 steps shorter than 1e-2 that cut the residual by under 10 % end the first
+    attempt of a film nonlinear in p (the monotone retry follows); never a linear film's,
+    a retry's, or a film that still converges."""
+    from ehdfem.film.newton import _stalled
+
+    film = SimpleNamespace(coupling=SimpleNamespace(pressure_dependent=True))
+    creeping = SimpleNamespace(monotone=False, n_start=1, steps=[1e-3] * 8,
+                               residuals=[1.0] + [0.99] * 8)
+    assert _stalled(film, creeping)
+    assert not _stalled(SimpleNamespace(coupling=SimpleNamespace(pressure_dependent=False)), creeping)
+    assert not _stalled(film, SimpleNamespace(**{**creeping.__dict__, "monotone": True}))
+    falling = SimpleNamespace(monotone=False, n_start=1, steps=[1e-3] * 8,
+                              residuals=[1.0] + [0.5] * 8)
+    assert not _stalled(film, falling)
+    short = SimpleNamespace(monotone=False, n_start=1, steps=[1e-3] * 7, residuals=[1.0] * 8)
+    assert not _stalled(film, short)

@@ -587,8 +587,20 @@ def _line_search(film: _Film, it: Iterate, direction: tuple) -> tuple:
     return st_t, lam
 
 
+def _stalled(film: _Film, state: _NewtonState) -> bool:
+    """A first attempt at a film nonlinear in p that creeps: its last 8 steps all shorter
+    than 1e-2 and the residual down by less than 10 % over them (the monotone retry
+    follows; measured: 60 creeping steps at the rig's peak load before the retry)."""
+    if state.monotone or not getattr(film.coupling, "pressure_dependent", False):
+        return False
+    steps, res = state.steps, state.residuals
+    return (len(steps) - state.n_start >= 8 and max(steps[-8:]) < 1e-2
+            and res[-1] > 0.9 * res[-9])
+
+
 def _line_search_phase(film: _Film, state: _NewtonState, max_iter: int) -> None:
-    """Fischer-Burmeister semismooth Newton with Armijo backtracking, up to ``max_iter`` steps."""
+    """Fischer-Burmeister semismooth Newton with Armijo backtracking, up to ``max_iter`` steps
+    (fewer where a film nonlinear in p stalls, :func:`_stalled`)."""
     n0 = len(state.steps)
     while not state.converged and len(state.steps) - n0 < max_iter:
         direction = _direction(film, state, state.it, _forcing(film.settings.krylov, state))
@@ -596,6 +608,8 @@ def _line_search_phase(film: _Film, state: _NewtonState, max_iter: int) -> None:
         if st_t is None:
             break
         state.accept(st_t, lam, film.tol)
+        if _stalled(film, state):
+            break
 
 
 def _linear_solution(prob, free: np.ndarray, solver: LinearSolver, tol: float) -> FilmProblemSolution:

@@ -44,8 +44,7 @@ def _setup(results: dict, settings) -> list[str]:
         ("load", f"raised cosine {pr['minimum_N'] * 1e-3:g} (assumed) to {pr['peak_N'] * 1e-3:g} kN "
                  f"at {pr['frequency_Hz']:g} Hz, towards the upper shell"),
         ("baseline", f"{s0:g} rpm, {t0:g} degC (low-shear viscosity {eta}), roughness x{r0:g}"),
-        ("oil", f"`{c['lubricant'].get('model')}` preset: Vogel in temperature, Cross shear "
-                "thinning, no pressure-viscosity law; one uniform film temperature"),
+        ("oil", _oil_row(c)),
         ("roughness", f"sigma {ct['sigma_journal'] * 1e6 / r0:g} um (journal), "
                       f"{ct['sigma_shell'] * 1e6 / r0:g} um (shell) at x1; eta beta sigma "
                       f"{ct['eta_beta_sigma']:g}, sigma/beta {ct['sigma_over_beta']:g} (assumed), "
@@ -57,8 +56,10 @@ def _setup(results: dict, settings) -> list[str]:
         ("wear", f"Archard, k_w = {w['coefficient']:g} m^2/N (assumed; depths scale with it, "
                  f"times inversely), at most {w['max_depth_increment'] * 1e6:g} um per step"),
         ("run-in criterion", f"peak asperity pressure below "
-                             f"{c['criteria']['peak_asperity_pressure'] * 1e-6:g} MPa or asperity "
-                             f"share below {c['criteria']['asperity_load_share']:g}"),
+                             f"{c['criteria']['peak_asperity_pressure'] * 1e-6:g} MPa"
+                             + (f" or asperity share below {c['criteria']['asperity_load_share']:g}"
+                                if c['criteria']['asperity_load_share'] > 0 else
+                                " (no criterion on the asperity share)")),
         ("resolution", f"{c['mesh']['n_circumferential']} x {c['mesh']['n_axial']} film (axial "
                        f"grading {c['mesh']['axial_grading']:g}), {settings.n_steps} steps per "
                        "load cycle: " + ("coarse" if c['mesh']['n_circumferential'] <= 48 else
@@ -69,6 +70,24 @@ def _setup(results: dict, settings) -> list[str]:
     out += ["", "The case's own list of assumed values (`[assumptions]`):", ""]
     out += [f"- **{k}**: {v}" for k, v in c.get("assumptions", {}).items()]
     return out
+
+
+def _has_pressure_law(results: dict) -> bool:
+    """Whether the stage-1 case has a pressure-viscosity law."""
+    law = results["case"]["lubricant"].get("pressure_law", "none")
+    return law not in (None, "none")
+
+
+def _oil_row(c: dict) -> str:
+    """The setup table's oil: the preset and the case's pressure, density and flow laws."""
+    lub, ct = c["lubricant"], c["contact"]
+    law = lub.get("pressure_law", "none")
+    parts = [f"`{lub.get('model')}` preset: Vogel in temperature, Cross shear thinning",
+             "no pressure-viscosity law" if law in (None, "none") else f"{law.capitalize()} pressure-viscosity",
+             "Dowson-Higginson density (compressible film)" if lub.get("density_law") == "dowson_higginson"
+             else "constant density",
+             "Patir-Cheng flow factors" if ct.get("flow_factors") else "no flow factors"]
+    return ", ".join(parts) + "; one uniform film temperature"
 
 
 def _stage1(results: dict, figures: dict) -> list[str]:
@@ -449,10 +468,13 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
         "",
         "- The paper's film is thermo-elasto-hydrodynamic, with the measured pressure and "
         "shear-rate dependence of the 0W20 oil; here the film has one uniform temperature per "
-        "case and no pressure-viscosity law, so the temperature series is a change of the "
-        "effective viscosity only (no local heating at the edges, no viscosity rise under the "
-        "edge pressure, which would thicken the film there). The contact at high temperature "
-        "and low speed is therefore likely overestimated.",
+        "case, so the temperature series is a change of the effective viscosity only (no local "
+        "heating at the edges, which would thin the film there)"
+        + ("; the pressure-viscosity law is an assumed Roelands fit of a typical engine oil, "
+           "not the rig oil's measured one." if _has_pressure_law(results) else
+           "; there is no pressure-viscosity law (no viscosity rise under the edge pressure, "
+           "which would thicken the film there): the contact at high temperature and low speed "
+           "is therefore likely overestimated."),
         "- The roughness does not change during running-in here (the paper notes that the shell "
         "roughness smooths towards the journal's); the worn shell of stage 2 keeps the new "
         "shell's sigma, so the worn-shell contact is an upper bound.",
