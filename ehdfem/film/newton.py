@@ -594,7 +594,7 @@ def _stalled(film: _Film, state: _NewtonState) -> bool:
     if state.monotone or not getattr(film.coupling, "pressure_dependent", False):
         return False
     steps, res = state.steps, state.residuals
-    return (len(steps) - state.n_start >= 8 and max(steps[-8:]) < 1e-2
+    return (len(steps) - (state.n_start - 1) >= 8 and max(steps[-8:]) < 1e-2
             and res[-1] > 0.9 * res[-9])
 
 
