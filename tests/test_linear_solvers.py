@@ -512,3 +512,26 @@ def test_a_singular_newton_matrix_is_a_convergence_error(monkeypatch):
     with pytest.raises(ef.ConvergenceError, match="singular") as err:
         ef.solve_film(mesh, geom, oil, eccentricity=(35e-6, 0.0), speed=100.0, nested=False)
     assert len(err.value.history.residuals) >= 1
+
+
+def test_a_singular_schur_complement_is_a_convergence_error(monkeypatch):
+    """numpy's 'Singular matrix' for the border's Schur complement (the journal's two
+    unknowns here) is a ConvergenceError too, so a continuation halves its step instead of
+    failing (seen in a load cycle's static start at 6000 rpm on a 32 x 8 film)."""
+    from ehdfem.film import newton
+
+    geom = ef.BearingGeometry(diameter=0.05, width=0.05, radial_clearance=50e-6)
+    oil = ef.Lubricant.newtonian(viscosity=0.02)
+    mesh = ef.film_mesh(geom, n_circumferential=24, n_axial=6)
+
+    def singular(*args, **kw):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    from ehdfem.ehd.instant import BearingFilm, FilmCoupling
+
+    film = BearingFilm(mesh, geom, oil, speed=100.0)
+    coupling = FilmCoupling(film, (0.0, 25e-6), load=(0.0, 2e3))
+    monkeypatch.setattr(newton.np.linalg, "solve", singular)
+    with pytest.raises(ef.ConvergenceError, match="singular") as err:
+        newton.solve_film_problem(None, "jfo", coupling=coupling)
+    assert len(err.value.history.residuals) >= 1

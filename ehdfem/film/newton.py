@@ -699,8 +699,10 @@ def _run_phases(film: _Film, state: _NewtonState, max_iter: int, n_active_set: i
     try:
         _active_set_phase(film, state, max_iter, n_active_set)
         _line_search_phase(film, state, max_iter)
-    except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
-        if "singular" not in str(err):
+    except (RuntimeError, np.linalg.LinAlgError) as err:
+        # SuperLU's "Factor is exactly singular"; numpy's "Singular matrix" (the border's
+        # Schur complement)
+        if "singular" not in str(err).lower():
             raise
         state.failure = str(err)
         state.converged = False

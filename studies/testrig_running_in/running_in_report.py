@@ -435,7 +435,8 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
               "lubrication at the peak load; the paper's measured profile is worn at the edges "
               "only, which the elastic rod (the default without `--rigid`, or "
               "`studies/testrig/running_in.toml`) reproduces." if not settings.housing else ".")
-           if mid > 0 else "The mid-plane does not wear, as on the rig."))
+           if mid > 1e-3 * s1["max_wear_depth"] else
+           f"The mid-plane does not wear ({_f(mid, 1e6)} um, below 0.1 % of the deepest), as on the rig."))
     off = [f"{lab}" for lab, e in stage2.get("worn", {}).items()
            if e["converged"] and e["wear_rate_max"] > 0
            and abs(abs(e["wear_rate_max_z"]) - half) > 0.05 * half]
