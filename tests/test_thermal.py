@@ -314,7 +314,8 @@ n_steps = 16
     rho = float(Lubricant.sae_0w20(100.0).density)
     to_oil = rho * 2100.0 * s["side_flow"] * (s["outlet_temperature"] - 90.0)
     assert to_oil == pytest.approx(s["friction_power"], rel=0.01)  # as the static case
-    assert s["thermal_history"][-1]["friction_power"] == s["friction_power"]
+    # the same cycle mean, summed in another order by the load-cycle results: round-off
+    assert s["thermal_history"][-1]["friction_power"] == pytest.approx(s["friction_power"], rel=1e-12)
     assert s["effective_temperature"] > 90.0
     assert s["viscosity"] == pytest.approx(
         float(Lubricant.sae_0w20(100.0).viscosity(temperature=s["effective_temperature"])),
