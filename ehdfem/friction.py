@@ -86,17 +86,23 @@ def _polynomial_moments(n_terms: int) -> np.ndarray:
 _MOMENTS = _polynomial_moments(_N_SERIES)
 
 
-def _gamma_weights(gamma: float) -> tuple[int, int, float]:
-    """Neighbouring tabulated gammas (i, j) and the weight of j, linear in log(gamma)
-    (the same rule as :mod:`ehdfem.film.flow_factors`; repeated here so that this
-    model module imports no other)."""
+def peklenik_weights(gamma: float) -> tuple[int, int, float]:
+    """Indices (i, j) of the tabulated Peklenik numbers around ``gamma`` and the weight
+    of j: Patir and Cheng's factors are interpolated linearly in log(gamma) between the
+    two neighbouring tables (exact at a tabulated gamma, where i = j). Shared by the
+    shear stress factors here and the flow factors of :mod:`ehdfem.film.flow_factors`."""
     g = positive("gamma", gamma)
     lg = np.log(g)
     if lg < _LOG_GAMMAS[0] - 1e-12 or lg > _LOG_GAMMAS[-1] + 1e-12:
         raise ValueError(f"gamma must lie in [1/9, 9] (Patir and Cheng's tables), got {gamma!r}")
     j = int(np.clip(np.searchsorted(_LOG_GAMMAS, lg), 1, len(_LOG_GAMMAS) - 1))
-    w = min(max(float((lg - _LOG_GAMMAS[j - 1]) / (_LOG_GAMMAS[j] - _LOG_GAMMAS[j - 1])), 0.0), 1.0)
-    return j - 1, j, w
+    i = j - 1
+    w = min(max(float((lg - _LOG_GAMMAS[i]) / (_LOG_GAMMAS[j] - _LOG_GAMMAS[i])), 0.0), 1.0)
+    if w < 1e-12:
+        return i, i, 0.0
+    if w > 1.0 - 1e-12:
+        return j, j, 0.0
+    return i, j, w
 
 
 def couette_stress_factor(H) -> np.ndarray:
@@ -189,7 +195,7 @@ def shear_stress_factors(H, gamma: float = 1.0, variance_ratio_difference: float
     vr = float(variance_ratio_difference)
     if not -1.0 <= vr <= 1.0:
         raise ValueError(f"variance_ratio_difference must lie in [-1, 1], got {variance_ratio_difference!r}")
-    i, j, w = _gamma_weights(gamma)
+    i, j, w = peklenik_weights(gamma)
     live = (H > 0.0) & (H < _FS_H_MAX)
     Hs = np.clip(H, 1e-300, _FS_H_MAX)
     Hp = np.maximum(H, _FP_H_FIT)

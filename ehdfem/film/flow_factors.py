@@ -70,6 +70,7 @@ import numpy as np
 from scipy import special
 
 from .._validation import positive
+from ..friction import PEKLENIK_NUMBERS, peklenik_weights
 
 H_MIN = 0.5
 
@@ -111,9 +112,6 @@ def variance_ratios(sigma_journal: float, sigma_shell: float) -> tuple[float, fl
 # surface pattern parameter (the ratio of the correlation lengths along x and
 # across it: gamma < 1 transverse ridges, gamma > 1 longitudinal ones).
 
-#: The Peklenik numbers gamma of the published tables.
-PEKLENIK_NUMBERS = (1.0 / 9.0, 1.0 / 6.0, 1.0 / 3.0, 1.0, 3.0, 6.0, 9.0)
-_LOG_GAMMAS = np.log(PEKLENIK_NUMBERS)
 # phi_x = 1 - C exp(-r H) (gamma <= 1), 1 + C H^-r (gamma > 1), for H > H_fit
 _PRESSURE_C = (1.48, 1.38, 1.18, 0.90, 0.225, 0.520, 0.870)
 _PRESSURE_R = (0.42, 0.42, 0.42, 0.56, 1.5, 1.5, 1.5)
@@ -132,26 +130,6 @@ _SHEAR_H_BRANCH = 5.0
 _H_FLOOR = -1.0e3
 
 _SQRT_2PI = np.sqrt(2.0 * np.pi)
-
-
-def _gamma_weights(gamma: float) -> tuple[int, int, float]:
-    """Indices (i, j) of the tabulated gammas around ``gamma`` and the weight of j.
-
-    The factors are interpolated linearly in log(gamma) between the two neighbouring
-    tabulated values (exact at the tabulated ones)."""
-    g = positive("gamma", gamma)
-    lg = np.log(g)
-    if lg < _LOG_GAMMAS[0] - 1e-12 or lg > _LOG_GAMMAS[-1] + 1e-12:
-        raise ValueError(f"gamma must lie in [1/9, 9] (Patir and Cheng's tables), got {gamma!r}")
-    j = int(np.clip(np.searchsorted(_LOG_GAMMAS, lg), 1, len(_LOG_GAMMAS) - 1))
-    i = j - 1
-    w = float((lg - _LOG_GAMMAS[i]) / (_LOG_GAMMAS[j] - _LOG_GAMMAS[i]))
-    w = min(max(w, 0.0), 1.0)
-    if w < 1e-12:
-        return i, i, 0.0
-    if w > 1.0 - 1e-12:
-        return j, j, 0.0
-    return i, j, w
 
 
 def _blend(fun, i: int, j: int, w: float, H):
@@ -190,7 +168,7 @@ def pressure_fit_range(gamma: float = 1.0) -> float:
     1978, Table 1; phi_z(gamma) = phi_x(1/gamma) holds where both fits hold). Between
     tabulated values the larger of the two neighbours' limits.
     """
-    i, j, w = _gamma_weights(gamma)
+    i, j, w = peklenik_weights(gamma)
     ranges = [_PRESSURE_H_FIT[i], _PRESSURE_H_FIT[j], _PRESSURE_H_FIT[-1 - i], _PRESSURE_H_FIT[-1 - j]]
     return float(max(ranges))
 
@@ -227,9 +205,9 @@ def pressure_flow_factors(H, gamma: float = 1.0) -> tuple:
     h_fit = pressure_fit_range(gamma)
     live = (H > h_fit).astype(float)
     Hc = np.maximum(H, h_fit)
-    i, j, w = _gamma_weights(gamma)
+    i, j, w = peklenik_weights(gamma)
     px, dpx = _blend(_phi_x_table, i, j, w, Hc)
-    iz, jz, wz = _gamma_weights(1.0 / gamma)
+    iz, jz, wz = peklenik_weights(1.0 / gamma)
     pz, dpz = _blend(_phi_x_table, iz, jz, wz, Hc)
     return px, pz, dpx * live, dpz * live
 
@@ -310,7 +288,7 @@ def poiseuille_conductance(gap, sigma: float, gamma: float = 1.0) -> tuple:
     h_fit = pressure_fit_range(gamma)
     out = []
     for g in (gamma, 1.0 / gamma):
-        i, j, w = _gamma_weights(g)
+        i, j, w = peklenik_weights(g)
         Hc = np.maximum(H, h_fit)
         phi, dphi = _blend(_phi_x_table, i, j, w, Hc)
         kappa = phi * Hc**3
@@ -371,7 +349,7 @@ def shear_flow_factor_pc(H, gamma: float = 1.0, variance_ratio_difference: float
     if not -1.0 <= vr <= 1.0:
         raise ValueError(f"variance_ratio_difference must lie in [-1, 1], got {variance_ratio_difference!r}")
     H = np.asarray(H, dtype=float)
-    i, j, w = _gamma_weights(gamma)
+    i, j, w = peklenik_weights(gamma)
     Hc = np.maximum(H, _SHEAR_H_FIT)
     v, d = _blend(_phi_s_table, i, j, w, Hc)
     vj, dj = _blend(_phi_s_table, i, j, w, np.float64(_SHEAR_H_FIT))
