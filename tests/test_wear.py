@@ -77,9 +77,17 @@ def test_running_in_of_a_misaligned_bearing(small_misaligned):
     res = run_running_in(mesh, geom, oil, op, wm, **kw)
     peak = np.array([r.peak_asperity_pressure for r in res.records])
     share = np.array([r.asperity_load_share for r in res.records])
-    # measured 59.9, 21.9, 6.8, 6.0, 3.5, 1.1, 0.42 MPa
+    # measured 59.9, 21.9, 6.8, 6.0, 3.5, 1.11, 1.06, 0.94 MPa: the steps after 3.5 MPa are
+    # shortened (0.1 and 0.15 of a full step) to land on the 1 MPa threshold
     assert np.all(np.diff(peak) < 0)
     assert peak[-1] < 1e6 < peak[0]  # ends below the threshold
+    # ... close to it: a full step past it (the log-linear trend of the last two steps) would
+    # end near 1.1 MPa x (1.1 / 3.5) = 0.35 MPa; the landing's error is that of the trend's
+    # extrapolation over 0.15 step
+    assert peak[-1] > 0.85e6
+    # the last record is the run-in state: its cycle ran on the final profile, unworn further
+    assert res.records[-1].max_increment == 0.0 and res.records[-1].duration == 0.0
+    assert res.records[-2].max_increment < 0.5 * wm.max_depth_increment
     assert share[-1] < 0.1 * share[0]
     wear = res.profile
     # tilt +Y towards +z: contact (and wear) only near the upper shell's +z edge
@@ -87,7 +95,7 @@ def test_running_in_of_a_misaligned_bearing(small_misaligned):
     assert wear[~upper_edge].max() < 0.05 * wear.max()
     assert np.all(wear >= 0.0)
     t = np.array([r.operating_time for r in res.records])
-    assert np.all(np.diff(t) > 0)
+    assert np.all(np.diff(t[:-1]) > 0) and t[-1] == t[-2]
     # the increments respect the cap
     assert max(r.max_increment for r in res.records) <= wm.max_depth_increment * (1 + 1e-12)
 

@@ -127,6 +127,11 @@ def _plain(v, mesh):
     return repr(v)
 
 
+#: how the steps are taken (part of the fingerprint, so a checkpoint of other stepping rules
+#: is not resumed): 2 = the criteria checked before the wear, a step landing on their crossing
+STEPPING = 2
+
+
 def run_fingerprint(mesh, programme, wear, n_steps, profile0, *, geom=None, oil=None,
                     contact=None, elastic=None, criteria=None, film_kwargs=None,
                     cycle_options=None) -> str:
@@ -148,6 +153,7 @@ def run_fingerprint(mesh, programme, wear, n_steps, profile0, *, geom=None, oil=
         "mesh": np.asarray(mesh.mesh.p, dtype=float),
         "programme": points,
         "wear": [wear.coefficient, wear.max_depth_increment],
+        "stepping": STEPPING,
         "n_steps": n_steps,
         "geometry": None if geom is None else {
             "size": [geom.diameter, geom.width, geom.radial_clearance],

@@ -94,6 +94,34 @@ class Criteria:
         return bool(peak < self.peak_asperity_pressure or share < self.asperity_load_share
                     or increment < self.min_increment)
 
+    def landing_fraction(self, previous: RunningInRecord | None, peak: float, share: float,
+                         increment: float) -> float:
+        """The fraction of the next full step that lands on the first of the contact
+        criteria, from the log-linear trend of the peak asperity pressure and the share
+        over the last step; 1 when no criterion is predicted to be crossed within it.
+
+        ``previous`` is the last step's record (its contact before its wear and its deepest
+        increment), ``peak`` and ``share`` the contact now, ``increment`` the deepest wear
+        of the next full step. The fraction is at least :data:`MIN_LANDING_FRACTION`, so a
+        trend that flattens near a threshold cannot make the steps vanish.
+        """
+        if previous is None or previous.max_increment <= 0.0 or increment <= 0.0:
+            return 1.0
+        theta = 1.0
+        for now, before, limit in ((peak, previous.peak_asperity_pressure,
+                                    self.peak_asperity_pressure),
+                                   (share, previous.asperity_load_share,
+                                    self.asperity_load_share)):
+            if limit <= 0.0 or now <= limit or before <= now or now <= 0.0:
+                continue  # off, already met (handled by met) or not falling
+            slope = (np.log(before) - np.log(now)) / previous.max_increment  # per metre of wear
+            theta = min(theta, float(np.log(now / limit) / (slope * increment)))
+        return float(np.clip(theta, MIN_LANDING_FRACTION, 1.0))
+
+
+#: the smallest fraction of a full step :meth:`Criteria.landing_fraction` shortens a step to
+MIN_LANDING_FRACTION = 0.1
+
 
 @dataclass(frozen=True)
 class RunningInRecord:
@@ -280,12 +308,19 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
             dt_op = step_duration(rate, wear, remaining)
             if not np.isfinite(dt_op):  # no contact and no duration: nothing more to wear
                 dt_op = 0.0
+            peak = float(res.peak_asperity_pressure.max())
+            share = float(res.asperity_load_share.max())
+            last = records[-1] if records and records[-1].point == point else None
+            met = criteria.met(peak, share, float((rate * dt_op).max()) if rate.size else 0.0)
+            if met:  # run in on this profile: the point ends without wearing it further
+                dt_op = 0.0
+            else:  # land on the criterion's crossing instead of stepping past it
+                dt_op *= criteria.landing_fraction(last, peak, share,
+                                                   float((rate * dt_op).max()))
             increment = rate * dt_op
             profile = profile + increment
             t_point += dt_op
             op_time += dt_op
-            peak = float(res.peak_asperity_pressure.max())
-            share = float(res.asperity_load_share.max())
             rec = RunningInRecord(
                 step=len(records), point=point, point_name=op.name, operating_time=op_time,
                 duration=dt_op, peak_asperity_pressure=peak, asperity_load_share=share,
@@ -301,8 +336,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
             warm = _WarmState(res.final)
             logger.info("running-in step %d (%s): peak p_c %.3g MPa, share %.3g, max wear %.3g um",
                         rec.step, op.name, peak / 1e6, share, rec.max_wear_depth * 1e6)
-            done_point = (op.duration is not None and t_point >= op.duration * (1 - 1e-12)) or \
-                criteria.met(peak, share, float(increment.max()))
+            done_point = met or (op.duration is not None and t_point >= op.duration * (1 - 1e-12))
             if done_point:
                 point, t_point = point + 1, 0.0
             if path is not None:
