@@ -167,3 +167,45 @@ def test_nested_start_cuts_fine_iterations():
     assert warm.p_max == pytest.approx(cold.p_max, rel=1e-9)
     assert warm.history.iterations < cold.history.iterations  # measured 4 against 9
     assert warm.extras["coarse_newton_iterations"] > 0
+
+
+def _cells_deg(mesh, geom):
+    x = np.unique(np.round(mesh.mesh.p[0], 12))
+    return np.degrees(0.5 * (x[1:] + x[:-1]) / geom.radius), np.degrees(np.diff(x) / geom.radius)
+
+
+@pytest.mark.parametrize("zone_deg", [(0.0, 180.0), (300.0, 60.0)])
+def test_circumferential_zone_refines_where_asked(zone_deg):
+    geom = ef.BearingGeometry(diameter=0.05, width=0.02, radial_clearance=25e-6)
+    mesh = ef.film_mesh(geom, 64, 4, circumferential_zone=np.radians(zone_deg),
+                        circumferential_refinement=3.0)
+    mid, width = _cells_deg(mesh, geom)
+    assert width.size == 64 and width.sum() == pytest.approx(360.0, rel=1e-9)  # 1e-12 m rounding
+    inside = (mid - zone_deg[0]) % 360.0 <= (zone_deg[1] - zone_deg[0]) % 360.0
+    ahead = (mid - zone_deg[0]) % 360.0 - (zone_deg[1] - zone_deg[0]) % 360.0
+    far = ~inside & (ahead > 60.0) & (360.0 - (mid - zone_deg[0]) % 360.0 > 60.0)
+    # uniform in the zone and outside the ramps, the ratio asked for (the density's
+    # equidistribution on a 64-per-cell sampling: 1e-3 relative)
+    assert width[inside].max() / width[inside].min() == pytest.approx(1.0, abs=2e-3)
+    assert width[far].min() / width[inside].max() == pytest.approx(3.0, rel=2e-3)
+    # neighbouring cells differ by at most about a third (the 60-degree half-cosine ramp)
+    assert np.max(np.abs(np.diff(np.r_[width, width[0]])) / width) < 0.35
+    # the nested start's coarser mesh keeps the zone
+    coarse = mesh._cache.spec.coarser()
+    mid_c, width_c = _cells_deg(coarse, geom)
+    inside_c = (mid_c - zone_deg[0]) % 360.0 <= (zone_deg[1] - zone_deg[0]) % 360.0
+    assert width_c.size == 32 and width_c[inside_c].max() < 0.5 * width_c.max()
+
+
+def test_circumferential_zone_rejects_bad_input():
+    geom = ef.BearingGeometry(diameter=0.05, width=0.02, radial_clearance=25e-6)
+    with pytest.raises(ValueError, match="circumferential_refinement must be a finite number >= 1, "
+                                         "got 0.5"):
+        ef.film_mesh(geom, 24, 4, circumferential_zone=(0.0, 1.0), circumferential_refinement=0.5)
+    with pytest.raises(ValueError, match="circumferential_zone must be two finite angles"):
+        ef.film_mesh(geom, 24, 4, circumferential_zone=(0.0, np.nan), circumferential_refinement=2)
+    with pytest.raises(ValueError, match="circumferential_zone must be two finite angles"):
+        ef.film_mesh(geom, 24, 4, circumferential_zone=(0.0, 1.0, 2.0), circumferential_refinement=2)
+    # refinement 1 is the uniform mesh, the zone ignored
+    a = ef.film_mesh(geom, 24, 4, circumferential_zone=(0.0, 1.0))
+    np.testing.assert_array_equal(a.mesh.p, ef.film_mesh(geom, 24, 4).mesh.p)

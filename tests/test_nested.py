@@ -26,8 +26,8 @@ def rig():
 
 
 def _shape(mesh):
-    _, n_c, n_a, _, _ = mesh._cache.spec
-    return n_c + 1, n_a + 1
+    spec = mesh._cache.spec
+    return spec.n_circumferential + 1, spec.n_axial + 1
 
 
 def test_prolongation_exact_for_linear_fields(rig):

@@ -249,17 +249,23 @@ class Array:
 
     item: Any
     min_len: int = 0
+    max_len: int | None = None
 
     def parse(self, v, k: str) -> tuple:
         if not isinstance(v, list | tuple):
             raise CaseError(k, f"must be {self.describe()}", v)
         if len(v) < self.min_len:
             raise CaseError(k, f"must have at least {self.min_len} entries", v)
+        if self.max_len is not None and len(v) > self.max_len:
+            raise CaseError(k, f"must have at most {self.max_len} entries", v)
         return tuple(self.item.parse(x, f"{k}[{i}]") for i, x in enumerate(v))
 
     def describe(self) -> str:
         inner = self.item.describe()
-        n = f">= {self.min_len} " if self.min_len else ""
+        if self.max_len is not None and self.max_len == self.min_len:
+            n = f"{self.min_len} "
+        else:
+            n = f">= {self.min_len} " if self.min_len else ""
         if inner.startswith("float"):  # "array of floats >= 0 and < 1"
             return f"array of {n}floats{inner[len('float') :]}"
         return f"array of {n}({inner})"

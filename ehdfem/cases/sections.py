@@ -479,8 +479,28 @@ class MeshSection:
         "-",
         "0 uniform; towards 1 clusters the axial spacing at both edges",
     )
+    circumferential_zone_deg: tuple | None = key(
+        None,
+        Array(Real(), min_len=2, max_len=2),
+        "deg",
+        "[start, end] of an angular zone (counter-clockwise from start to end, from +X towards "
+        "+Y) whose circumferential spacing is circumferential_refinement times finer: where a "
+        "load of fixed direction is carried; omit: uniform",
+    )
+    circumferential_refinement: float = key(
+        1.0,
+        Real(min=1.0, max=100.0),
+        "-",
+        "ratio of the circumferential spacing outside circumferential_zone_deg to inside it",
+    )
 
     def validate(self, k: str) -> None:
+        if self.circumferential_refinement > 1.0 and self.circumferential_zone_deg is None:
+            raise CaseError(
+                f"{k}.circumferential_refinement",
+                "needs circumferential_zone_deg (the zone to refine)",
+                self.circumferential_refinement,
+            )
         nodes = self.n_circumferential * (self.n_axial + 1)
         if nodes > MAX_FILM_NODES:
             raise CaseError(
@@ -500,8 +520,14 @@ class MeshSection:
             does not resolve): known only when it is built, so not by :func:`parse_case`.
         """
         with _rejected_as("mesh", also=(RuntimeError,)):  # RuntimeError: snapping inverted cells
+            zone = self.circumferential_zone_deg
             return film_mesh(
-                geom, self.n_circumferential, self.n_axial, axial_grading=self.axial_grading
+                geom,
+                self.n_circumferential,
+                self.n_axial,
+                axial_grading=self.axial_grading,
+                circumferential_zone=None if zone is None else tuple(map(math.radians, zone)),
+                circumferential_refinement=self.circumferential_refinement,
             )
 
 

@@ -16,7 +16,7 @@ from .. import nondim
 from .._validation import ConvergenceError, choice, finite, finite_array, positive
 from ..film.flow_factors import poiseuille_conductance, shear_flow_factor_pc
 from ..film.gap import JournalPosition, bearing_gap, quadrature_trig
-from ..film.mesh import FilmMesh, film_mesh
+from ..film.mesh import FilmMesh
 from ..film.newton import NewtonHistory, solve_film_problem
 from ..film.prolong import prolongate
 from ..film.results import FilmSolution, RoughFilm, film_solution
@@ -578,11 +578,9 @@ def _coarse_mesh(mesh, settings: SolverSettings | None = None):
         return mesh._cache.nested_coarse
     spec = mesh._cache.spec
     coarse = None
-    if spec is not None and mesh.n_dofs >= settings.nested.min_dofs and spec[1] >= 48:
-        g, n_c, n_a, grading, intorder = spec
-
+    if spec is not None and mesh.n_dofs >= settings.nested.min_dofs and spec.n_circumferential >= 48:
         try:
-            coarse = film_mesh(g, n_c // 2, max(1, n_a // 2), axial_grading=grading, intorder=intorder)
+            coarse = spec.coarser()
         except (ValueError, RuntimeError):  # a supply feature lost at the coarse resolution
             coarse = None
     mesh._cache.nested_coarse, mesh._cache.nested_coarse_known = coarse, True
@@ -603,7 +601,7 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solv
     """
     settings = SolverSettings() if settings is None else settings
     spec = mesh._cache.spec
-    if kw is None or spec is None or spec[0] is not geom:
+    if kw is None or spec is None or spec.geom is not geom:
         return None, 0, 0.0
     coarse = _coarse_mesh(mesh, settings)
     if coarse is None:
@@ -618,8 +616,9 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solv
                                                     True, kw, coarse_solver, settings)
     except (ConvergenceError, ValueError):
         return None, 0, 0.0
-    _, n_c, n_a, _, _ = coarse._cache.spec
-    f = prolongate(coarse, mesh, np.column_stack([p, s]), (n_c + 1, n_a + 1))
+    cs = coarse._cache.spec
+    f = prolongate(coarse, mesh, np.column_stack([p, s]),
+                   (cs.n_circumferential + 1, cs.n_axial + 1))
     if f is None or not np.all(np.isfinite(f)):
         return None, 0, 0.0
     work = coarse.n_dofs / mesh.n_dofs * (hist.iterations + c_work)

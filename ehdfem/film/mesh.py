@@ -11,6 +11,7 @@ nodal values for scikit-fem's bases and for output.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,6 +32,25 @@ class SupplyRegion:
     pressure: float
 
 
+class MeshSpec(NamedTuple):
+    """The arguments a :func:`film_mesh` was made with."""
+
+    geom: object
+    n_circumferential: int
+    n_axial: int
+    axial_grading: float
+    intorder: int
+    circumferential_zone: tuple | None = None
+    circumferential_refinement: float = 1.0
+
+    def coarser(self) -> FilmMesh:
+        """The film mesh of half the intervals each way (at least one axially), same zones."""
+        return film_mesh(self.geom, self.n_circumferential // 2, max(1, self.n_axial // 2),
+                         axial_grading=self.axial_grading, intorder=self.intorder,
+                         circumferential_zone=self.circumferential_zone,
+                         circumferential_refinement=self.circumferential_refinement)
+
+
 @dataclass(eq=False)
 class _MeshCache:
     """What a :class:`FilmMesh` builds on first use and keeps: all derived from the mesh,
@@ -39,9 +59,9 @@ class _MeshCache:
 
     Attributes
     ----------
-    spec : tuple, optional
-        ``(geom, n_circumferential, n_axial, axial_grading, intorder)`` of a
-        :func:`film_mesh`: how it was made, so the nested start can build a coarser one.
+    spec : MeshSpec, optional
+        The arguments of a :func:`film_mesh`: how it was made, so the nested start can
+        build a coarser one.
     grid_lines : tuple of ndarray, optional
         ``(x, z)`` grid lines of a tensor-product film mesh (no holes), m: the cuts of
         its nested dissection.
@@ -75,7 +95,7 @@ class _MeshCache:
         permuted patterns (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
     """
 
-    spec: tuple | None = None
+    spec: MeshSpec | None = None
     grid_lines: tuple | None = None
     p1: P1Operators | None = None
     dof_nodes: np.ndarray | None = None
@@ -432,6 +452,35 @@ def _graded(n: int, a: float, b: float, grading: float) -> np.ndarray:
     return a + (b - a) * 0.5 * (s + 1.0)
 
 
+def _zone_refined(n: int, length: float, zone, ratio: float) -> np.ndarray:
+    """n + 1 periodic grid coordinates on [0, length] whose spacing is ``ratio`` times finer in
+    the angular ``zone`` (start, end), rad, counter-clockwise, than outside it.
+
+    The spacing is inversely proportional to a density 1 + (ratio - 1) b(phi), b = 1 in the
+    zone and falling to 0 over :data:`ZONE_RAMP` outside it along a half cosine, so
+    neighbouring cells differ by a few per cent only; the nodes are the density's
+    equidistributed points (its cumulative integral inverted on a fine sampling).
+    """
+    lo, hi = zone
+    width = (hi - lo) % (2 * np.pi) or 2 * np.pi
+    ramp = min(ZONE_RAMP, 0.5 * (2 * np.pi - width))
+    phi = np.linspace(0.0, 2 * np.pi, 64 * n + 1)
+    ahead = (phi - lo) % (2 * np.pi)  # angle past the zone's start
+    outside = np.where(ahead <= width, 0.0, np.minimum(ahead - width, 2 * np.pi - ahead))
+    bump = np.where(outside < ramp, 0.5 * (1.0 + np.cos(np.pi * outside / max(ramp, 1e-300))),
+                    0.0)
+    bump[outside == 0.0] = 1.0
+    density = 1.0 + (ratio - 1.0) * bump
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(phi))])
+    x = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, phi) * (length / (2 * np.pi))
+    x[0], x[-1] = 0.0, length
+    return x
+
+
+#: the angle over which a refined circumferential zone's spacing returns to the coarse one, rad
+ZONE_RAMP = np.pi / 3
+
+
 def _insert_lines(coords: np.ndarray, targets, periodic_length=None) -> np.ndarray:
     """Move the nearest interior grid line onto each target coordinate."""
     c = coords.copy()
@@ -618,7 +667,9 @@ def _count(name, n, minimum=1):
 
 
 def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
-              axial_grading: float = 0.0, intorder: int = 4) -> FilmMesh:
+              axial_grading: float = 0.0, intorder: int = 4,
+              circumferential_zone: tuple[float, float] | None = None,
+              circumferential_refinement: float = 1.0) -> FilmMesh:
     """The periodic unwrapped bearing film, x = R phi in [0, 2 pi R), z in [-B/2, B/2].
 
     Parameters
@@ -633,6 +684,16 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
         (1 - axial_grading) times the uniform one.
     intorder : int
         Quadrature order of the basis.
+    circumferential_zone : (float, float), optional
+        An angular zone (start, end), rad, from +X towards +Y, counter-clockwise from start
+        to end (it may contain phi = 0): there the circumferential spacing is
+        ``circumferential_refinement`` times finer than elsewhere, with a smooth transition
+        over 60 degrees outside it. For a load of fixed direction the zone of the film's
+        pressure peak and of the asperity contact: the resolution goes where the
+        load is carried (docs/running_in.md).
+    circumferential_refinement : float
+        >= 1; the ratio of the spacing outside the zone to the spacing inside it (1:
+        uniform, and the zone is ignored).
 
     Returns
     -------
@@ -660,9 +721,23 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     n_a = _count("n_axial", n_axial, 1)
     if not (0.0 <= float(axial_grading) < 1.0):
         raise ValueError(f"axial_grading must lie in [0, 1), got {axial_grading!r}")
+    ratio = float(circumferential_refinement)
+    if not (np.isfinite(ratio) and ratio >= 1.0):
+        raise ValueError(f"circumferential_refinement must be a finite number >= 1, "
+                         f"got {circumferential_refinement!r}")
+    zone = None
+    if circumferential_zone is not None:
+        zone = tuple(float(a) for a in np.asarray(circumferential_zone, dtype=float).ravel())
+        if len(zone) != 2 or not all(np.isfinite(zone)):
+            raise ValueError("circumferential_zone must be two finite angles (start, end) in rad, "
+                             f"got {circumferential_zone!r}")
     R, B = geom.radius, geom.width
     L = 2 * np.pi * R
-    x = np.linspace(0.0, L, n_c + 1)
+    if zone is not None and ratio > 1.0:
+        x = _zone_refined(n_c, L, zone, ratio)
+    else:
+        zone, ratio = None, 1.0
+        x = np.linspace(0.0, L, n_c + 1)
     z = _graded(n_a, -B / 2, B / 2, float(axial_grading))
     xt, zt = _supply_lines(geom)
     x = _insert_lines(x, xt, periodic_length=L)
@@ -685,7 +760,7 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     fm = FilmMesh(mesh=mesh, basis=basis, T=T, boundaries=b, length=L, width=B, z_min=-B / 2,
                   periodic=True, radius=R, supply=regions, rotating_supply=rotating)
     # how it was made, so a solver can build the coarser mesh of a nested start
-    fm._cache.spec = (geom, n_c, n_a, float(axial_grading), intorder)
+    fm._cache.spec = MeshSpec(geom, n_c, n_a, float(axial_grading), intorder, zone, ratio)
     if not holes:  # a tensor-product grid (dof k on x[k // nz], z[k % nz]): its grid lines
         fm._cache.grid_lines = (np.asarray(x[:-1], dtype=float), np.asarray(z, dtype=float))
     return fm
