@@ -270,3 +270,22 @@ def test_rod_compliance_is_spd_and_stiffer_on_the_shank_side(rod_compliance):
         return A @ Cr.apply(f) / A.sum()
 
     assert mean_u(np.pi / 2) < mean_u(-np.pi / 2)
+
+
+def test_full_rod_compliance_is_kept_to_its_numerical_rank():
+    # a film finer than the rod's bore trace: C has rank < n; the case files' "all modes"
+    # keeps those above FULL_RANK_RTOL, and the dropped ones act on nothing
+    from ehdfem.cases.build import FULL_RANK_RTOL
+
+    mats = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
+    h = load_housing(MESHES / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
+    fm = ef.film_mesh(GEOM, 96, 12, axial_grading=0.6)
+    C = compliance_matrix(h, fm, use_cache=False)
+    k = C.modes_for(FULL_RANK_RTOL)
+    assert k < 0.5 * C.n  # measured 380 of 1248 (the bore trace's rank)
+    rank = C.low_rank(k)
+    f = np.random.default_rng(3).normal(size=(C.n, 4)) * 1e3
+    # the dropped eigenvalues are below 1e-12 lam_1: the same displacements to 1e-10
+    u_full, u_rank = C.apply(f), rank.modes @ (rank.values[:, None] * (rank.modes.T @ f))
+    assert np.abs(u_rank - u_full).max() <= 1e-10 * np.abs(u_full).max()
+    assert rank.error < FULL_RANK_RTOL

@@ -89,12 +89,18 @@ def profile_from_case(case: Case, mesh):
         ) from None
 
 
+#: the full housing compliance keeps the modes whose eigenvalue exceeds this fraction of the
+#: largest (its numerical rank; the rest is round-off)
+FULL_RANK_RTOL = 1e-12
+
+
 def elastic_from_case(case: Case, mesh) -> tuple:
     """The case's :class:`ehdfem.structure.coupling.ElasticModel` from [shaft] and [housing] and facts
     about it for the results (None, {} when both are absent: rigid).
 
     The housing's compliance on ``mesh`` is computed (or read from its disk cache) and
-    truncated to ``housing.n_modes`` modes; a missing or unreadable housing mesh raises
+    truncated to ``housing.n_modes`` modes (omitted: its numerical rank, every mode above
+    :data:`FULL_RANK_RTOL` of the largest); a missing or unreadable housing mesh raises
     CaseError at key ``housing.mesh`` / ``housing``."""
     shaft_sec = case.sections.get("shaft")
     housing_sec = case.sections.get("housing")
@@ -117,7 +123,9 @@ def elastic_from_case(case: Case, mesh) -> tuple:
             C = compliance_matrix(housing, mesh)
         except ValueError as err:  # e.g. supports that leave the housing free
             raise SolveError(f"housing compliance failed: {err}") from err
-        n = C.n if housing_sec.n_modes is None else housing_sec.n_modes
+        # all modes: the film's dofs outnumber the bore's trace on a fine film, and the modes
+        # beyond its rank (eigenvalues at round-off) carry nothing but cost a solve each
+        n = C.modes_for(FULL_RANK_RTOL) if housing_sec.n_modes is None else housing_sec.n_modes
         if n > C.n:
             raise CaseError(
                 "housing.n_modes", f"exceeds the {C.n} film dofs of this mesh", housing_sec.n_modes

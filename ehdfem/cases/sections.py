@@ -1172,8 +1172,9 @@ class HousingSection:
         None,
         Integer(min=1),
         "-",
-        "modes of the low-rank compliance; omit: all of them (the full matrix: a truncated one "
-        "loses the local compliance that limits the edge pressure peaks)",
+        "modes of the low-rank compliance; omit: all of them (the full matrix to its numerical "
+        "rank, eigenvalues above 1e-12 of the largest: a truncated one loses the local "
+        "compliance that limits the edge pressure peaks)",
     )
 
     def validate(self, k: str) -> None:

@@ -5,5 +5,6 @@ module              responsibility
 ==================  ============================================================
 ``analytic``        long- and short-bearing solutions, the pocketed JFO slider
 ``squeeze``         squeeze-film references: oscillating fronts, short-bearing squeeze
+``convergence``     Richardson extrapolation and error estimates of refinement sequences
 ==================  ============================================================
 """
