@@ -1,0 +1,343 @@
+"""The convergence study of the running-in outcome (docs/running_in_convergence.md).
+
+The README's main job (``studies/testrig/running_in.toml``) is run with one
+resolution refined at a time, the others at the case's values:
+
+==================  ===============================  =======  ============
+family              what is refined                  ratio    formal order
+==================  ===============================  =======  ============
+``circumferential`` ``mesh.n_circumferential`` x 2   2        2 (P1)
+``axial``           ``mesh.n_axial`` x 2 (grading)   2        2 (P1)
+``time``            ``running_in.n_steps`` x 2       2        2 (BDF2)
+``wear``            ``wear.max_depth_increment`` / 2 2        1 (explicit)
+``housing``         ``meshes/rod_coarse.msh`` ->     ~1.6     2
+                    ``rod_fine.msh`` (one level)
+==================  ===============================  =======  ============
+
+The runs go through :func:`ehdfem.cases.sweep.sweep` (zip mode: one row per run,
+each in its own folder, resumable, on a dask LocalCluster or serially). Each
+headline number gets, per family, Richardson's estimate
+(:func:`ehdfem.validation.convergence.richardson`: the observed order with three
+levels, the formal one with two), and the base run's total estimated error is the
+sum of the families' (their errors assumed independent and additive, as for a
+smooth function of the resolutions).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ehdfem.validation.convergence import richardson
+
+logger = logging.getLogger("running_in_convergence")
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+CASE = ROOT / "studies" / "testrig" / "running_in.toml"
+
+
+@dataclass(frozen=True)
+class Family:
+    """One resolution refined alone.
+
+    Parameters
+    ----------
+    key : str
+        The dotted case key.
+    factor : float
+        Multiplies the value per level (2: twice the intervals; 0.5: half the increment).
+    ratio : float
+        The refinement ratio of the resolution per level (for Richardson).
+    formal_order : float
+        The scheme's order in this resolution.
+    values : tuple, optional
+        Explicit values per level (a housing mesh) instead of ``factor``.
+    """
+
+    key: str
+    factor: float = 2.0
+    ratio: float = 2.0
+    formal_order: float = 2.0
+    values: tuple | None = None
+
+    def levels(self, base, n_levels: int) -> list:
+        if self.values is not None:
+            return list(self.values[:n_levels])
+        out = [base * self.factor ** k for k in range(n_levels)]
+        return [int(round(v)) if isinstance(base, int) else float(v) for v in out]
+
+
+FAMILIES = {
+    "circumferential": Family("mesh.n_circumferential"),
+    "axial": Family("mesh.n_axial"),
+    "time": Family("running_in.n_steps"),
+    "wear": Family("wear.max_depth_increment", factor=0.5, formal_order=1.0),
+    # the rod meshes' bore element sizes 4.0 and 2.5 mm: ratio 1.6
+    "housing": Family("housing.mesh", ratio=1.6,
+                      values=("../../meshes/rod_coarse.msh", "../../meshes/rod_fine.msh")),
+}
+
+#: the headline numbers: name -> (how to read it from a summary.json, unit, what it is)
+HEADLINES = {
+    "max_wear_depth": (lambda s: s["max_wear_depth"], "um", "deepest wear depth"),
+    "worn_zone_z0": (lambda s: s["worn_zone_axial_extent_per_edge"][0], "mm",
+                     "worn zone from the z = -B/2 edge"),
+    "worn_zone_z1": (lambda s: s["worn_zone_axial_extent_per_edge"][1], "mm",
+                     "worn zone from the z = +B/2 edge"),
+    "worn_zone_circumferential": (lambda s: s["worn_zone_circumferential_extent"], "deg",
+                                  "worn zone around"),
+    "peak_asperity_pressure_first": (lambda s: s["peak_asperity_pressure_first"], "MPa",
+                                     "peak asperity pressure, new shell (cycle max)"),
+    "asperity_load_share_final": (lambda s: s["asperity_load_share_cycle_mean_final"], "-",
+                                  "asperity share of the load, run in (cycle mean)"),
+    "friction_power": (lambda s: s["friction_power"], "W", "friction power, run in (cycle mean)"),
+    "operating_time": (lambda s: s["operating_time"], "h", "operating time to run in"),
+    "gap_min_edge_first": (lambda s: min(s["gap_min_edge_z0_cycle_min_first"],
+                                         s["gap_min_edge_z1_cycle_min_first"]), "um",
+                           "smallest edge gap, new shell (cycle min)"),
+}
+
+#: SI -> the unit the report shows
+SCALE = {"um": 1e6, "mm": 1e3, "deg": 180.0 / math.pi, "MPa": 1e-6, "W": 1.0, "h": 1.0 / 3600,
+         "-": 1.0}
+
+#: the numbers the issue's 5 % criterion applies to
+CRITERION_5PCT = ("max_wear_depth", "friction_power")
+
+
+def base_case(case_path: Path = CASE) -> dict:
+    with case_path.open("rb") as f:
+        return tomllib.load(f)
+
+
+def _get(data: dict, dotted: str):
+    d = data
+    for part in dotted.split("."):
+        d = d[part]
+    return d
+
+
+def runs(families, n_levels: int, case_path: Path = CASE) -> list[dict]:
+    """The distinct runs: [{"family": name or "base", "level": k, key: value, ...}], the base
+    first; every run holds every family's key (zip sweep)."""
+    data = base_case(case_path)
+    base = {FAMILIES[f].key: _get(data, FAMILIES[f].key) for f in families}
+    out = [{"family": "base", "level": 0, **base}]
+    for f in families:
+        fam = FAMILIES[f]
+        for k, v in enumerate(fam.levels(base[fam.key], n_levels)):
+            if k == 0:
+                continue
+            out.append({"family": f, "level": k, **base, fam.key: v})
+    return out
+
+
+def run_sweep(families, n_levels: int, out: Path, *, scheduler=None, n_workers=None,
+              progress: bool = True, case_path: Path = CASE):
+    """Run (or resume) every run of the study; returns (runs, SweepResult)."""
+    from ehdfem.cases.sweep import sweep
+
+    rs = runs(families, n_levels, case_path)
+    keys = [k for k in rs[0] if k not in ("family", "level")]
+    params = {k: [r[k] for r in rs] for k in keys}
+    res = sweep(str(case_path), params, out_dir=out, scheduler=scheduler, n_workers=n_workers,
+                progress=progress, mode="zip")
+    return rs, res
+
+
+def headlines(summary: dict) -> dict:
+    """The headline numbers of one run, in SI (None where the run has none)."""
+    out = {}
+    for name, (get, _, _) in HEADLINES.items():
+        try:
+            v = get(summary)
+        except (KeyError, TypeError, IndexError):
+            v = None
+        out[name] = None if v is None else float(v)
+    return out
+
+
+def analyse(rs: list[dict], summaries: list[dict], families) -> dict:
+    """Per headline and family: the values per level and Richardson's estimate; the base's
+    total estimated error and the extrapolated value of every headline."""
+    values = [headlines(s) for s in summaries]
+    base = values[0]
+    table = {}
+    for name in HEADLINES:
+        per_family, total_err, total_unc = {}, 0.0, 0.0
+        for f in families:
+            idx = [0] + [i for i, r in enumerate(rs) if r["family"] == f]
+            seq = [values[i][name] for i in idx]
+            if any(v is None for v in seq) or len(seq) < 2:
+                continue
+            fam = FAMILIES[f]
+            est = richardson(seq, ratio=fam.ratio, formal_order=fam.formal_order)
+            per_family[f] = {
+                "values": seq,
+                "levels": [rs[i][fam.key] for i in idx],
+                "observed_order": est.observed_order,
+                "order": est.order,
+                "status": est.status,
+                "extrapolated": est.extrapolated,
+                "base_error": est.errors[0],
+                "uncertainty": est.uncertainty,
+            }
+            if math.isfinite(est.errors[0]):
+                total_err += est.errors[0]
+                total_unc += abs(est.uncertainty) if math.isfinite(est.uncertainty) else 0.0
+        b = base[name]
+        extrap = None if b is None else b - total_err
+        table[name] = {
+            "base": b,
+            "families": per_family,
+            "base_error": total_err,
+            "extrapolated": extrap,
+            "relative_error": (abs(total_err / extrap) if extrap not in (None, 0.0) else None),
+            "uncertainty": total_unc,
+        }
+    return table
+
+
+def edge_cell(summary_case: dict) -> float:
+    """The axial size of the film's edge cell of the base run, m (the worn zone's resolution)."""
+    from ehdfem.film.mesh import _graded
+
+    mesh = summary_case["mesh"]
+    B = summary_case["geometry"]["width"]
+    z = _graded(int(mesh["n_axial"]), -B / 2, B / 2, float(mesh.get("axial_grading", 0.0)))
+    return float(z[1] - z[0])
+
+
+def verdict(table: dict, edge: float) -> dict:
+    """The issue's acceptance: |error| <= 5 % for the deepest wear and the friction power,
+    the worn zone within one edge cell or 0.3 mm."""
+    out = {}
+    for name in CRITERION_5PCT:
+        r = table[name]["relative_error"]
+        out[name] = {"relative_error": r, "ok": r is not None and r <= 0.05}
+    tol = max(edge, 0.3e-3)
+    for name in ("worn_zone_z0", "worn_zone_z1"):
+        e = abs(table[name]["base_error"])
+        out[name] = {"error": e, "tolerance": tol, "ok": e <= tol}
+    return out
+
+
+def plot(rs: list[dict], table: dict, families, path: Path) -> Path:
+    """Each headline against the level of every family (base = level 0)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(HEADLINES)
+    ncol = 3
+    nrow = int(math.ceil(len(names) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.1 * nrow), squeeze=False)
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        unit = HEADLINES[name][1]
+        sc = SCALE[unit]
+        for f in families:
+            e = table[name]["families"].get(f)
+            if e is None:
+                continue
+            lv = np.arange(len(e["values"]))
+            ax.plot(lv, np.array(e["values"]) * sc, "o-", label=f)
+        x = table[name]["extrapolated"]
+        if x is not None and math.isfinite(x):
+            ax.axhline(x * sc, color="k", ls="--", lw=0.8, label="extrapolated")
+        ax.set_title(HEADLINES[name][2], fontsize=9)
+        ax.set_xlabel("refinement level (base 0)")
+        ax.set_ylabel(unit)
+    axes.ravel()[0].legend(fontsize=7)
+    for ax in axes.ravel()[len(names):]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _fmt(v, unit: str) -> str:
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v * SCALE[unit]:.4g}"
+
+
+def report(rs, table, verdict_, edge, wall_times, families) -> str:
+    """report.md: the runs, each headline's values, orders and extrapolation, the verdict."""
+    lines = ["# Convergence of the running-in outcome", "",
+             "Every number from the runs of `python studies/running_in_convergence/run.py`; the",
+             "base is `studies/testrig/running_in.toml` (the README's main job). One resolution",
+             "is refined at a time.", "", "## Runs", "",
+             "| run | refined | value | wall time (s) |", "|---|---|---|---|"]
+    for r, w in zip(rs, wall_times, strict=True):
+        f = r["family"]
+        key = "-" if f == "base" else FAMILIES[f].key
+        val = "-" if f == "base" else r[FAMILIES[f].key]
+        lines.append(f"| {f} {r['level']} | `{key}` | {val} | {w:.0f} |")
+    lines += ["", "## Headline numbers", "",
+              "Per family: the values from the base (level 0) up, the observed order (or the",
+              "formal one, marked f), and the base's estimated error; then the extrapolated",
+              "value (the base minus the sum of the families' errors) and the base's relative",
+              "error.", ""]
+    for name, (_, unit, what) in HEADLINES.items():
+        t = table[name]
+        lines += [f"### {what} ({unit})", "", "| family | values | order | base error |",
+                  "|---|---|---|---|"]
+        for f, e in t["families"].items():
+            vals = ", ".join(_fmt(v, unit) for v in e["values"])
+            order = "-" if e["order"] is None else (
+                f"{e['order']:.2f}" + ("" if e["status"] == "asymptotic" else " f"))
+            if e["status"] == "oscillatory":
+                order = "oscillatory"
+            lines.append(f"| {f} | {vals} | {order} | {_fmt(e['base_error'], unit)} |")
+        rel = t["relative_error"]
+        lines += ["", f"Base {_fmt(t['base'], unit)}, extrapolated {_fmt(t['extrapolated'], unit)}"
+                  f" +- {_fmt(t['uncertainty'], unit)}, base error "
+                  + ("-" if rel is None else f"{100 * rel:.1f} %") + ".", ""]
+    lines += ["## Verdict", "",
+              f"Criteria: deepest wear and friction power within 5 % of the extrapolated values;"
+              f" the worn zone within one edge cell ({edge * 1e3:.2f} mm) or 0.3 mm.", "",
+              "| number | base error | tolerance | met |", "|---|---|---|---|"]
+    for name, v in verdict_.items():
+        if "relative_error" in v:
+            r = v["relative_error"]
+            lines.append(f"| {name} | {'-' if r is None else f'{100 * r:.1f} %'} | 5 % | "
+                         f"{'yes' if v['ok'] else 'no'} |")
+        else:
+            lines.append(f"| {name} | {v['error'] * 1e3:.2f} mm | {v['tolerance'] * 1e3:.2f} mm | "
+                         f"{'yes' if v['ok'] else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def run(families=tuple(FAMILIES), n_levels: int = 3, out: Path | None = None,
+        work: Path | None = None, *, scheduler=None, n_workers=None, progress: bool = True,
+        case_path: Path = CASE) -> dict:
+    """The whole study: run (or resume), analyse, write results/ (report.md, convergence.json,
+    convergence.png). Returns the convergence.json document."""
+    out = HERE / "results" if out is None else Path(out)
+    work = HERE / "output" if work is None else Path(work)
+    out.mkdir(parents=True, exist_ok=True)
+    rs, res = run_sweep(families, n_levels, work, scheduler=scheduler, n_workers=n_workers,
+                        progress=progress, case_path=case_path)
+    if res.failed:
+        msgs = "; ".join(f"{r.get('folder')}: {r.get('error')}" for r in res.failed)
+        raise RuntimeError(f"{len(res.failed)} run(s) of the convergence study failed: {msgs}")
+    summaries = [json.loads((work / r["folder"] / "summary.json").read_text()) for r in res.rows]
+    table = analyse(rs, summaries, families)
+    edge = edge_cell(base_case(case_path))
+    v = verdict(table, edge)
+    walls = [float(r.get("wall_time") or 0.0) for r in res.rows]
+    doc = {"runs": rs, "wall_times": walls, "headlines": table, "verdict": v,
+           "edge_cell": edge, "families": list(families), "n_levels": n_levels}
+    (out / "convergence.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    (out / "report.md").write_text(report(rs, table, v, edge, walls, families))
+    plot(rs, table, families, out / "convergence.png")
+    return doc

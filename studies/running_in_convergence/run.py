@@ -1,0 +1,55 @@
+"""The convergence study of the running-in outcome: ``python studies/running_in_convergence/run.py``.
+
+Runs the README's main job (``studies/testrig/running_in.toml``) with each resolution
+refined alone (film circumferentially and axially, time steps per load cycle, wear
+increment per running-in step, the housing mesh), estimates each headline number's
+discretisation error by Richardson extrapolation and writes ``report.md``,
+``convergence.json`` and ``convergence.png`` into ``--out`` (default
+``studies/running_in_convergence/results/``). The runs' folders go to ``--work``
+(default ``studies/running_in_convergence/output/``, not committed); a killed study
+started again reuses every finished run. Page: docs/running_in_convergence.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import convergence_study as study  # noqa: E402 - the study module beside this script
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--families", default=",".join(study.FAMILIES),
+                    help=f"comma-separated subset of {', '.join(study.FAMILIES)}")
+    ap.add_argument("--levels", type=int, default=3,
+                    help="refinement levels per family, the base included (default 3)")
+    ap.add_argument("--case", type=Path, default=study.CASE, help="the base case file")
+    ap.add_argument("--out", type=Path, default=None, help="results folder")
+    ap.add_argument("--work", type=Path, default=None, help="folder of the runs")
+    ap.add_argument("--scheduler", default=None,
+                    help="'serial', a dask scheduler address; default: a LocalCluster")
+    ap.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    families = tuple(f.strip() for f in args.families.split(",") if f.strip())
+    unknown = [f for f in families if f not in study.FAMILIES]
+    if unknown:
+        ap.error(f"--families: unknown {unknown} (known: {', '.join(study.FAMILIES)})")
+    if args.levels < 2:
+        ap.error(f"--levels must be >= 2, got {args.levels}")
+    study.run(families, args.levels, args.out, args.work, scheduler=args.scheduler,
+              n_workers=args.workers, progress=not args.no_progress, case_path=args.case)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
