@@ -42,7 +42,8 @@ from .film.mesh import FilmMesh, film_mesh, rectangle_mesh
 from .film.results import FilmSolution
 from .film.reynolds import solve_reynolds
 from .geometry import BearingGeometry, SupplyGroove, SupplyHole
-from .linalg.settings import SolverSettings
+from .linalg.memory import InsufficientMemoryError, estimate_memory
+from .linalg.settings import MemorySettings, SolverSettings
 from .lubricant import Lubricant
 
 __version__ = "0.1.0"
@@ -54,12 +55,15 @@ __all__ = [
     "FilmMesh",
     "FilmOptions",
     "FilmSolution",
+    "InsufficientMemoryError",
     "JournalPosition",
     "Lubricant",
+    "MemorySettings",
     "SolverSettings",
     "SupplyGroove",
     "SupplyHole",
     "film_mesh",
+    "estimate_memory",
     "nondim",
     "rectangle_mesh",
     "solve_film",

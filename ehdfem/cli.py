@@ -11,7 +11,8 @@ for an elastic bearing, kind "ehd", also the shaft deflection; for running-in th
 wear map and profiles, the histories over the steps, the worn profile and a
 checkpoint to resume from, docs/running_in.md); ``DIR`` defaults to
 ``out/<case file stem>``. Exit status: 0 on success, 2 for an invalid case file
-or command line (one line on stderr naming the key), 1 when the solve fails.
+or command line (one line on stderr naming the key), 1 when the solve fails or
+would not fit in the available memory (refused before the set-up).
 
 This module only parses the command line and dispatches: the runners of the case
 kinds are :data:`ehdfem.cases.runners.RUNNERS` (:func:`ehdfem.cases.runners.run_case`),
@@ -37,6 +38,7 @@ from .cases.schema import CaseError
 from .cases.summary import format_table
 from .cases.sweep import sweep
 from .io import to_json_compatible
+from .linalg.memory import InsufficientMemoryError
 
 __all__ = ["main"]
 
@@ -169,7 +171,7 @@ def _run(args) -> int:
         where = f"{args.case}: " if err.key is not None else ""  # file-level messages name it
         print(f"ehdfem: error: {where}{_one_line(err)}", file=sys.stderr)
         return 2
-    except (SolveError, OSError) as err:
+    except (SolveError, OSError, InsufficientMemoryError) as err:
         print(f"ehdfem: error: {args.case}: {_one_line(err)}", file=sys.stderr)
         return 1
     if not args.quiet:

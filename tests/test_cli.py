@@ -80,7 +80,8 @@ def test_summary_carries_the_resolved_case(run):
     _, _, summary, _ = run
     case = summary["case"]
     assert case["case"] == {"kind": "static", "name": "small", "description": "small test case"}
-    assert case["mesh"] == {"n_circumferential": 48, "n_axial": 12, "axial_grading": 0.0}
+    assert case["mesh"] == {"n_circumferential": 48, "n_axial": 12, "axial_grading": 0.0,
+                            "memory_check": True, "memory_fraction": 0.8}
     assert case["operating"]["cavitation"] == "jfo"  # a default, filled in
     assert case["operating"]["load_N"] == [0.0, 8000.0]
     assert case["geometry"]["supply"][0]["z"] == 0.0

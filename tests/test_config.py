@@ -78,7 +78,8 @@ def test_good_file_resolves_with_defaults(tmp_path):
     assert dict(case.assumptions) == {"clearance": "24 um, assumed"}
 
     d = case.to_dict()
-    assert d["mesh"] == {"n_circumferential": 120, "n_axial": 30, "axial_grading": 0.0}
+    assert d["mesh"] == {"n_circumferential": 120, "n_axial": 30, "axial_grading": 0.0,
+                         "memory_check": True, "memory_fraction": 0.8}
     assert d["geometry"]["supply"][0] == {
         "type": "hole",
         "angle_deg": -90.0,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 from ..ehd.options import FilmOptions
+from ..linalg.memory import MemoryEstimate, check_memory, estimate_memory
 from ..running_in.loop import load_profile
 from ..structure.compliance import compliance_matrix
 from ..structure.coupling import ElasticModel, shaft_elastic
@@ -20,6 +21,7 @@ from .schema import CaseError
 __all__ = [
     "SolveError",
     "bearing_from_case",
+    "case_memory",
     "contact_from_case",
     "elastic_from_case",
     "film_options_from_case",
@@ -39,14 +41,35 @@ def bearing_from_case(case: Case):
     key ``mesh``. With :func:`contact_from_case`, :func:`elastic_from_case` and
     :func:`film_options_from_case` a study script gets the objects a case file
     describes and runs its own solves (``studies/testrig_running_in/``).
+
+    Before the mesh is built, the run's memory (:func:`case_memory`) is checked against
+    the available memory (``[mesh] memory_check``, ``memory_fraction``): a run that would
+    not fit raises :class:`ehdfem.linalg.memory.InsufficientMemoryError`.
     """
     geom = case.geometry.build()
     oil = case.lubricant.build(case.operating.temperature_C)
+    settings = case.mesh.memory_settings()
+    check_memory(case_memory(case), settings, what=f"case {case.name!r}")
     try:
         mesh = case.mesh.build(geom)
     except ValueError as err:  # e.g. a supply hole the mesh does not resolve
         raise CaseError("mesh", str(err)) from None
+    mesh.check_memory("direct", settings, what=f"case {case.name!r}")  # decided: once per mesh
     return geom, oil, mesh
+
+
+def case_memory(case: Case) -> MemoryEstimate:
+    """The memory a case's run will hold at its peak, from its sections alone (before the
+    mesh is built): the film of ``[mesh]`` with the direct solver the runners use, the
+    full housing compliance and its modes (``[housing]``), the shaft (``[shaft]``); see
+    :func:`ehdfem.linalg.memory.estimate_memory`."""
+    sec = case.mesh
+    housing = case.sections.get("housing")
+    n = sec.nodes
+    modes = 0 if housing is None else (n if housing.n_modes is None else min(housing.n_modes, n))
+    shaft = 0 if case.sections.get("shaft") is None else 2 * (sec.n_axial + 1)
+    return estimate_memory(n, linear_solver="direct", n_modes=modes,
+                           dense_compliance=housing is not None, n_shaft_dofs=shaft)
 
 
 def contact_from_case(case: Case):
@@ -114,7 +137,7 @@ def elastic_from_case(case: Case, mesh) -> tuple:
             raise CaseError("housing", msg) from None
         t0 = time.perf_counter()
         try:
-            C = compliance_matrix(housing, mesh)
+            C = compliance_matrix(housing, mesh, memory=case.mesh.memory_settings())
         except ValueError as err:  # e.g. supports that leave the housing free
             raise SolveError(f"housing compliance failed: {err}") from err
         n = C.n if housing_sec.n_modes is None else housing_sec.n_modes

@@ -669,8 +669,9 @@ def _final_state(mesh, geom, oil, point, op, profile, contact, elastic):
 def _case_sections(case: Case) -> dict:
     """Per-section fingerprints (16 hex digits) of what a running-in result depends on.
 
-    Left out: the case's name, description and assumptions, and ``running_in.max_steps``
-    and ``running_in.checkpoint`` (a resumed run may go further than the first). Files
+    Left out: the case's name, description and assumptions, ``running_in.max_steps``
+    and ``running_in.checkpoint`` (a resumed run may go further than the first), and
+    ``mesh.memory_check`` and ``mesh.memory_fraction`` (they refuse a run, never change it). Files
     named by the case count by their content.
     """
     d = case.to_dict()
@@ -680,6 +681,8 @@ def _case_sections(case: Case) -> dict:
     ri.pop("max_steps", None)
     ri.pop("checkpoint", None)
     d["running_in"] = ri
+    if d.get("mesh"):  # the memory check does not change a result
+        d["mesh"] = {k: v for k, v in d["mesh"].items() if not k.startswith("memory_")}
     geom = dict(d["geometry"])
     if geom.get("profile_file"):
         geom["profile_file"] = file_digest(case_path(case, geom["profile_file"]))

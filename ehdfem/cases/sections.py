@@ -21,6 +21,7 @@ from ..contact import ContactModel
 from ..ehd.load_cycle import LoadCycle
 from ..film.mesh import film_mesh
 from ..geometry import HOLE_FRAMES, BearingGeometry, SupplyGroove, SupplyHole
+from ..linalg.settings import MemorySettings
 from ..lubricant import DENSITY_LAWS, PRESSURE_LAWS, Lubricant
 from ..running_in.loop import Criteria, OperatingPoint, rig_programme
 from ..structure.housing import ElasticMaterial, Support, load_housing
@@ -479,9 +480,31 @@ class MeshSection:
         "-",
         "0 uniform; towards 1 clusters the axial spacing at both edges",
     )
+    memory_check: bool = key(
+        True,
+        Flag(),
+        "-",
+        "estimate the run's memory before the set-up and refuse a run that exceeds "
+        "memory_fraction of the available memory (exit status 1); false: never refuse",
+    )
+    memory_fraction: float = key(
+        0.8,
+        Real(min=0.0, max=1.0, min_inclusive=False),
+        "-",
+        "the fraction of the available memory a run may take (see memory_check)",
+    )
+
+    @property
+    def nodes(self) -> int:
+        """The film nodes of this mesh (before supply features move grid lines), ``n_c (n_a + 1)``."""
+        return self.n_circumferential * (self.n_axial + 1)
+
+    def memory_settings(self) -> MemorySettings:
+        """The :class:`ehdfem.linalg.settings.MemorySettings` of ``memory_check`` and ``memory_fraction``."""
+        return MemorySettings(check=self.memory_check, fraction=self.memory_fraction)
 
     def validate(self, k: str) -> None:
-        nodes = self.n_circumferential * (self.n_axial + 1)
+        nodes = self.nodes
         if nodes > MAX_FILM_NODES:
             raise CaseError(
                 k,

@@ -751,13 +751,21 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         from about 2e5 dofs), or "auto" (AMG from ``AMGSettings.min_dofs`` free dofs).
     solver_settings : SolverSettings, optional
         The solvers' tuning (None: the defaults); used by the film alone and its nested start.
+        Its ``memory`` group: the memory check before the first solve on a mesh.
 
     Returns
     -------
     FilmSolution
+
+    Raises
+    ------
+    ehdfem.linalg.memory.InsufficientMemoryError
+        Before the first solve on ``mesh`` when its estimated memory exceeds the fraction
+        ``solver_settings.memory.fraction`` of the available memory (docs/performance.md).
     """
     choice("cavitation", cavitation, CAVITATION_MODELS)
     choice("linear_solver", linear_solver, LINEAR_SOLVERS)
+    mesh.check_memory(linear_solver, (solver_settings or SolverSettings()).memory, "solve_film")
     options = as_options(options)
     pos = JournalPosition(eccentricity=eccentricity, tilt=options.tilt)
     kw_nested = (speed, options)

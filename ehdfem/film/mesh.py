@@ -10,6 +10,7 @@ nodal values for scikit-fem's bases and for output.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +20,11 @@ from skfem.assembly.basis.abstract_basis import AbstractBasis
 
 from .._validation import positive
 from ..geometry import BearingGeometry, SupplyGroove, SupplyHole
+from ..linalg.memory import MemoryEstimate, check_memory, estimate_memory, setup_phase
 from ..linalg.ordering import nested_dissection
+from ..linalg.settings import MemorySettings
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,9 @@ class _MeshCache:
     solver_workspace : dict
         What the film's Newton solves keep between calls on this mesh: pattern maps and
         permuted patterns (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
+    memory_checked : set of bool
+        The linear-solver paths (True: AMG) whose memory :meth:`FilmMesh.check_memory` has
+        decided on for this mesh.
     """
 
     spec: tuple | None = None
@@ -90,6 +98,7 @@ class _MeshCache:
     nested_coarse_known: bool = False
     supply_at_angle: dict = field(default_factory=dict)
     solver_workspace: dict = field(default_factory=dict)
+    memory_checked: set = field(default_factory=set)
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,8 +191,42 @@ class FilmMesh:
     def ops(self) -> P1Operators:
         """Vectorised P1 assembly on this mesh (built on first use, then kept)."""
         if self._cache.p1 is None:
-            self._cache.p1 = P1Operators(self)
+            with setup_phase(logger, "film operators (P1 assembly)", self.n_dofs):
+                self._cache.p1 = P1Operators(self)
         return self._cache.p1
+
+    def memory_estimate(self, linear_solver: str = "direct", *, n_modes: int = 0,
+                        dense_compliance: bool = False, n_shaft_dofs: int = 0) -> MemoryEstimate:
+        """The memory a solve on this film will hold at its peak
+        (:func:`ehdfem.linalg.memory.estimate_memory` of its dofs, triangles and quadrature)."""
+        return estimate_memory(self.n_dofs, n_elements=int(self.mesh.t.shape[1]),
+                               n_quadrature=int(np.asarray(self.basis.W).shape[-1]),
+                               linear_solver=linear_solver, n_modes=n_modes,
+                               dense_compliance=dense_compliance, n_shaft_dofs=n_shaft_dofs)
+
+    def check_memory(self, linear_solver: str = "direct", settings: MemorySettings | None = None,
+                     what: str = "film solve") -> None:
+        """Refuse a first solve on this film that would not fit in memory
+        (:func:`ehdfem.linalg.memory.check_memory`).
+
+        The first call per linear-solver path (direct, or AMG) decides for the mesh: once
+        it has passed, or was switched off (``settings.check`` False), later calls do
+        nothing (the set-up is paid, and later solves are the same size); a mesh whose
+        operators were built before any check is not checked either.
+
+        Raises
+        ------
+        ehdfem.linalg.memory.InsufficientMemoryError
+            When the estimate exceeds ``settings.fraction`` of the available memory.
+        """
+        est = self.memory_estimate(linear_solver)
+        path = est.amg > 0.0
+        done = self._cache.memory_checked
+        if path in done or self._cache.p1 is not None:
+            return
+        if settings is None or settings.check:
+            check_memory(est, settings, what=what)
+        done.add(path)
 
     @property
     def n_dofs(self) -> int:
@@ -237,9 +280,10 @@ class FilmMesh:
         pattern and the dof coordinates)."""
         if self._cache.elimination_order is None:
             lines = self._cache.grid_lines
-            self._cache.elimination_order = nested_dissection(
-                self.ops._pattern, np.column_stack([self.x, self.z]), symmetric=True,
-                cut_coordinates=None if lines is None else _tensor_cut_coordinates(*lines))
+            with setup_phase(logger, "nested-dissection order", self.n_dofs):
+                self._cache.elimination_order = nested_dissection(
+                    self.ops._pattern, np.column_stack([self.x, self.z]), symmetric=True,
+                    cut_coordinates=None if lines is None else _tensor_cut_coordinates(*lines))
         return self._cache.elimination_order
 
 
@@ -669,11 +713,12 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     z = _insert_lines(z, zt)
     _check_supply_resolved(geom, x, z)
     holes = [s for s in geom.supply if isinstance(s, SupplyHole) and not s.rotating]
-    # with a hole the nodes move before the basis is built (once)
-    mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R, with_basis=not holes)
-    if holes:
-        mesh = _snap_to_holes(mesh, holes, x, z, R)
-        basis = p1_basis(mesh, intorder)  # the only basis of this mesh
+    with setup_phase(logger, "film mesh", (x.size - 1) * z.size, "nodes"):
+        # with a hole the nodes move before the basis is built (once)
+        mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R, with_basis=not holes)
+        if holes:
+            mesh = _snap_to_holes(mesh, holes, x, z, R)
+            basis = p1_basis(mesh, intorder)  # the only basis of this mesh
     tol = 1e-12 * max(L, B)
     b = {
         "z0": _dofs_where(mesh, T, np.abs(mesh.p[1] + B / 2) < tol),

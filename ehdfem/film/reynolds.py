@@ -440,14 +440,22 @@ def solve_reynolds(mesh: FilmMesh, gap, speed: float, viscosity, pressure_bc: di
         from ``settings.amg.min_dofs`` free dofs up (see
         :func:`ehdfem.film.newton.solve_film_problem` and docs/linear_solvers.md).
     solver_settings : SolverSettings, optional
-        The solvers' tuning (None: the defaults).
+        The solvers' tuning (None: the defaults); its ``memory`` group: the memory check
+        before the first solve on a mesh.
 
     Returns
     -------
     FilmSolution
+
+    Raises
+    ------
+    ehdfem.linalg.memory.InsufficientMemoryError
+        Before the first solve on ``mesh`` when its estimated memory exceeds the fraction
+        ``solver_settings.memory.fraction`` of the available memory (docs/performance.md).
     """
     choice("cavitation", cavitation, CAVITATION_MODELS)
     choice("linear_solver", linear_solver, LINEAR_SOLVERS)
+    mesh.check_memory(linear_solver, (solver_settings or SolverSettings()).memory, "solve_reynolds")
     prob, eta, gq = assemble(mesh, gap, speed, viscosity, pressure_bc, previous, dt, source)
     out = solve_film_problem(prob, cavitation, initial=initial, tol=tol, max_iter=max_iter,
                              pressure_scale=pressure_scale, linear_solver=linear_solver,

@@ -8,14 +8,17 @@ module              responsibility
 ``sparse``          graph rings, row gathers and principal blocks of CSR matrices
 ``amg``             Ruge-Stuben hierarchy, rupture-strip preconditioner, BiCGStab
 ``solvers``         the Newton steps' linear solver (SuperLU or AMG), LU updates
+``memory``          a solve's memory estimated before it starts, and the refusal
 ==================  ============================================================
 """
 
+from .memory import InsufficientMemoryError, MemoryEstimate, available_memory, estimate_memory
 from .ordering import OrderedLU, nested_dissection
 from .settings import (
     AMGSettings,
     DirectSettings,
     KrylovSettings,
+    MemorySettings,
     NestedSettings,
     NewtonSettings,
     SolverSettings,
@@ -27,12 +30,17 @@ __all__ = [
     "AMGSettings",
     "DirectSettings",
     "KrylovHistory",
+    "InsufficientMemoryError",
     "KrylovSettings",
     "LinearSolver",
+    "MemoryEstimate",
+    "MemorySettings",
     "NestedSettings",
     "NewtonSettings",
     "OrderedLU",
     "SolverSettings",
+    "available_memory",
+    "estimate_memory",
     "low_rank_update_solve",
     "nested_dissection",
 ]

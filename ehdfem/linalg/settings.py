@@ -186,6 +186,33 @@ class NestedSettings:
 
 
 @dataclass(frozen=True)
+class MemorySettings:
+    """The check of a solve's memory before it starts (:func:`ehdfem.linalg.memory.check_memory`).
+
+    Attributes
+    ----------
+    check : bool
+        True. Estimate the memory of a film solve, a housing compliance or a case before
+        its set-up and refuse it (:class:`ehdfem.linalg.memory.InsufficientMemoryError`)
+        when the estimate exceeds ``fraction`` of the available memory; False: never refuse.
+    fraction : float
+        0.8. The fraction of the available memory a solve may take (the rest for the
+        page cache, the other processes and the estimate's error, measured up to 1.3 times
+        the peak).
+    """
+
+    check: bool = True
+    fraction: float = 0.8
+
+    def __post_init__(self):
+        if not isinstance(self.check, bool):
+            raise TypeError(f"check must be a bool, got {self.check!r}")
+        f = self.fraction
+        if isinstance(f, bool) or not isinstance(f, int | float) or not (0.0 < f <= 1.0):
+            raise ValueError(f"fraction must lie in (0, 1], got {f!r}")
+
+
+@dataclass(frozen=True)
 class SolverSettings:
     """All tuning of the film's solvers, one frozen group per concern.
 
@@ -196,6 +223,7 @@ class SolverSettings:
     direct : DirectSettings
     newton : NewtonSettings
     nested : NestedSettings
+    memory : MemorySettings
     """
 
     krylov: KrylovSettings = field(default_factory=KrylovSettings)
@@ -203,3 +231,4 @@ class SolverSettings:
     direct: DirectSettings = field(default_factory=DirectSettings)
     newton: NewtonSettings = field(default_factory=NewtonSettings)
     nested: NestedSettings = field(default_factory=NestedSettings)
+    memory: MemorySettings = field(default_factory=MemorySettings)

@@ -45,6 +45,8 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, eigsh
 
 from .._validation import positive
+from ..linalg.memory import check_memory, compliance_memory, setup_phase
+from ..linalg.settings import MemorySettings
 from .housing import Housing, blas_threads
 
 logger = logging.getLogger(__name__)
@@ -335,9 +337,17 @@ def _solve_blocks(solver, B_T: sp.spmatrix, B: sp.spmatrix, block_size: int) -> 
     B_T = sp.csc_matrix(B_T)
     q = B_T.shape[1]
     out = np.empty((B.shape[0], q))
+    # about ten progress lines for the long builds (many right-hand sides), none for small ones
+    level = logging.INFO if q * B.shape[0] >= 10**8 else logging.DEBUG
+    every = max(block_size, -(-q // 10))
+    t0 = time.perf_counter()
     for s in range(0, q, block_size):
         F = B_T[:, s:s + block_size].toarray()
         out[:, s:s + block_size] = B @ solver.solve(F)
+        done = min(s + block_size, q)
+        if done % every < block_size or done == q:
+            logger.log(level, "compliance: %d of %d right-hand sides solved (%.1f s)", done, q,
+                       time.perf_counter() - t0)
     return out
 
 
@@ -376,7 +386,8 @@ def _check_and_symmetrise(A, P, route):
 def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike | None = None,
                       use_cache: bool = True, block_size: int = 256,
                       linear_solver=None, route: str | None = None,
-                      n_blas_threads: int | None = 1) -> Compliance:
+                      n_blas_threads: int | None = 1,
+                      memory: MemorySettings | None = None) -> Compliance:
     """The dense compliance of a housing at the film dofs, u = C f.
 
     Parameters
@@ -399,13 +410,23 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     n_blas_threads : int or None
         BLAS threads for the factorisation, solves and checks (see
         :func:`~ehdfem.structure.housing.blas_threads`); None keeps the process's.
+    memory : MemorySettings, optional
+        The memory check (None: the defaults): the n_film x n_film matrix and its
+        eigen-decomposition (:meth:`Compliance.low_rank`) are estimated
+        (:func:`ehdfem.linalg.memory.estimate_memory`) before anything is built or read.
 
     Returns
     -------
     Compliance
         Symmetrised; ``symmetry_error`` and the eigenvalue bounds report the
         checks. A housing whose C is not positive definite (on its rank) raises.
+
+    Raises
+    ------
+    ehdfem.linalg.memory.InsufficientMemoryError
+        When the dense matrix would not fit in ``memory.fraction`` of the available memory.
     """
+    check_memory(compliance_memory(int(film_mesh.n_dofs)), memory, what="housing compliance")
     key = compliance_key(housing, film_mesh)
     path = _cache_path(default_cache_dir() if cache_dir is None else cache_dir, key)
     if use_cache and path.exists():
@@ -417,7 +438,8 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     P = housing.transfer(film_mesh)
     Nr = housing.radial_operator()
     t1 = time.perf_counter()
-    solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
+    with setup_phase(logger, "housing factorisation", housing.n_dofs):
+        solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
     t2 = time.perf_counter()
     n_film, n_bore = P.shape
     if route is None:

@@ -1,0 +1,290 @@
+"""The memory a solve will need, estimated before it starts, and the refusal when it is not there.
+
+:func:`estimate_memory` adds up, in bytes, what a film solve (and its structure) holds at
+its peak: the film mesh with its cached operators, the Newton's fields and sparse
+matrices, the sparse LU's fill (or the AMG hierarchy), the dense housing compliance and
+the shaft. The constants are measured (docs/performance.md, "Memory before the solve";
+``studies/benchmarks/bench_memory.py``): the estimate is within 0.8 to 1.3 times the
+measured peak resident memory of steady film solves from 4e3 to 5e5 nodes.
+:func:`check_memory` compares it with :func:`available_memory` (times
+``MemorySettings.fraction``) and raises :class:`InsufficientMemoryError` before the
+expensive set-up, unless ``MemorySettings.check`` is False.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .settings import AMGSettings, MemorySettings
+
+logger = logging.getLogger(__name__)
+
+#: bytes per film quadrature point (elements x points per element) of the mesh, its basis
+#: and the operators and fields cached on it (P1 gradients, quadrature coordinates, trig
+#: tables, force weights, the nested start's coarser meshes): measured 194 to 233 B on
+#: test-rig films of 1.5e4 to 2.1e5 nodes (6 points per element), kept on the high side
+MESH_BYTES_PER_QUADRATURE_POINT = 230.0
+#: bytes per quadrature point of the solve's own fields and matrices (gap, viscosity,
+#: element matrices, the Newton matrices and vectors, the solution): the measured peak
+#: less the mesh and the factors, 120 to 160 B per point on the same films
+FIELD_BYTES_PER_QUADRATURE_POINT = 150.0
+#: the nonzeros of L + U of the Newton matrix in the nested-dissection order,
+#: ``FILL_CONSTANT x n log2 n``: measured 2.8 (3.5e3 free dofs), 2.9 (1.4e4), 3.0 (5.2e4),
+#: 3.2 (2.1e5): the growth of the constant is the log's second order; 3.3 is the upper end
+FILL_CONSTANT = 3.3
+#: bytes per nonzero of the factors at the peak: 8 for the value, the row index and the
+#: supernodal structure, and the previous factor alive while the next one is built (the
+#: peak less mesh and fields over the nonzeros: 17 to 29 B measured)
+LU_BYTES_PER_NONZERO = 28.0
+#: nonzeros per row of a film matrix (the P1 pattern of a triangulated grid)
+NONZEROS_PER_ROW = 7.0
+#: bytes per nonzero of the film matrix that the AMG path adds: the hierarchy (operator
+#: complexity about 1.6, with its interpolation and restriction), the rupture strip and
+#: the BiCGStab vectors (measured 10 to 40 B per matrix nonzero; 40 the upper end)
+AMG_BYTES_PER_NONZERO = 40.0
+#: dense n x n float arrays alive at the peak of a full compliance, its eigen-decomposition
+#: (``Compliance.low_rank``): the matrix, LAPACK dsyevd's workspace (2 n^2 + 6 n + 1), the
+#: eigenvectors and their copy in descending order (the build itself holds up to 4: the
+#: solved block, its transpose sum, the symmetrised matrix and its Cholesky factor)
+COMPLIANCE_DENSE_COPIES = 5.0
+#: dense (2 stations)^2 arrays of the shaft: its compliance at the film's axial stations and
+#: the coupled solve's copy (:func:`ehdfem.structure.coupling.shaft_elastic`)
+SHAFT_COPIES = 2.0
+
+#: set-up phases of at least this many film dofs (or right-hand sides) are logged at INFO
+#: (below, at DEBUG): on 1e5 dofs a phase takes about a second
+PHASE_LOG_MIN_SIZE = 100_000
+
+_GB = 1e9
+
+
+@contextmanager
+def setup_phase(log: logging.Logger, phase: str, size: int, unit: str = "dofs"):
+    """Log the start and the end (with its time) of a set-up phase of ``size`` ``unit``:
+    at INFO from :data:`PHASE_LOG_MIN_SIZE` up, else at DEBUG (the library never prints)."""
+    level = logging.INFO if size >= PHASE_LOG_MIN_SIZE else logging.DEBUG
+    if not log.isEnabledFor(level):
+        yield
+        return
+    log.log(level, "%s: %d %s ...", phase, size, unit)
+    t0 = time.perf_counter()
+    yield
+    log.log(level, "%s: %d %s, done in %.2f s", phase, size, unit, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """What a solve will hold at its peak, bytes (0 for a part that is not there).
+
+    Attributes
+    ----------
+    n_nodes : int
+        Film nodes (dofs) of the case.
+    n_modes : int
+        Housing compliance modes (0: no housing, or a full compliance: see ``dense_compliance``).
+    film_mesh : float
+        The mesh, its basis and the operators cached on it.
+    film_fields : float
+        The solve's fields, element matrices, Newton matrices and vectors.
+    factorization : float
+        The sparse LU's factors (direct path; 0 on the AMG path).
+    amg : float
+        The AMG hierarchy and Krylov vectors (AMG path; 0 on the direct path).
+    compliance : float
+        The housing compliance: dense n x n while it is built and decomposed, and its
+        n x n_modes modes with the coupled Newton's solves on them (two n x n_modes).
+    shaft : float
+        The shaft's compliance at the film's axial stations.
+    """
+
+    n_nodes: int
+    n_modes: int
+    film_mesh: float
+    film_fields: float
+    factorization: float
+    amg: float
+    compliance: float
+    shaft: float
+
+    @property
+    def parts(self) -> dict:
+        """Part name -> bytes."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("n_nodes", "n_modes")}
+
+    @property
+    def total(self) -> float:
+        """The sum of the parts, bytes."""
+        return float(sum(self.parts.values()))
+
+    def describe(self) -> str:
+        """The parts above 1 MB in GB, largest first: ``"factorization 3.1 GB, film_mesh 2.2 GB"``."""
+        big = sorted(((v, k) for k, v in self.parts.items() if v >= 1e6), reverse=True)
+        return ", ".join(f"{k} {v / _GB:.3g} GB" for v, k in big) or "all parts below 1 MB"
+
+
+def _count(name: str, value, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature: int = 6,
+                    linear_solver: str = "direct", n_modes: int = 0,
+                    dense_compliance: bool = False, n_shaft_dofs: int = 0) -> MemoryEstimate:
+    """The bytes a film solve (and its structure) will hold at its peak, before it starts.
+
+    Parameters
+    ----------
+    n_nodes : int
+        Film dofs (a periodic bearing film: ``n_circumferential x (n_axial + 1)``).
+    n_elements : int, optional
+        Film triangles; default ``2 n_nodes`` (a triangulated grid).
+    n_quadrature : int
+        Quadrature points per triangle (6 for the film meshes' default ``intorder=4``).
+    linear_solver : {"direct", "amg", "auto"}
+        The Newton systems' solver; "auto" counts as AMG from ``AMGSettings.min_dofs``
+        (200 000) nodes, as the solver takes it.
+    n_modes : int
+        Housing compliance modes kept (two n_nodes x n_modes floats: the modes and the
+        coupled Newton's solves on them); 0 for none.
+    dense_compliance : bool
+        The full housing compliance (n_nodes x n_nodes) is built (and decomposed) first,
+        as :func:`ehdfem.structure.compliance.compliance_matrix` does.
+    n_shaft_dofs : int
+        The shaft compliance's size: 2 per axial station of the film (0: no shaft).
+
+    Returns
+    -------
+    MemoryEstimate
+
+    Notes
+    -----
+    The film terms are linear in the quadrature points but for the LU's fill, which grows
+    as ``n log2 n`` under the nested-dissection order (the separators of a 2-D grid); the
+    constants and the measurements behind them are the module's (docs/performance.md).
+    Not counted: the interpreter and the imported libraries (in use already, so not in
+    the available memory either), the housing's own 3-D factorisation.
+    """
+    n = _count("n_nodes", n_nodes, 1)
+    ne = 2 * n if n_elements is None else _count("n_elements", n_elements, 1)
+    nq = _count("n_quadrature", n_quadrature, 1)
+    if linear_solver not in ("direct", "amg", "auto"):
+        raise ValueError(f"linear_solver must be one of 'direct', 'amg', 'auto', got {linear_solver!r}")
+    m = _count("n_modes", n_modes)
+    ns = _count("n_shaft_dofs", n_shaft_dofs)
+    if not isinstance(dense_compliance, bool):
+        raise TypeError(f"dense_compliance must be a bool, got {dense_compliance!r}")
+    amg = linear_solver == "amg" or (linear_solver == "auto" and n >= AMGSettings().min_dofs)
+    q = float(ne) * nq
+    nnz = NONZEROS_PER_ROW * n
+    compliance = compliance_memory(n, m).compliance if dense_compliance else 16.0 * n * m
+    return MemoryEstimate(
+        n_nodes=n, n_modes=m,
+        film_mesh=MESH_BYTES_PER_QUADRATURE_POINT * q,
+        film_fields=FIELD_BYTES_PER_QUADRATURE_POINT * q,
+        factorization=0.0 if amg else LU_BYTES_PER_NONZERO * FILL_CONSTANT * n * math.log2(max(n, 2)),
+        amg=AMG_BYTES_PER_NONZERO * nnz if amg else 0.0,
+        compliance=compliance,
+        shaft=SHAFT_COPIES * 8.0 * ns * ns,
+    )
+
+
+def compliance_memory(n_film_dofs: int, n_modes: int = 0) -> MemoryEstimate:
+    """The bytes of a full housing compliance on ``n_film_dofs`` film dofs at its peak (its
+    eigen-decomposition), and of ``n_modes`` kept modes: the compliance part of
+    :func:`estimate_memory` alone, for the compliance build before any film solve."""
+    n = _count("n_film_dofs", n_film_dofs, 1)
+    m = _count("n_modes", n_modes)
+    return MemoryEstimate(n_nodes=n, n_modes=m, film_mesh=0.0, film_fields=0.0, factorization=0.0,
+                          amg=0.0, compliance=COMPLIANCE_DENSE_COPIES * 8.0 * n * n + 16.0 * n * m,
+                          shaft=0.0)
+
+
+def _meminfo(path: str = "/proc/meminfo") -> int | None:
+    """MemAvailable of ``path`` in bytes (None: no such file or line)."""
+    try:
+        with open(path, encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def available_memory() -> int | None:
+    """The memory the system can give a process now, bytes: ``MemAvailable`` of
+    /proc/meminfo (Linux), else the free physical pages of ``os.sysconf``; None when
+    neither is known (then nothing is refused)."""
+    b = _meminfo()
+    if b is not None:
+        return b
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+class InsufficientMemoryError(MemoryError):
+    """A solve that would need more memory than there is, refused before it starts.
+
+    Attributes
+    ----------
+    estimate : MemoryEstimate
+        The estimate (``estimate.total`` bytes; ``parts`` the parts).
+    available : int
+        The available memory, bytes.
+    fraction : float
+        The fraction of it a solve may take (``MemorySettings.fraction``).
+    what : str
+        What was refused (e.g. "film solve").
+    """
+
+    def __init__(self, estimate: MemoryEstimate, available: int, fraction: float, what: str):
+        self.estimate = estimate
+        self.available = int(available)
+        self.fraction = float(fraction)
+        self.what = what
+        modes = f", {estimate.n_modes} housing modes" if estimate.n_modes else ""
+        super().__init__(
+            f"{what} on {estimate.n_nodes} film nodes{modes} needs about "
+            f"{estimate.total / _GB:.3g} GB ({estimate.describe()}), more than "
+            f"{fraction:.0%} of the {self.available / _GB:.3g} GB available: use a coarser mesh, "
+            "fewer housing modes or the iterative solver (linear_solver='amg'), or switch "
+            "the check off (MemorySettings(check=False); a case file's [mesh] memory_check = false)")
+
+    @property
+    def parts(self) -> dict:
+        """Part name -> bytes of the estimate."""
+        return self.estimate.parts
+
+
+def check_memory(estimate: MemoryEstimate, settings: MemorySettings | None = None, *,
+                 what: str = "the solve") -> MemoryEstimate:
+    """``estimate`` when it fits in ``settings.fraction`` of :func:`available_memory`
+    (or the check is off, or the available memory is unknown); logs it at DEBUG.
+
+    Raises
+    ------
+    InsufficientMemoryError
+        When it does not fit.
+    """
+    s = MemorySettings() if settings is None else settings
+    if not isinstance(s, MemorySettings):
+        raise TypeError(f"settings must be a MemorySettings, got {type(s).__name__}")
+    if not s.check:
+        return estimate
+    avail = available_memory()
+    logger.debug("%s: %d film nodes, estimated %.3g GB (%s); available %s", what, estimate.n_nodes,
+                estimate.total / _GB, estimate.describe(),
+                "unknown" if avail is None else f"{avail / _GB:.3g} GB")
+    if avail is not None and estimate.total > s.fraction * avail:
+        raise InsufficientMemoryError(estimate, avail, s.fraction, what)
+    return estimate

@@ -1,0 +1,158 @@
+"""The memory estimate before a solve (``ehdfem.linalg.memory``) against the measured peak.
+
+For the test-rig film (bench_scaling's bearing, eccentricity ratio 0.8, 3000 rpm) at
+each mesh, one steady JFO ``solve_film`` (nested start, the default) runs in a fresh
+child process with the direct solver (SuperLU) and with AMG. The child imports the
+package and solves a 24 x 6 film first (every lazily loaded module in), reads its
+resident memory (VmRSS), builds the mesh, takes ``FilmMesh.memory_estimate`` and
+solves; the measured peak is ``ru_maxrss`` less that resident memory (the interpreter
+and the libraries are not part of the estimate). Metrics: nodes, the estimate and the
+peak (MB), their ratio, and the nonzeros of the last LU (direct) against the fill
+model ``FILL_CONSTANT n log2 n``. ``finalize`` adds the estimate of the 1.99e6-node
+film of issue 24 (not run: the machine is shared). Suite member
+(``run_all.py --only 'memory_*'``); standalone::
+
+    python studies/benchmarks/bench_memory.py [--quick]
+
+writes ``studies/benchmarks/output/bench_memory[_quick].json``. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+OUTPUT = HERE / "output"
+
+#: (n_circumferential, n_axial): 3.7e3 to 4.6e5 nodes (larger ones not on the shared machine)
+SIZES = [(120, 30), (240, 60), (480, 110), (960, 220), (1440, 320)]
+SIZES_QUICK = [(120, 30), (240, 60), (480, 110)]
+SOLVERS = ("direct", "amg")
+#: the film of issue 24 (estimated only)
+ISSUE_NODES = 1_990_000
+
+CHILD = """
+import json, math, resource, sys
+import numpy as np, scipy.sparse.linalg, pyamg
+import ehdfem as ef
+from ehdfem.linalg import memory, solvers
+nc, na, solver = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                          supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+oil = ef.Lubricant.newtonian(viscosity=8e-3)
+ef.solve_film(ef.film_mesh(geom, 24, 6), geom, oil, eccentricity=(0, 1e-5), speed=300.0,
+              linear_solver=solver)
+nnz = []
+orig = solvers.factorize
+def spy(A, **kw):
+    lu = orig(A, **kw)
+    if kw.get("order") is not None:
+        nnz.append((A.shape[0], lu.nnz))
+    return lu
+solvers.factorize = spy
+def vmrss():
+    with open("/proc/self/status") as fh:
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS"))
+base = vmrss()
+mesh = ef.film_mesh(geom, nc, na)
+est = mesh.memory_estimate(solver)
+ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60,
+              linear_solver=solver)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+out = {"nodes": int(mesh.n_dofs), "estimate_MB": est.total / 1e6, "peak_MB": peak / 1e6,
+       "ratio": est.total / peak, "baseline_MB": base / 1e6,
+       **{f"est_{k}_MB": v / 1e6 for k, v in est.parts.items() if v}}
+if nnz:
+    n, z = nnz[-1]
+    out["lu_nnz"] = int(z)
+    out["lu_nnz_over_model"] = z / (memory.FILL_CONSTANT * n * math.log2(n))
+print(json.dumps(out))
+"""
+
+
+def measure(n_c: int, n_a: int, solver: str) -> dict:
+    """Run one solve in a child process: its metrics (see the module docstring)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(n_c), str(n_a), solver],
+                          capture_output=True, text=True, env=env, timeout=1800)
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr[-2000:])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def issue_estimate() -> dict:
+    """The estimate of the issue's 1.99e6-node film, direct and AMG, MB."""
+    from ehdfem.linalg.memory import estimate_memory
+
+    out = {}
+    for solver in SOLVERS:
+        e = estimate_memory(ISSUE_NODES, linear_solver=solver)
+        out[f"{solver}_MB"] = e.total / 1e6
+        out.update({f"{solver}_{k}_MB": v / 1e6 for k, v in e.parts.items() if v})
+    return out
+
+
+def benchmarks(quick: bool):
+    """One case per (mesh, solver): a child process each, run once (no warm-up)."""
+    from harness import Benchmark
+
+    out = []
+    for n_c, n_a in SIZES_QUICK if quick else SIZES:
+        for solver in SOLVERS:
+            out.append(Benchmark(
+                f"memory_{solver}", f"testrig {n_c}x{n_a}",
+                (lambda _state, n_c=n_c, n_a=n_a, s=solver: measure(n_c, n_a, s)),
+                warmup=False, repeats=1, show=("nodes", "estimate_MB", "peak_MB", "ratio"),
+                note="estimate before the solve against the peak RSS above the baseline "
+                     "(child process; the time includes its start)"))
+    return out
+
+
+def finalize(results):
+    """The ratio's range per solver and the issue's film (estimate only)."""
+    from harness import Result
+
+    rows = []
+    for solver in SOLVERS:
+        r = [x.metrics["ratio"] for x in results if x.name == f"memory_{solver}" and x.status == "ok"]
+        if r:
+            rows.append(Result.derived(f"memory_{solver}_summary", "testrig",
+                                       {"ratio_min": min(r), "ratio_max": max(r)}))
+    rows.append(Result.derived("memory_issue_film", f"{ISSUE_NODES} nodes", issue_estimate(),
+                               show=("direct_MB", "amg_MB")))
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="meshes up to 5.3e4 nodes")
+    args = ap.parse_args(argv)
+    rows = []
+    print(f"{'nodes':>8s} {'solver':>6s} {'estimate MB':>12s} {'peak MB':>9s} {'ratio':>6s} "
+          f"{'LU nnz / model':>15s}")
+    for n_c, n_a in SIZES_QUICK if args.quick else SIZES:
+        for solver in SOLVERS:
+            r = {"n_circumferential": n_c, "n_axial": n_a, "solver": solver, **measure(n_c, n_a, solver)}
+            rows.append(r)
+            fill = r.get("lu_nnz_over_model")
+            print(f"{r['nodes']:>8d} {solver:>6s} {r['estimate_MB']:>12.1f} {r['peak_MB']:>9.1f} "
+                  f"{r['ratio']:>6.2f} {'-' if fill is None else f'{fill:.2f}':>15s}", flush=True)
+    issue = issue_estimate()
+    print(f"{ISSUE_NODES} nodes (estimate only): direct {issue['direct_MB'] / 1e3:.2f} GB, "
+          f"AMG {issue['amg_MB'] / 1e3:.2f} GB")
+    sys.path.insert(0, str(HERE))
+    from bench_reynolds import environment, write_json
+
+    write_json(OUTPUT / f"bench_memory{'_quick' if args.quick else ''}.json",
+               {"environment": environment(), "rows": rows, "issue_film": issue})
+    return rows
+
+
+if __name__ == "__main__":
+    main()

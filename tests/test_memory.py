@@ -1,0 +1,250 @@
+"""The memory estimate before a solve, the refusal when it does not fit, and its opt-out."""
+
+import json
+import logging
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _cases import RIG_BEARING, STATIC_OPERATING, mesh_table
+
+import ehdfem as ef
+from ehdfem.cases.kinds import parse_case
+from ehdfem.cases.schema import CaseError
+from ehdfem.cli import main
+from ehdfem.linalg import memory
+from ehdfem.linalg.settings import MemorySettings, SolverSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+
+GEOM = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                          supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+OIL = ef.Lubricant.newtonian(viscosity=8e-3)
+POSITION = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60)
+
+#: a child process that solves one film and prints its peak resident memory above the
+#: resident memory before the mesh is built (the interpreter and the libraries, imported
+#: first with every module the solve loads: not part of the estimate)
+PEAK_SCRIPT = """
+import json, resource, sys
+import numpy as np, scipy.sparse.linalg, pyamg
+import ehdfem as ef
+from ehdfem.linalg import amg, solvers, ordering
+nc, na, solver = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                          supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+oil = ef.Lubricant.newtonian(viscosity=8e-3)
+tiny = ef.film_mesh(geom, 24, 6)  # loads the lazily imported parts of the solve
+ef.solve_film(tiny, geom, oil, eccentricity=(0, 1e-5), speed=300.0, linear_solver=solver)
+def vmrss():
+    with open("/proc/self/status") as fh:
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS"))
+base = vmrss()
+mesh = ef.film_mesh(geom, nc, na)
+est = mesh.memory_estimate(solver)
+ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60,
+              linear_solver=solver)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+print(json.dumps({"nodes": mesh.n_dofs, "estimate": est.total, "peak": peak}))
+"""
+
+
+def _peak(nc, na, solver):
+    proc = subprocess.run([sys.executable, "-c", PEAK_SCRIPT, str(nc), str(na), solver],
+                          capture_output=True, text=True, timeout=120,
+                          env={"PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1",
+                               "OPENBLAS_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads VmRSS of /proc")
+@pytest.mark.parametrize("nc, na, solver", [(240, 60, "direct"), (480, 110, "direct"),
+                                            (480, 110, "amg")])
+def test_estimate_within_a_factor_2_of_the_measured_peak(nc, na, solver):
+    r = _peak(nc, na, solver)
+    ratio = r["estimate"] / r["peak"]
+    # the band: the constants are fitted to these films' peaks to about 20 % (measured
+    # ratios 1.0 to 1.2, docs/performance.md); the resident peak moves with the allocator
+    # (freed pages kept or returned) and the page granularity by some 10 %; a factor 2 is
+    # what the refusal can live with (it refuses at 80 % of the available memory)
+    assert 0.5 < ratio < 2.0, r
+
+
+def test_lu_fill_follows_n_log_n_with_the_calibrated_constant(monkeypatch):
+    """The factors' nonzeros of the Newton matrix in the nested-dissection order: below
+    ``FILL_CONSTANT n log2 n`` (its upper end) and above 0.75 of it (measured 0.85 to 0.95
+    from 3.5e3 to 2.1e5 free dofs: the constant's growth is the log's second order)."""
+    from ehdfem.linalg import solvers
+
+    seen = []
+    orig = solvers.factorize
+
+    def spy(A, **kw):
+        lu = orig(A, **kw)
+        if kw.get("order") is not None:
+            seen.append((A.shape[0], lu.nnz))
+        return lu
+
+    monkeypatch.setattr(solvers, "factorize", spy)
+    for n in [(120, 30), (240, 60)]:
+        mesh = ef.film_mesh(GEOM, *n)
+        ef.solve_film(mesh, GEOM, OIL, nested=False, **POSITION)
+        nfree, nnz = seen[-1]
+        model = memory.FILL_CONSTANT * nfree * math.log2(nfree)
+        assert 0.75 < nnz / model < 1.0, (nfree, nnz, model)
+
+
+def test_estimate_parts_and_scaling():
+    e = ef.estimate_memory(100_000)
+    assert e.total == pytest.approx(sum(e.parts.values()))
+    assert e.amg == 0.0 and e.factorization > 0.0 and e.compliance == 0.0
+    a = ef.estimate_memory(100_000, linear_solver="amg")
+    assert a.factorization == 0.0 and a.amg > 0.0 and a.total < e.total
+    # "auto" takes AMG from AMGSettings.min_dofs, as the solver does
+    assert ef.estimate_memory(150_000, linear_solver="auto").amg == 0.0
+    assert ef.estimate_memory(250_000, linear_solver="auto").factorization == 0.0
+    # the film terms are linear, the fill n log n: twice the nodes, more than twice the bytes
+    assert 2.0 < ef.estimate_memory(200_000).total / e.total < 2.2
+    # a full compliance is dense: 5 n^2 doubles at its eigen-decomposition, plus 2 n m of modes
+    c = ef.estimate_memory(4000, n_modes=40, dense_compliance=True)
+    assert c.compliance == pytest.approx(5 * 8 * 4000**2 + 2 * 8 * 4000 * 40)
+    assert memory.compliance_memory(4000, 40).compliance == c.compliance
+    assert ef.estimate_memory(4000, n_shaft_dofs=62).shaft == pytest.approx(2 * 8 * 62**2)
+
+
+def test_the_film_that_grew_to_10_6_GB_is_estimated_above_it():
+    """Issue 24: a 1.99e6-node film grew to 10.6 GB in 3.5 min before it was stopped (not
+    yet at its peak): the estimate of its direct solve must exceed that."""
+    e = ef.estimate_memory(1_990_000)
+    assert 10.6e9 < e.total < 2 * 10.6e9
+
+
+@pytest.mark.parametrize("kw, name", [({"n_nodes": 0}, "n_nodes"), ({"n_nodes": 2.5}, "n_nodes"),
+                                      ({"n_nodes": 10, "n_modes": -1}, "n_modes"),
+                                      ({"n_nodes": 10, "linear_solver": "lu"}, "linear_solver"),
+                                      ({"n_nodes": 10, "n_elements": True}, "n_elements")])
+def test_bad_input_names_the_parameter(kw, name):
+    with pytest.raises(ValueError, match=name):
+        ef.estimate_memory(**kw)
+    with pytest.raises(ValueError, match="fraction"):
+        MemorySettings(fraction=0.0)
+    with pytest.raises(ValueError, match="fraction"):
+        MemorySettings(fraction=1.5)
+    with pytest.raises(TypeError, match="check"):
+        MemorySettings(check="no")
+
+
+def test_available_memory_reads_meminfo_and_falls_back(tmp_path, monkeypatch):
+    f = tmp_path / "meminfo"
+    f.write_text("MemTotal:       16000000 kB\nMemFree:  100 kB\nMemAvailable:    8000000 kB\n")
+    assert memory._meminfo(str(f)) == 8000000 * 1024
+    assert memory._meminfo(str(tmp_path / "missing")) is None
+    if Path("/proc/meminfo").exists():
+        assert memory.available_memory() > 0
+    monkeypatch.setattr(memory, "_meminfo", lambda: None)
+    fallback = memory.available_memory()
+    assert fallback is None or fallback > 0  # os.sysconf's free pages, where there are any
+
+    def no_sysconf(name):
+        raise ValueError(name)
+
+    monkeypatch.setattr(memory.os, "sysconf", no_sysconf)
+    assert memory.available_memory() is None
+    # unknown: nothing is refused
+    est = ef.estimate_memory(10**6)
+    assert memory.check_memory(est) is est
+
+
+def test_solve_film_refused_with_the_estimate(monkeypatch):
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**7)  # 10 MB
+    mesh = ef.film_mesh(GEOM, 120, 30)
+    with pytest.raises(ef.InsufficientMemoryError) as info:
+        ef.solve_film(mesh, GEOM, OIL, **POSITION)
+    err = info.value
+    assert isinstance(err, MemoryError)
+    assert err.available == 10**7 and err.fraction == 0.8
+    assert err.estimate.n_nodes == mesh.n_dofs == 3720
+    assert err.parts == err.estimate.parts and err.estimate.total > 0.8e7
+    msg = str(err)
+    assert "3720 film nodes" in msg
+    assert f"{err.estimate.total / 1e9:.3g} GB" in msg and "0.01 GB available" in msg
+    assert "coarser mesh" in msg and "linear_solver='amg'" in msg
+    assert mesh._cache.p1 is None  # refused before the operators were assembled
+
+
+def test_solve_reynolds_refused_and_the_opt_out(monkeypatch):
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**6)
+    mesh = ef.rectangle_mesh(0.1, 0.05, 40, 20)
+    with pytest.raises(ef.InsufficientMemoryError, match="861 film nodes"):
+        ef.solve_reynolds(mesh, 1e-5, 1.0, 0.01, {"x0": 0.0, "x1": 0.0})
+    off = SolverSettings(memory=MemorySettings(check=False))
+    sol = ef.solve_reynolds(mesh, 1e-5, 1.0, 0.01, {"x0": 0.0, "x1": 0.0}, solver_settings=off)
+    assert np.all(np.isfinite(sol.pressure))
+    # a fraction that leaves room passes, and the mesh is checked once: later solves pass too
+    mesh2 = ef.rectangle_mesh(0.1, 0.05, 40, 20)
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**9)
+    ef.solve_reynolds(mesh2, 1e-5, 1.0, 0.01, {"x0": 0.0, "x1": 0.0})
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**6)
+    ef.solve_reynolds(mesh2, 1e-5, 1.0, 0.01, {"x0": 0.0, "x1": 0.0})
+
+
+def test_compliance_build_refused_before_anything_is_built(monkeypatch):
+    from ehdfem.structure.compliance import compliance_matrix
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**9)
+    mesh = ef.film_mesh(GEOM, 240, 60)  # 14 640 dofs: 8.6 GB for the dense matrix's peak
+    with pytest.raises(ef.InsufficientMemoryError, match="housing compliance on 14640 film nodes"):
+        compliance_matrix(None, mesh)  # refused before the housing is read
+
+
+SMALL = """
+[case]
+kind = "static"
+""" + RIG_BEARING + mesh_table(48, 12) + STATIC_OPERATING
+
+
+def test_cli_refuses_with_exit_status_1_and_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(memory, "available_memory", lambda: 10**6)
+    case = tmp_path / "small.toml"
+    case.write_text(SMALL)
+    status = main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 1
+    line = err[-1]
+    assert line.startswith(f"ehdfem: error: {case}: case 'small' on 624 film nodes needs about ")
+    assert "GB available" in line and "memory_check = false" in line
+    assert not (tmp_path / "out" / "summary.json").exists()
+    # the opt-out in the case file: the same case runs
+    case.write_text(SMALL.replace("n_axial = 12\n", "n_axial = 12\nmemory_check = false\n"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["case"]["mesh"][
+        "memory_check"] is False
+
+
+def test_case_memory_keys_are_validated():
+    import tomllib
+
+    data = tomllib.loads(SMALL.replace("n_axial = 12\n", "n_axial = 12\nmemory_fraction = 0\n"))
+    with pytest.raises(CaseError, match="mesh.memory_fraction"):
+        parse_case(data)
+    data = tomllib.loads(SMALL.replace("n_axial = 12\n", 'n_axial = 12\nmemory_check = "no"\n'))
+    with pytest.raises(CaseError, match="mesh.memory_check"):
+        parse_case(data)
+    case = parse_case(tomllib.loads(SMALL.replace("n_axial = 12\n", "n_axial = 12\nmemory_fraction = 0.5\n")))
+    assert case.mesh.memory_settings() == MemorySettings(check=True, fraction=0.5)
+
+
+def test_set_up_phases_are_logged(monkeypatch, caplog):
+    monkeypatch.setattr(memory, "PHASE_LOG_MIN_SIZE", 0)
+    with caplog.at_level(logging.INFO, logger="ehdfem"):
+        mesh = ef.film_mesh(GEOM, 60, 16)
+        mesh.ops  # noqa: B018 - the assembly is the phase
+        mesh.elimination_order  # noqa: B018
+    text = caplog.text
+    assert "film mesh: 1020 nodes" in text and "done in" in text
+    assert "film operators (P1 assembly): 1020 dofs" in text
+    assert "nested-dissection order: 1020 dofs" in text
