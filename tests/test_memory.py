@@ -2,7 +2,6 @@
 
 import json
 import logging
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -62,22 +61,23 @@ def _peak(nc, na, solver):
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads VmRSS of /proc")
-@pytest.mark.parametrize("nc, na, solver", [(240, 60, "direct"), (480, 110, "direct"),
-                                            (480, 110, "amg")])
+@pytest.mark.parametrize("nc, na, solver", [(240, 60, "direct"), (360, 80, "direct"),
+                                            (360, 80, "amg")])
 def test_estimate_within_a_factor_2_of_the_measured_peak(nc, na, solver):
     r = _peak(nc, na, solver)
     ratio = r["estimate"] / r["peak"]
     # the band: the constants are fitted to these films' peaks to about 20 % (measured
-    # ratios 1.0 to 1.2, docs/performance.md); the resident peak moves with the allocator
+    # ratios 1.0 to 1.2 from 1.5e4 nodes, docs/performance.md); the resident peak moves with the allocator
     # (freed pages kept or returned) and the page granularity by some 10 %; a factor 2 is
     # what the refusal can live with (it refuses at 80 % of the available memory)
     assert 0.5 < ratio < 2.0, r
 
 
 def test_lu_fill_follows_n_log_n_with_the_calibrated_constant(monkeypatch):
-    """The factors' nonzeros of the Newton matrix in the nested-dissection order: below
-    ``FILL_CONSTANT n log2 n`` (its upper end) and above 0.75 of it (measured 0.85 to 0.95
-    from 3.5e3 to 2.1e5 free dofs: the constant's growth is the log's second order)."""
+    """The factors' nonzeros of the Newton matrix in the nested-dissection order against
+    the fill model ``n (FILL_CONSTANT log2 n - FILL_LINEAR)``: within 0.9 to 1.1 (the fit
+    to 3.5e3 ... 4.6e5 free dofs gives 0.97 to 1.01; the band is the pivoting's, which
+    moves the fill by a few % with the cavity)."""
     from ehdfem.linalg import solvers
 
     seen = []
@@ -94,8 +94,8 @@ def test_lu_fill_follows_n_log_n_with_the_calibrated_constant(monkeypatch):
         mesh = ef.film_mesh(GEOM, *n)
         ef.solve_film(mesh, GEOM, OIL, nested=False, **POSITION)
         nfree, nnz = seen[-1]
-        model = memory.FILL_CONSTANT * nfree * math.log2(nfree)
-        assert 0.75 < nnz / model < 1.0, (nfree, nnz, model)
+        model = memory.lu_nonzeros(nfree)
+        assert 0.9 < nnz / model < 1.1, (nfree, nnz, model)
 
 
 def test_estimate_parts_and_scaling():

@@ -8,6 +8,7 @@ computation that fails raises :class:`SolveError`.
 
 from __future__ import annotations
 
+import logging
 import time
 
 from ..ehd.options import FilmOptions
@@ -17,6 +18,8 @@ from ..structure.compliance import compliance_matrix
 from ..structure.coupling import ElasticModel, shaft_elastic
 from .kinds import Case, case_path
 from .schema import CaseError
+
+logger = logging.getLogger(__name__)
 
 __all__ = [
     "SolveError",
@@ -49,7 +52,9 @@ def bearing_from_case(case: Case):
     geom = case.geometry.build()
     oil = case.lubricant.build(case.operating.temperature_C)
     settings = case.mesh.memory_settings()
-    check_memory(case_memory(case), settings, what=f"case {case.name!r}")
+    estimate = check_memory(case_memory(case), settings, what=f"case {case.name!r}")
+    logger.info("case %r: %d film nodes, memory estimated %.3g GB (%s)", case.name,
+                estimate.n_nodes, estimate.total / 1e9, estimate.describe())
     try:
         mesh = case.mesh.build(geom)
     except ValueError as err:  # e.g. a supply hole the mesh does not resolve

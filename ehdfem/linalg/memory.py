@@ -5,7 +5,8 @@ its peak: the film mesh with its cached operators, the Newton's fields and spars
 matrices, the sparse LU's fill (or the AMG hierarchy), the dense housing compliance and
 the shaft. The constants are measured (docs/performance.md, "Memory before the solve";
 ``studies/benchmarks/bench_memory.py``): the estimate is within 0.8 to 1.3 times the
-measured peak resident memory of steady film solves from 4e3 to 5e5 nodes.
+measured peak resident memory of steady film solves from 4e3 to 5e5 nodes (SuperLU
+1.0 to 1.1, AMG 0.8 to 1.3, on the high side from 5e4 nodes).
 :func:`check_memory` compares it with :func:`available_memory` (times
 ``MemorySettings.fraction``) and raises :class:`InsufficientMemoryError` before the
 expensive set-up, unless ``MemorySettings.check`` is False.
@@ -36,13 +37,16 @@ MESH_BYTES_PER_QUADRATURE_POINT = 230.0
 #: less the mesh and the factors, 120 to 160 B per point on the same films
 FIELD_BYTES_PER_QUADRATURE_POINT = 150.0
 #: the nonzeros of L + U of the Newton matrix in the nested-dissection order,
-#: ``FILL_CONSTANT x n log2 n``: measured 2.8 (3.5e3 free dofs), 2.9 (1.4e4), 3.0 (5.2e4),
-#: 3.2 (2.1e5): the growth of the constant is the log's second order; 3.3 is the upper end
-FILL_CONSTANT = 3.3
+#: ``n (FILL_CONSTANT log2 n - FILL_LINEAR)``: the n log n of the separators of a 2-D
+#: grid and its linear term, fitted to the fill measured on test-rig films of 3.5e3 to
+#: 4.6e5 free dofs (nonzeros per dof over log2 n: 2.77, 2.90, 3.04, 3.17, 3.30; the fit
+#: gives 0.97 to 1.01 of each)
+FILL_CONSTANT = 4.2
+FILL_LINEAR = 16.5
 #: bytes per nonzero of the factors at the peak: 8 for the value, the row index and the
 #: supernodal structure, and the previous factor alive while the next one is built (the
-#: peak less mesh and fields over the nonzeros: 17 to 29 B measured)
-LU_BYTES_PER_NONZERO = 28.0
+#: peak less mesh and fields over the nonzeros: 30 to 36 B measured from 5e4 dofs up)
+LU_BYTES_PER_NONZERO = 36.0
 #: nonzeros per row of a film matrix (the P1 pattern of a triangulated grid)
 NONZEROS_PER_ROW = 7.0
 #: bytes per nonzero of the film matrix that the AMG path adds: the hierarchy (operator
@@ -135,6 +139,14 @@ def _count(name: str, value, minimum: int = 0) -> int:
     return int(value)
 
 
+def lu_nonzeros(n: int) -> float:
+    """The fill model: nonzeros of L + U of a film's Newton matrix of ``n`` unknowns in the
+    nested-dissection order, ``n (FILL_CONSTANT log2 n - FILL_LINEAR)`` (at least the
+    matrix's own ``NONZEROS_PER_ROW n``)."""
+    n = _count("n", n, 1)
+    return max(n * (FILL_CONSTANT * math.log2(n) - FILL_LINEAR), NONZEROS_PER_ROW * n)
+
+
 def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature: int = 6,
                     linear_solver: str = "direct", n_modes: int = 0,
                     dense_compliance: bool = False, n_shaft_dofs: int = 0) -> MemoryEstimate:
@@ -167,7 +179,8 @@ def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature
     Notes
     -----
     The film terms are linear in the quadrature points but for the LU's fill, which grows
-    as ``n log2 n`` under the nested-dissection order (the separators of a 2-D grid); the
+    as ``n log2 n`` under the nested-dissection order (the separators of a 2-D grid,
+    :func:`lu_nonzeros`); the
     constants and the measurements behind them are the module's (docs/performance.md).
     Not counted: the interpreter and the imported libraries (in use already, so not in
     the available memory either), the housing's own 3-D factorisation.
@@ -189,7 +202,7 @@ def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature
         n_nodes=n, n_modes=m,
         film_mesh=MESH_BYTES_PER_QUADRATURE_POINT * q,
         film_fields=FIELD_BYTES_PER_QUADRATURE_POINT * q,
-        factorization=0.0 if amg else LU_BYTES_PER_NONZERO * FILL_CONSTANT * n * math.log2(max(n, 2)),
+        factorization=0.0 if amg else LU_BYTES_PER_NONZERO * lu_nonzeros(n),
         amg=AMG_BYTES_PER_NONZERO * nnz if amg else 0.0,
         compliance=compliance,
         shaft=SHAFT_COPIES * 8.0 * ns * ns,

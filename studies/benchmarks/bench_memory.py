@@ -8,7 +8,7 @@ resident memory (VmRSS), builds the mesh, takes ``FilmMesh.memory_estimate`` and
 solves; the measured peak is ``ru_maxrss`` less that resident memory (the interpreter
 and the libraries are not part of the estimate). Metrics: nodes, the estimate and the
 peak (MB), their ratio, and the nonzeros of the last LU (direct) against the fill
-model ``FILL_CONSTANT n log2 n``. ``finalize`` adds the estimate of the 1.99e6-node
+model ``memory.lu_nonzeros`` (n (4.2 log2 n - 16.5)). ``finalize`` adds the estimate of the 1.99e6-node
 film of issue 24 (not run: the machine is shared). Suite member
 (``run_all.py --only 'memory_*'``); standalone::
 
@@ -38,7 +38,7 @@ SOLVERS = ("direct", "amg")
 ISSUE_NODES = 1_990_000
 
 CHILD = """
-import json, math, resource, sys
+import json, resource, sys
 import numpy as np, scipy.sparse.linalg, pyamg
 import ehdfem as ef
 from ehdfem.linalg import memory, solvers
@@ -71,7 +71,7 @@ out = {"nodes": int(mesh.n_dofs), "estimate_MB": est.total / 1e6, "peak_MB": pea
 if nnz:
     n, z = nnz[-1]
     out["lu_nnz"] = int(z)
-    out["lu_nnz_over_model"] = z / (memory.FILL_CONSTANT * n * math.log2(n))
+    out["lu_nnz_over_model"] = z / memory.lu_nonzeros(n)
 print(json.dumps(out))
 """
 
