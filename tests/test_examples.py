@@ -170,3 +170,13 @@ def test_ex12_where_the_contact_is():
     assert ex.line_gaps["edge_z1"] == pytest.approx(0.2, abs=1e-9)  # exact at the nodes
     # the overlap area within the P1 bound of the arc's ends (measured -3.8e-3, -1.8e-3)
     assert abs(ex.errors[0]) < 1.3e-2 and abs(ex.errors[1]) < 3.2e-3
+
+
+def test_ex16_memory_estimate():
+    ex = load("ex16_memory_estimate")
+    # the fill model's fit gives 0.97 to 1.01 of the measured fill (3.5e3 ... 4.6e5 dofs)
+    assert 0.9 < ex.fill_ratio < 1.1
+    # issue 24: 10.6 GB after 3.5 min, not yet the peak
+    assert ex.issue["direct"].total > 10.6e9 and ex.issue["amg"].total > 0.5 * 10.6e9
+    assert ex.estimate.total == pytest.approx(sum(ex.estimate.parts.values()))
+    assert ex.small.load > 0
