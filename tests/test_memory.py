@@ -24,11 +24,13 @@ GEOM = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-
 OIL = ef.Lubricant.newtonian(viscosity=8e-3)
 POSITION = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60)
 
-#: a child process that solves one film and prints its peak resident memory above the
-#: resident memory before the mesh is built (the interpreter and the libraries, imported
-#: first with every module the solve loads: not part of the estimate)
+#: a child process that solves one film and prints its peak resident memory (VmHWM) above
+#: the resident memory before the mesh is built (the interpreter and the libraries, imported
+#: first with every module the solve loads: not part of the estimate). Not ru_maxrss: it
+#: survives exec, so a child of a big pytest worker reports the worker's peak (measured
+#: 489 MB for a 81 MB solve)
 PEAK_SCRIPT = """
-import json, resource, sys
+import json, sys
 import numpy as np, scipy.sparse.linalg, pyamg
 import ehdfem as ef
 from ehdfem.linalg import amg, solvers, ordering
@@ -38,15 +40,15 @@ geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-
 oil = ef.Lubricant.newtonian(viscosity=8e-3)
 tiny = ef.film_mesh(geom, 24, 6)  # loads the lazily imported parts of the solve
 ef.solve_film(tiny, geom, oil, eccentricity=(0, 1e-5), speed=300.0, linear_solver=solver)
-def vmrss():
+def status(key):
     with open("/proc/self/status") as fh:
-        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS"))
-base = vmrss()
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith(key + ":"))
+base = status("VmRSS")
 mesh = ef.film_mesh(geom, nc, na)
 est = mesh.memory_estimate(solver)
 ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60,
               linear_solver=solver)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+peak = status("VmHWM") - base
 print(json.dumps({"nodes": mesh.n_dofs, "estimate": est.total, "peak": peak}))
 """
 

@@ -219,10 +219,12 @@ class FilmMesh:
         ehdfem.linalg.memory.InsufficientMemoryError
             When the estimate exceeds ``settings.fraction`` of the available memory.
         """
+        if self._cache.p1 is not None:  # the per-call path of every later solve: nothing to do
+            return
         est = self.memory_estimate(linear_solver)
         path = est.amg > 0.0
         done = self._cache.memory_checked
-        if path in done or self._cache.p1 is not None:
+        if path in done:
             return
         if settings is None or settings.check:
             check_memory(est, settings, what=what)

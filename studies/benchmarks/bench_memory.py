@@ -5,8 +5,9 @@ each mesh, one steady JFO ``solve_film`` (nested start, the default) runs in a f
 child process with the direct solver (SuperLU) and with AMG. The child imports the
 package and solves a 24 x 6 film first (every lazily loaded module in), reads its
 resident memory (VmRSS), builds the mesh, takes ``FilmMesh.memory_estimate`` and
-solves; the measured peak is ``ru_maxrss`` less that resident memory (the interpreter
-and the libraries are not part of the estimate). Metrics: nodes, the estimate and the
+solves; the measured peak is the process's high-water mark VmHWM less that resident
+memory (the interpreter and the libraries are not part of the estimate; VmHWM and not
+``ru_maxrss``, which survives exec and so reports a big parent's peak in its child). Metrics: nodes, the estimate and the
 peak (MB), their ratio, and the nonzeros of the last LU (direct) against the fill
 model ``memory.lu_nonzeros`` (n (4.2 log2 n - 16.5)). ``finalize`` adds the estimate of the 1.99e6-node
 film of issue 24 (not run: the machine is shared). Suite member
@@ -38,7 +39,7 @@ SOLVERS = ("direct", "amg")
 ISSUE_NODES = 1_990_000
 
 CHILD = """
-import json, resource, sys
+import json, sys
 import numpy as np, scipy.sparse.linalg, pyamg
 import ehdfem as ef
 from ehdfem.linalg import memory, solvers
@@ -56,15 +57,15 @@ def spy(A, **kw):
         nnz.append((A.shape[0], lu.nnz))
     return lu
 solvers.factorize = spy
-def vmrss():
+def status(key):
     with open("/proc/self/status") as fh:
-        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS"))
-base = vmrss()
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith(key + ":"))
+base = status("VmRSS")
 mesh = ef.film_mesh(geom, nc, na)
 est = mesh.memory_estimate(solver)
 ef.solve_film(mesh, geom, oil, eccentricity=(0, 0.8 * 24e-6), speed=3000 * 2 * np.pi / 60,
               linear_solver=solver)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+peak = status("VmHWM") - base
 out = {"nodes": int(mesh.n_dofs), "estimate_MB": est.total / 1e6, "peak_MB": peak / 1e6,
        "ratio": est.total / peak, "baseline_MB": base / 1e6,
        **{f"est_{k}_MB": v / 1e6 for k, v in est.parts.items() if v}}
