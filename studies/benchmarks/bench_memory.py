@@ -7,9 +7,10 @@ package and solves a 24 x 6 film first (every lazily loaded module in), reads it
 resident memory (VmRSS), builds the mesh, takes ``FilmMesh.memory_estimate`` and
 solves; the measured peak is the process's high-water mark VmHWM less that resident
 memory (the interpreter and the libraries are not part of the estimate; VmHWM and not
-``ru_maxrss``, which survives exec and so reports a big parent's peak in its child). Metrics: nodes, the estimate and the
-peak (MB), their ratio, and the nonzeros of the last LU (direct) against the fill
-model ``memory.lu_nonzeros`` (n (4.2 log2 n - 16.5)). ``finalize`` adds the estimate of the 1.99e6-node
+``ru_maxrss``, which survives exec and so reports a big parent's peak in its child).
+Metrics: nodes, the estimate and the peak (MB), their ratio, and the nonzeros of the
+last LU (direct) against the fill model ``memory.lu_nonzeros`` (n (4.2 log2 n - 16.5)).
+``finalize`` adds the estimate of the 1.99e6-node
 film of issue 24 (not run: the machine is shared). Suite member
 (``run_all.py --only 'memory_*'``); standalone::
 
