@@ -79,7 +79,8 @@ def test_good_file_resolves_with_defaults(tmp_path):
 
     d = case.to_dict()
     assert d["mesh"] == {"n_circumferential": 120, "n_axial": 30, "axial_grading": 0.0,
-                         "circumferential_zone_deg": None, "circumferential_refinement": 1.0}
+                         "circumferential_zone_deg": None, "circumferential_refinement": 1.0,
+                         "memory_check": True, "memory_fraction": 0.8}
     assert d["geometry"]["supply"][0] == {
         "type": "hole",
         "angle_deg": -90.0,
