@@ -131,3 +131,18 @@ def test_profile_export_import_round_trip(tmp_path):
     fine = ef.film_mesh(geom, 64, 16)
     exact = 1e-6 * np.maximum(0, np.cos(fine.phi - np.pi / 2)) * (fine.z / 0.008) ** 2
     assert np.abs(load_profile(tmp_path / "worn.npz", fine) - exact).max() < 0.05e-6
+
+
+def test_steps_land_on_a_near_threshold(small_misaligned):
+    # the new shell's 59.9 MPa against a 40 MPa criterion: a full 0.3 um step would end far
+    # below it (21.9 MPa); the first step lands by the contact model's own slope, short of
+    # the threshold (the film follows the wear), the second by the trend of the first
+    geom, oil, mesh, op, wm, kw = small_misaligned
+    kw = dict(kw, criteria=Criteria(peak_asperity_pressure=40e6))
+    res = run_running_in(mesh, geom, oil, op, wm, **kw)
+    peak = [r.peak_asperity_pressure for r in res.records]
+    inc = [r.max_increment for r in res.records]
+    # measured: 59.9, 46.2, 39.5 MPa after 0.084 and 0.046 um
+    assert len(res.records) == 3 and inc[-1] == 0.0
+    assert 0.1 * wm.max_depth_increment <= inc[0] < 0.5 * wm.max_depth_increment
+    assert peak[1] > 40e6 > peak[2] > 0.95 * 40e6  # 1.2 % below the threshold

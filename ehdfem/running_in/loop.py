@@ -95,18 +95,32 @@ class Criteria:
                     or increment < self.min_increment)
 
     def landing_fraction(self, previous: RunningInRecord | None, peak: float, share: float,
-                         increment: float) -> float:
+                         increment: float, contact=None) -> float:
         """The fraction of the next full step that lands on the first of the contact
         criteria, from the log-linear trend of the peak asperity pressure and the share
         over the last step; 1 when no criterion is predicted to be crossed within it.
 
         ``previous`` is the last step's record (its contact before its wear and its deepest
         increment), ``peak`` and ``share`` the contact now, ``increment`` the deepest wear
-        of the next full step. The fraction is at least :data:`MIN_LANDING_FRACTION`, so a
-        trend that flattens near a threshold cannot make the steps vanish.
+        of the next full step. Without a previous step, the peak asperity pressure's trend
+        is the contact model's own (``contact``, a :class:`ehdfem.contact.ContactModel`):
+        d ln p_c / d h at the gap that gives the peak, the gap at the peak opening by the
+        wear. That overestimates the fall (the journal and the housing follow the worn
+        surface), so the first step lands short of the threshold rather than past it. The
+        fraction is at least :data:`MIN_LANDING_FRACTION`, so a trend that flattens near a
+        threshold cannot make the steps vanish.
         """
-        if previous is None or previous.max_increment <= 0.0 or increment <= 0.0:
+        if increment <= 0.0:
             return 1.0
+        if previous is None or previous.max_increment <= 0.0:
+            limit = self.peak_asperity_pressure
+            if contact is None or limit <= 0.0 or not peak > limit:
+                return 1.0
+            slope = _contact_slope(contact, peak)
+            if not slope > 0.0:
+                return 1.0
+            theta = float(np.log(peak / limit) / (slope * increment))
+            return float(np.clip(theta, MIN_LANDING_FRACTION, 1.0))
         theta = 1.0
         for now, before, limit in ((peak, previous.peak_asperity_pressure,
                                     self.peak_asperity_pressure),
@@ -121,6 +135,23 @@ class Criteria:
 
 #: the smallest fraction of a full step :meth:`Criteria.landing_fraction` shortens a step to
 MIN_LANDING_FRACTION = 0.1
+
+
+def _contact_slope(contact, pressure: float) -> float:
+    """-d ln p_c / d h (1/m) of the contact model at the gap where p_c = ``pressure``
+    (bisection on the monotone law over [-10, 10] combined roughnesses)."""
+    sigma = contact.roughness.sigma
+    lo, hi = -10.0 * sigma, 10.0 * sigma
+    if not (float(contact.pressure(lo)) > pressure > float(contact.pressure(hi))):
+        return float("nan")
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if float(contact.pressure(mid)) > pressure:
+            lo = mid
+        else:
+            hi = mid
+    h = 0.5 * (lo + hi)
+    return float(-contact.pressure_derivative(h) / contact.pressure(h))
 
 
 @dataclass(frozen=True)
@@ -316,7 +347,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                 dt_op = 0.0
             else:  # land on the criterion's crossing instead of stepping past it
                 dt_op *= criteria.landing_fraction(last, peak, share,
-                                                   float((rate * dt_op).max()))
+                                                   float((rate * dt_op).max()), contact)
             increment = rate * dt_op
             profile = profile + increment
             t_point += dt_op

@@ -87,6 +87,8 @@ FAMILIES = {
 #: the headline numbers: name -> (how to read it from a summary.json, unit, what it is)
 HEADLINES = {
     "max_wear_depth": (lambda s: s["max_wear_depth"], "um", "deepest wear depth"),
+    "max_wear_depth_mid_plane": (lambda s: s["max_wear_depth_mid_plane"], "um",
+                                 "deepest wear on the mid-plane"),
     "worn_zone_z0": (lambda s: s["worn_zone_axial_extent_per_edge"][0], "mm",
                      "worn zone from the z = -B/2 edge"),
     "worn_zone_z1": (lambda s: s["worn_zone_axial_extent_per_edge"][1], "mm",

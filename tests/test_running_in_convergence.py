@@ -1,0 +1,88 @@
+"""Mesh convergence of a running-in outcome, and the convergence study's machinery.
+
+The fast test refines the film of a small misaligned bearing (the journal tilted towards
+one edge: edge contact and edge wear only) twice and checks the observed orders of the
+integral outcomes; the slow one runs the convergence study's circumferential family on the
+README's main job (docs/running_in_convergence.md).
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ehdfem as ef
+from ehdfem.contact import ContactModel
+from ehdfem.ehd.load_cycle import LoadCycle
+from ehdfem.running_in.loop import Criteria, OperatingPoint, run_running_in
+from ehdfem.running_in.summary import worn_zone
+from ehdfem.validation.convergence import richardson
+from ehdfem.wear import WearModel
+
+ROOT = Path(__file__).resolve().parents[1]
+NO_CRITERIA = Criteria(peak_asperity_pressure=0.0, asperity_load_share=0.0, min_increment=0.0)
+
+
+def _misaligned_run(n_c: int, n_a: int):
+    """300 s at 1000 rpm of a 40 x 16 mm bearing tilted towards +z, 1-6 kN at 80 Hz: one
+    wear step (the increment cap far above the wear), so the outcome is the cycle's wear
+    rate x 300 s on the new shell."""
+    geom = ef.BearingGeometry(diameter=0.04, width=0.016, radial_clearance=20e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=4e-3, pressure=2e5)])
+    oil = ef.Lubricant.newtonian(viscosity=0.01)
+    contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 210e9, 0.3)
+    cyc = LoadCycle.pulsating(peak=6e3, minimum=1e3, frequency=80, speed=1000 * np.pi / 30)
+    mesh = ef.film_mesh(geom, n_c, n_a, axial_grading=0.5)
+    res = run_running_in(mesh, geom, oil, OperatingPoint(cycle=cyc, duration=300.0),
+                         WearModel(1e-16, max_depth_increment=10e-6), contact=contact, n_steps=8,
+                         options=ef.FilmOptions(tilt=(0.0, 3e-4)), max_steps=2,
+                         criteria=NO_CRITERIA)
+    return mesh, res
+
+
+@pytest.mark.filterwarnings("ignore:load cycle. Greenwood-Tripp contact outside its range")
+def test_running_in_outcome_converges_at_second_order_under_mesh_refinement():
+    levels = [_misaligned_run(n_c, n_a) for n_c, n_a in ((32, 8), (64, 16), (128, 32))]
+    volume = richardson([res.records[-1].worn_volume for _, res in levels])
+    power = richardson([res.records[0].friction_power for _, res in levels])
+    # P1 film: formal order 2 in both directions; measured 2.23 (worn volume) and 2.08
+    # (friction power). The band allows the pre-asymptotic drift of a contact zone only a few
+    # cells wide on the coarsest film
+    assert volume.status == "asymptotic" and 1.5 < volume.observed_order < 3.0
+    assert power.status == "asymptotic" and 1.5 < power.observed_order < 3.0
+    # the finest film's estimated error: 10 % of the worn volume, 1.6 % of the friction power
+    assert volume.relative_error(2) < 0.15 and power.relative_error(2) < 0.03
+    for mesh, res in levels:  # wear at the +z edge (the tilt's side) only, at every level
+        zone = worn_zone(mesh, res.profile)
+        assert zone["worn_zone_axial_extent_per_edge"][0] == 0.0
+        assert 0.0 < zone["worn_zone_axial_extent_per_edge"][1] < 0.2 * 0.016
+        assert res.profile[mesh.z < 0.0].max() < 0.05 * res.profile.max()
+    # the worn zone's extent from the edge converges as well (2.24, 1.74, 1.51 mm): each
+    # refinement moves it by less than the previous one
+    ext = [worn_zone(m, r.profile)["worn_zone_axial_extent_per_edge"][1] for m, r in levels]
+    assert abs(ext[2] - ext[1]) < abs(ext[1] - ext[0])
+
+
+@pytest.mark.slow
+def test_main_job_circumferential_refinement(tmp_path):
+    """The convergence study's circumferential family on the README's main job, two levels:
+    the base's friction power within 5 % of the extrapolated value, wear at both edges and
+    none on the mid-plane at both levels."""
+    sys.path.insert(0, str(ROOT / "studies" / "running_in_convergence"))
+    import convergence_study as cs
+
+    doc = cs.run(("circumferential",), 2, tmp_path / "res", tmp_path / "work", scheduler="serial",
+                 progress=False)
+    power = doc["headlines"]["friction_power"]
+    assert power["relative_error"] < 0.05
+    for fam in doc["headlines"]["worn_zone_z0"]["families"].values():
+        assert all(v > 0.0 for v in fam["values"])
+    for fam in doc["headlines"]["worn_zone_z1"]["families"].values():
+        assert all(v > 0.0 for v in fam["values"])
+    h = doc["headlines"]
+    for mid, deepest in zip(h["max_wear_depth_mid_plane"]["families"]["circumferential"]["values"],
+                            h["max_wear_depth"]["families"]["circumferential"]["values"],
+                            strict=True):
+        assert mid < 0.05 * deepest
+    assert (tmp_path / "res" / "report.md").is_file() and (tmp_path / "res" / "convergence.png").is_file()
