@@ -152,7 +152,8 @@ def elastic_from_case(case: Case, mesh) -> tuple:
         except ValueError as err:  # e.g. supports that leave the housing free
             raise SolveError(f"housing compliance failed: {err}") from err
         # all modes: the film's dofs outnumber the bore's trace on a fine film, and the modes
-        # beyond its rank (eigenvalues at round-off) carry nothing but cost a solve each
+        # beyond its rank (eigenvalues at round-off) carry nothing (the coupling leaves them
+        # out of its unknowns; here they are not even stored, and housing_modes is the rank)
         n = C.modes_for(FULL_RANK_RTOL) if housing_sec.n_modes is None else housing_sec.n_modes
         if n > C.n:
             raise CaseError(
