@@ -13,6 +13,8 @@
   the elastic rod, Roelands, flow factors). The same for the rigid variant,
   ``running_in_rigid.toml``, and the fine study with the rod,
   ``running_in_fine_housing.toml`` (96 x 24, 48 steps per cycle).
+* ``paper_study`` (full suite only): the paper's study,
+  ``python studies/testrig_running_in/run.py`` into fresh folders, once.
 
 Part of ``run_all.py`` (protocol in ``harness.py``); on its own::
 
@@ -87,6 +89,20 @@ def _study_run(case_file):
             "peak_asperity_pressure_Pa": res.get("peak_asperity_pressure")}
 
 
+def _paper_study_run(_):
+    """The paper's study (studies/testrig_running_in/run.py) into a fresh folder."""
+    script = REPO / "studies" / "testrig_running_in" / "run.py"
+    with tempfile.TemporaryDirectory(prefix="ehdfem_bench_study_") as tmp:
+        proc = subprocess.run([sys.executable, str(script), "--out", str(Path(tmp) / "results"),
+                               "--work", str(Path(tmp) / "work")], cwd=REPO, capture_output=True,
+                              text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"the study failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        res = json.loads((Path(tmp) / "results" / "results.json").read_text())
+    stage1 = res.get("stage1", {})
+    return {"steps": stage1.get("steps"), "max_wear_depth_m": stage1.get("max_wear_depth")}
+
+
 def benchmarks(quick: bool):
     """One running-in step; in the full suite also the default study (harness.py)."""
     from harness import Benchmark
@@ -103,6 +119,11 @@ def benchmarks(quick: bool):
                                  show=("steps", "max_wear_depth_m"),
                                  note="whole study in a subprocess (CPU = child), fresh output "
                                       "folder, no warm-up (a repeat would resume the checkpoint)"))
+        out.append(Benchmark("paper_study", "python studies/testrig_running_in/run.py",
+                             _paper_study_run, setup=lambda: None, warmup=False, repeats=1,
+                             show=("steps", "max_wear_depth_m"),
+                             note="the paper's study (stage 1 and the stage-2 load cycles), "
+                                  "fresh folders, in a subprocess (CPU = child)"))
     return out
 
 
