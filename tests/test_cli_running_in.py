@@ -449,3 +449,33 @@ def test_a_worn_profile_feeds_a_later_case(running_in_runs, tmp_path):
     # material removed where the journal runs: a thicker film there at the same load
     assert worn["case"]["geometry"]["profile_file"].endswith("worn_profile.npz")
     assert worn["gap_min"] != pytest.approx(smooth["gap_min"], rel=1e-6)
+
+
+def test_resolution_and_error_estimate_in_the_summary(tmp_path):
+    # the study's convergence.json lends its estimates to a run at its base resolution only
+    study = {"resolution": {"n_circumferential": 24, "n_axial": 6, "axial_grading": 0.6,
+                            "circumferential_zone_deg": None, "circumferential_refinement": 1.0,
+                            "n_steps": 8, "max_depth_increment": 0.5e-6, "housing_mesh": None},
+             "headlines": {"max_wear_depth": {"base": 1e-6, "base_error": 4e-8,
+                                              "relative_error": 0.0417, "extrapolated": 0.96e-6,
+                                              "uncertainty": 1e-8}}}
+    (tmp_path / "conv.json").write_text(json.dumps(study))
+    text = RUNNING_IN.format(max_steps=1).replace(
+        "max_steps = 1\n", 'max_steps = 1\nerror_estimate = "conv.json"\n')
+    status, out, _ = _run(["run", str(_write(tmp_path, text)), "--out", str(tmp_path / "a")])
+    assert status == 0
+    s = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert s["resolution"]["n_circumferential"] == 24 and s["resolution"]["n_steps"] == 8
+    assert s["resolution"]["max_depth_increment"] == 0.5e-6
+    e = s["discretisation_error"]
+    assert e["status"] == "from the convergence study at this resolution"
+    assert e["max_wear_depth"]["relative_error"] == 0.0417
+    assert "resolution: 24 x 6 film, 8 steps per cycle, 0.5 um per step" in out
+    assert "deepest wear: estimated discretisation error +0.04 um (4.2 %)" in out
+    # another resolution: no estimate, and the summary says why
+    other = text.replace("n_steps = 8", "n_steps = 12")
+    status, out, _ = _run(["run", str(_write(tmp_path, other, "b.toml")), "--out",
+                           str(tmp_path / "b")])
+    e = json.loads((tmp_path / "b" / "summary.json").read_text())["discretisation_error"]
+    assert status == 0 and e["status"] == "the study's base resolution differs (n_steps)"
+    assert "discretisation error: the study's base resolution differs (n_steps)" in out

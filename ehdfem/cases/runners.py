@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import json
 import logging
 from collections.abc import Callable
 from contextlib import nullcontext
@@ -670,7 +671,8 @@ def _case_sections(case: Case) -> dict:
     """Per-section fingerprints (16 hex digits) of what a running-in result depends on.
 
     Left out: the case's name, description and assumptions, ``running_in.max_steps``
-    and ``running_in.checkpoint`` (a resumed run may go further than the first), and
+    and ``running_in.checkpoint`` (a resumed run may go further than the first),
+    ``running_in.error_estimate`` (it reads a result, it does not change one), and
     ``mesh.memory_check`` and ``mesh.memory_fraction`` (they refuse a run, never change it). Files
     named by the case count by their content.
     """
@@ -680,6 +682,7 @@ def _case_sections(case: Case) -> dict:
     ri = dict(d.get("running_in") or {})
     ri.pop("max_steps", None)
     ri.pop("checkpoint", None)
+    ri.pop("error_estimate", None)
     d["running_in"] = ri
     if d.get("mesh"):  # the memory check does not change a result
         d["mesh"] = {k: v for k, v in d["mesh"].items() if not k.startswith("memory_")}
@@ -880,6 +883,58 @@ def _write_final_state(case: Case, s: _RunningInSetup, last, out_dir: Path) -> t
     return {"final_peak_load": _final_peak_load(final, s.geom)}, files
 
 
+def running_in_resolution(case: Case, housing_modes=None) -> dict:
+    """What resolves a running-in run: the film mesh, the time steps per load cycle, the
+    wear increment per step, the housing mesh (file name) and its modes."""
+    m, housing = case.mesh, case.sections.get("housing")
+    return {
+        "n_circumferential": m.n_circumferential,
+        "n_axial": m.n_axial,
+        "axial_grading": m.axial_grading,
+        "circumferential_zone_deg": None if m.circumferential_zone_deg is None
+        else list(m.circumferential_zone_deg),
+        "circumferential_refinement": m.circumferential_refinement,
+        "n_steps": case.running_in.n_steps,
+        "max_depth_increment": case.wear.max_depth_increment,
+        "housing_mesh": None if housing is None else Path(housing.mesh).name,
+        "housing_modes": housing_modes,
+    }
+
+
+#: the resolution entries a convergence study's base must share with a run to lend it its
+#: error estimates (the housing's modes follow from its mesh and the film)
+_RESOLUTION_MATCH = ("n_circumferential", "n_axial", "axial_grading", "circumferential_zone_deg",
+                     "circumferential_refinement", "n_steps", "max_depth_increment",
+                     "housing_mesh")
+
+
+def _error_estimate(case: Case, results: dict) -> dict | None:
+    """The discretisation error estimates of ``running_in.error_estimate`` for this run's
+    headline numbers: {"status", "source", and per headline its value, estimated error,
+    relative error, extrapolated value and uncertainty}; None without the key."""
+    name = case.running_in.error_estimate
+    if not name:
+        return None
+    path = case_path(case, name)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        base, table = doc["resolution"], doc["headlines"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        logger.warning("running_in.error_estimate: no convergence study read from %s (%s)", path,
+                       err)
+        return {"status": f"not read: {err}", "source": str(name)}
+    mine = results["resolution"]
+    differ = [k for k in _RESOLUTION_MATCH if base.get(k) != mine.get(k)]
+    if differ:
+        return {"status": "the study's base resolution differs (" + ", ".join(differ) + ")",
+                "source": str(name)}
+    out = {"status": "from the convergence study at this resolution", "source": str(name)}
+    for key, entry in table.items():
+        out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
+                                              "extrapolated", "uncertainty")}
+    return out
+
+
 def run_running_in_case(
     case: Case, out_dir: Path, *, progress: bool = False
 ) -> tuple[dict, dict]:
@@ -909,6 +964,8 @@ def run_running_in_case(
         **summarize(s.mesh, records, s.points, s.criteria, steps_resumed=s.resumed),
         **s.info,
     }
+    results["resolution"] = running_in_resolution(case, s.info.get("housing_modes"))
+    results["discretisation_error"] = _error_estimate(case, results)
     history = step_history(s.mesh, records)
     files = _write_wear_files(case.name, s, records, results, history, out_dir)
     final_results, final_files = _write_final_state(case, s, records[-1], out_dir)

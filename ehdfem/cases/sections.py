@@ -1434,6 +1434,14 @@ class RunningInSection:
         "write running_in_checkpoint.npz into the output folder after every step; a killed or "
         "stopped run started again on the same folder resumes from it",
     )
+    error_estimate: str | None = key(
+        None,
+        Text(),
+        "-",
+        "a convergence study's convergence.json (relative to this file's folder; "
+        "docs/running_in_convergence.md): its discretisation error estimates go into "
+        "summary.json when this run's resolution is the study's base resolution",
+    )
 
 
 

@@ -122,6 +122,8 @@ RESULT_UNITS = {
     "friction_power_first": "W",
     "friction_torque_first": "N m",
     "final_peak_load": "per entry",
+    "resolution": "per entry (counts; max_depth_increment in m)",
+    "discretisation_error": "per entry (each headline's unit, SI)",
     # where the extremes are, contact areas, line gaps and edge flows (load cycles, running-in)
     "peak_asperity_pressure_phi": "rad",
     "peak_asperity_pressure_z": "m",
@@ -438,9 +440,39 @@ def format_table(summary: dict, out_dir: Path) -> str:
     if summary["kind"] == "running_in":
         if "stopped_by" in res:
             lines.append(f"  {'stopped by':<{width}}  {res['stopped_by']:>12}")
+        lines += _resolution_lines(res)
         lines += _step_table(res.get("history") or {})
     lines.append(f"wrote {len(summary['files'])} files to {out_dir}/: " + _file_list(summary))
     return "\n".join(lines)
+
+
+#: headline -> (label, factor from SI, unit) of the discretisation error lines
+_ERROR_LINES = {"max_wear_depth": ("deepest wear", 1e6, "um"),
+                "friction_power": ("friction power", 1.0, "W")}
+
+
+def _resolution_lines(res: Mapping) -> list:
+    """The running-in's resolution and, from its convergence study, the estimated
+    discretisation error of its headline numbers."""
+    r = res.get("resolution")
+    if not r:
+        return []
+    text = (f"{r['n_circumferential']} x {r['n_axial']} film, {r['n_steps']} steps per cycle, "
+            f"{r['max_depth_increment'] * 1e6:.3g} um per step")
+    lines = [f"  resolution: {text}"]
+    err = res.get("discretisation_error")
+    if not err:
+        return lines
+    for key, (label, factor, unit) in _ERROR_LINES.items():
+        e = err.get(key)
+        if not isinstance(e, Mapping) or e.get("relative_error") is None:
+            continue
+        lines.append(f"  {label}: estimated discretisation error {e['base_error'] * factor:+.3g} "
+                     f"{unit} ({100 * e['relative_error']:.1f} %), extrapolated "
+                     f"{e['extrapolated'] * factor:.4g} {unit}")
+    if not any(isinstance(err.get(k), Mapping) for k in _ERROR_LINES):
+        lines.append(f"  discretisation error: {err.get('status')}")
+    return lines
 
 
 def _thermal_rows(summary: dict) -> list:

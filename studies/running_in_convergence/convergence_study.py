@@ -337,7 +337,8 @@ def run(families=tuple(FAMILIES), n_levels: int = 3, out: Path | None = None,
     edge = edge_cell(base_case(case_path))
     v = verdict(table, edge)
     walls = [float(r.get("wall_time") or 0.0) for r in res.rows]
-    doc = {"runs": rs, "wall_times": walls, "headlines": table, "verdict": v,
+    doc = {"resolution": summaries[0].get("resolution"), "runs": rs, "wall_times": walls,
+           "headlines": table, "verdict": v,
            "edge_cell": edge, "families": list(families), "n_levels": n_levels}
     (out / "convergence.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
     (out / "report.md").write_text(report(rs, table, v, edge, walls, families))
