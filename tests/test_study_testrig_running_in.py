@@ -134,3 +134,71 @@ def test_rod_study_runs(study_module, run, tmp_path):
     assert worn["converged"]
     report = (tmp_path / "report.md").read_text(encoding="utf-8")
     assert "full compliance is solved with the film" in report
+
+
+def _numbers(entry):
+    """A stage-2 entry without what differs between two runs of the same cycle."""
+    return {k: v for k, v in entry.items() if k not in ("wall_time", "reused")}
+
+
+def test_stage2_on_dask_equals_serial_and_resumes(study_module, tmp_path):
+    """Stage 2 of a tiny study (one operating point on the new shell and on two worn ones, a
+    32 x 8 film, 8 steps per cycle: about 3 s a cycle) run serially, then two of its three
+    cycle files removed (a killed run) and the study run again on a 2-worker LocalCluster:
+    the finished file is reused, the others recomputed on the workers, and every number
+    equals the serial run's. The same code runs in both with one BLAS thread, so the
+    results agree to the last bit; 1e-12 relative leaves room for round-off only (a
+    difference in the physics, a wrong profile or point, is far larger)."""
+    import numpy as np
+
+    s = study_module.Settings(housing=False, n_circumferential=32, n_axial=8, n_steps=8,
+                              baseline=(5000.0, 100.0, 1.0), speeds_rpm=(5000.0,),
+                              temperatures_C=(100.0,), roughness_factors=(1.0,), label="tiny2")
+    bearing = study_module.Bearing(study_module.stage1_case(s))
+    mesh = bearing.mesh
+    # worn shells: 1 um (0.5 um) at the edges, falling linearly to zero 1/3 of the half width in
+    half = np.max(np.abs(mesh.z))
+    worn = 1e-6 * np.clip((np.abs(mesh.z) / half - 2.0 / 3.0) * 3.0, 0.0, None)
+    profiles = {"new": None, "half_worn": 0.5 * worn, "worn": worn}
+    serial = study_module.run_stage2(bearing, profiles, s, tmp_path, scheduler="serial")
+    assert all(not e["reused"] for c in serial.values() for e in c.values())
+    folder = tmp_path / "cases_tiny2"
+    assert len(list(folder.glob("*.json"))) == 3
+    killed = [folder / "new_n5000_T100_r1.json", folder / "worn_n5000_T100_r1.json"]
+    for f in killed:
+        f.unlink()
+    again = study_module.run_stage2(bearing, profiles, s, tmp_path, scheduler=None, n_workers=2)
+    recomputed = {p for p, c in again.items() for e in c.values() if not e["reused"]}
+    assert recomputed == {"new", "worn"}
+    assert all(f.is_file() for f in killed)  # written again as the workers finished them
+    assert list(again) == list(serial)
+    for p in serial:
+        assert list(again[p]) == list(serial[p])  # the study's order, whatever finished first
+        for lab in serial[p]:
+            a, b = _numbers(serial[p][lab]), _numbers(again[p][lab])
+            assert a.keys() == b.keys() and a["converged"]
+            for k in a:
+                if isinstance(a[k], float):
+                    assert b[k] == pytest.approx(a[k], rel=1e-12, abs=1e-300), (p, lab, k)
+                elif k == "history":
+                    for h in a[k]:
+                        np.testing.assert_allclose(b[k][h], a[k][h], rtol=1e-12, atol=0.0)
+                else:
+                    assert b[k] == a[k], (p, lab, k)
+    # the deeper the edges' relief, the less edge contact (318, 122, 34 MPa measured)
+    pc = [again[p]["n5000_T100_r1"]["peak_asperity_pressure"] for p in profiles]
+    assert pc[0] > pc[1] > pc[2]
+
+
+def test_ideal_speedup_table(study_module):
+    """The task-graph table from the cycles' times: LPT on 2 workers of 3, 3, 2, 2, 2 s puts
+    3 | 3, then 2 on each and the last 2 on one: makespan 7 s (the optimum, 3+3 | 2+2+2,
+    is 6 s: LPT is a heuristic), speed-up 12 / 7; on 22 workers the longest task."""
+    times = [3.0, 3.0, 2.0, 2.0, 2.0]
+    stage2 = {"new": {f"c{i}": {"wall_time": t} for i, t in enumerate(times[:3])},
+              "worn": {f"c{i}": {"wall_time": t} for i, t in enumerate(times[3:])}}
+    rows = study_module.speedup_table(stage2)
+    assert [r["workers"] for r in rows] == [1, 2, 4, 8, 22]
+    assert rows[0]["makespan"] == 12.0 and rows[0]["speedup"] == 1.0
+    assert rows[1]["makespan"] == 7.0 and rows[1]["speedup"] == pytest.approx(12.0 / 7.0, rel=1e-15)
+    assert [r["makespan"] for r in rows[2:]] == [4.0, 3.0, 3.0]  # 3 | 3 | 2+2 | 2, then one each

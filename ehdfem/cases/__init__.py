@@ -10,6 +10,7 @@ module              responsibility
 ``runners``         one runner per case kind, ``run_case`` and ``RUNNERS``
 ``summary``         summary.json: result units, the document, the table on stdout
 ``sweep``           parameter studies of a case file on dask.distributed
+``parallel``        independent tasks on dask or serial, the LPT ideal speed-up
 ==================  ============================================================
 """
 

@@ -15,8 +15,8 @@ Every generated case is validated by :func:`ehdfem.cases.kinds.parse_case` befor
 anything runs; each then runs through :func:`ehdfem.cases.runners.run_case` into its own
 folder of ``out_dir`` (named after its values and a fingerprint of its content),
 on a dask ``LocalCluster`` (default), an existing dask scheduler, or in this
-process (``scheduler="serial"``). One table, ``out_dir/sweep.csv`` (and
-``sweep.json`` with the units), gathers the inputs and every scalar result. A
+process (``scheduler="serial"``), through :func:`ehdfem.cases.parallel.run_tasks`.
+One table, ``out_dir/sweep.csv`` (and ``sweep.json`` with the units), gathers the inputs and every scalar result. A
 case whose folder already holds a finished run of the same content is not run
 again (resume). Failed cases are recorded in the table; the others finish.
 """
@@ -34,7 +34,6 @@ import re
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +45,7 @@ from .. import __version__
 from ..io import file_digest, to_json_compatible
 from ..io import fingerprint as io_fingerprint
 from .kinds import CASE_KINDS, Case, case_path, load_case, parse_case
+from .parallel import check_workers, run_tasks
 from .runners import run_case
 from .schema import Array, CaseError, Integer, Tables, Variants
 from .summary import RESULT_UNITS
@@ -793,13 +793,6 @@ def _write_table(out_dir: Path, columns, rows, units, meta) -> Path:
 # the sweep
 
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return os.cpu_count() or 1
-
-
 def sweep(
     case,
     params,
@@ -853,9 +846,7 @@ def sweep(
         Before anything runs: a bad parameter or a generated case that is not valid.
     """
     t_start = time.perf_counter()
-    if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(n_workers, int)
-                                  or n_workers < 1):
-        raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
+    check_workers(n_workers)
     params = parse_parameters(params)
     base = _as_case(case)
     points = sweep_points(base, params, mode=mode)
@@ -924,55 +915,12 @@ def _task_args(pt: SweepPoint, out_dir: Path) -> tuple:
 
 
 def _execute(todo, out_dir, scheduler, n_workers, cluster_options, record, bar) -> None:
-    if isinstance(scheduler, str) and scheduler == "serial":
-        for pt in todo:
-            record(pt, _run_point(*_task_args(pt, out_dir)))
-            bar.update(1)
-        return
+    def done(pt, outcome, error):
+        if error is not None:  # the worker itself died or the task was lost: no outcome
+            outcome = {"status": "failed", "error": error, "wall_time": None}
+        record(pt, outcome)
+        bar.update(1)
 
-    from distributed import Client, LocalCluster, as_completed
-
-    with ExitStack() as stack:
-        if scheduler is None:
-            n = n_workers or min(_cores(), len(todo))
-            options = {"dashboard_address": None, **(cluster_options or {})}
-            if options["dashboard_address"] is None:
-                # no dashboard; the scheduler's other HTTP routes (metrics, health) on a free
-                # port, not on 8787, which a second cluster on the machine would find taken
-                sched = dict(options.get("scheduler_kwargs") or {})
-                sched.setdefault("dashboard_address", ":0")
-                options["scheduler_kwargs"] = sched
-            cluster = stack.enter_context(
-                LocalCluster(n_workers=n, threads_per_worker=1, processes=True, **options)
-            )
-            client = stack.enter_context(Client(cluster))
-            logger.info("sweep on a LocalCluster of %d worker processes", n)
-        elif isinstance(scheduler, str):
-            client = stack.enter_context(Client(scheduler))
-            logger.info("sweep on the dask scheduler at %s", scheduler)
-        elif isinstance(scheduler, Client):
-            client = scheduler
-        else:
-            raise TypeError(
-                f"scheduler must be None, 'serial', an address or a distributed.Client, "
-                f"got {scheduler!r}"
-            )
-        futures = {}
-        for pt in todo:
-            fut = client.submit(_run_point, *_task_args(pt, out_dir), pure=False,
-                                key=f"ehdfem-sweep-{pt.folder}-{time.time_ns()}")
-            futures[fut] = pt
-        try:
-            for fut in as_completed(futures):
-                pt = futures[fut]
-                if fut.status == "finished":
-                    record(pt, fut.result())
-                else:  # the worker itself died or the task was lost: no outcome from the case
-                    exc = fut.exception() if fut.status == "error" else None
-                    error = f"{type(exc).__name__}: {exc}" if exc else f"task {fut.status}"
-                    record(pt, {"status": "failed", "error": error, "wall_time": None})
-                bar.update(1)
-        finally:
-            for fut in futures:
-                if not fut.done():
-                    fut.cancel()
+    run_tasks(_run_point, [(pt, _task_args(pt, out_dir)) for pt in todo], done,
+              scheduler=scheduler, n_workers=n_workers, cluster_options=cluster_options,
+              key_prefix="ehdfem-sweep")

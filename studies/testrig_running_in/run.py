@@ -10,6 +10,12 @@ go to ``--work`` (default ``studies/testrig_running_in/output/``, not committed)
 A killed run started again resumes: the running-in from its checkpoint, the
 finished stage-2 cycles from their JSON files.
 
+Stage 1 runs in this process (each running-in step starts from the wear of the one
+before); the independent stage-2 cycles run on dask.distributed: a LocalCluster of
+``--workers N`` processes (default: the machine's cores, one thread and one BLAS
+thread each), ``--scheduler tcp://HOST:8786`` for the workers of a running dask
+scheduler, ``--scheduler serial`` for one after the other in this process.
+
 The default runs the elastic connecting rod in both stages on a 48 x 12 film with
 24 steps per load cycle. Options: ``--fine`` (96 x 24 film, 48 steps per cycle),
 ``--rigid`` (a rigid housing instead of the rod), ``--progress`` (progress bars
@@ -40,10 +46,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the bulky files")
     ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS|serial",
+                    help="stage 2 on the dask scheduler at ADDRESS (tcp://host:8786), or "
+                         "'serial' in this process (default: a LocalCluster on this machine)")
+    ap.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="worker processes of the LocalCluster (default: the cores)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if args.rigid and args.housing:
         ap.error("--rigid and --housing exclude each other")
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
     settings = study.FINE if args.fine else study.DEFAULT
     if args.rigid:
         settings = study.RIGID if not args.fine else dataclasses.replace(
@@ -52,7 +65,8 @@ def main(argv=None) -> int:
     if out is None and (args.fine or args.rigid):  # the default results stay the default run's
         out = study.HERE / ("results_" + "_".join(
             k for k, on in (("fine", args.fine), ("rigid", args.rigid)) if on))
-    study.run(settings, out, args.work, progress=args.progress)
+    study.run(settings, out, args.work, progress=args.progress, scheduler=args.scheduler,
+              n_workers=args.workers)
     return 0
 
 

@@ -281,49 +281,149 @@ def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
     }
 
 
-def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path) -> dict:
-    """All stage-2 cycles: {profile name: {case label: point dict with its results}}.
+#: the stage-2 cycles' bearings, built once per process (a dask worker builds its own: the
+#: elastic model does not pickle), by the fingerprint of the case they come from
+_BEARINGS: dict = {}
 
-    A case whose JSON file in ``work/cases_<label>`` was written for the same inputs
-    (bearing, profile, point, steps) is read back instead of recomputed.
-    """
-    folder = work / f"cases_{settings.label}"
-    folder.mkdir(parents=True, exist_ok=True)
-    out = {}
-    points = sensitivity_cases(settings)
+
+def bearing_for(case_data: dict, source: str | None) -> Bearing:
+    """The :class:`Bearing` of a case given as its resolved dict, built once per process."""
+    key = _digest(case_data, source)
+    if key not in _BEARINGS:
+        from ehdfem.cases import parse_case
+
+        _BEARINGS[key] = Bearing(parse_case(case_data, source=source))
+    return _BEARINGS[key]
+
+
+def cycle_task(case_data: dict, source: str | None, profile, point: dict, n_steps: int) -> dict:
+    """One stage-2 cycle as a task (in this process or a dask worker): :func:`cycle_case`
+    on the case's bearing, with the BLAS thread pools limited to one thread."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return cycle_case(bearing_for(case_data, source), profile, point, n_steps)
+
+
+def stage2_tasks(bearing: Bearing, profiles: dict, settings: Settings, folder: Path) -> list:
+    """Every stage-2 cycle: (profile name, case label, point, JSON path, input key, profile)."""
+    out = []
     for pname, profile in profiles.items():
-        out[pname] = {}
-        for i, point in enumerate(points):
+        for point in sensitivity_cases(settings):
             label = case_label(point)
             key = _digest(bearing.fingerprint, None if profile is None else profile,
                           [point["speed_rpm"], point["temperature_C"], point["roughness_factor"]],
                           settings.n_steps)
-            path = folder / f"{pname}_{label}.json"
-            entry = None
-            if path.is_file():
-                try:
-                    old = json.loads(path.read_text(encoding="utf-8"))
-                    entry = old if old.get("key") == key else None
-                except ValueError:
-                    entry = None
-            if entry is not None:
-                entry["reused"] = True
-                print(f"  [{pname} {i + 1}/{len(points)}] {label}: reused", flush=True)
-            else:
-                res = cycle_case(bearing, profile, point, settings.n_steps)
-                entry = {**point, "key": key, "profile": pname, **res}
-                tmp = path.with_suffix(".tmp")
-                tmp.write_text(json.dumps(entry), encoding="utf-8")
-                os.replace(tmp, path)
-                entry["reused"] = False
-                summary = (f"p_c {entry['peak_asperity_pressure'] * 1e-6:.3g} MPa, "
-                           f"gap_min {entry['gap_min'] * 1e6:.3g} um"
-                           if entry["converged"] else "did not converge")
-                print(f"  [{pname} {i + 1}/{len(points)}] {label}: {summary} "
-                      f"({entry['wall_time']:.0f} s)", flush=True)
-            entry["series"] = point["series"]
-            out[pname][label] = entry
+            out.append((pname, label, point, folder / f"{pname}_{label}.json", key, profile))
     return out
+
+
+def _reuse(path: Path, key: str) -> dict | None:
+    """The entry of a finished cycle's JSON file written for the same inputs, else None."""
+    if not path.is_file():
+        return None
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError:
+        return None
+    return old if old.get("key") == key else None
+
+
+def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path, *,
+               scheduler=None, n_workers: int | None = None, progress: bool = False) -> dict:
+    """All stage-2 cycles: {profile name: {case label: point dict with its results}}.
+
+    A case whose JSON file in ``work/cases_<label>`` was written for the same inputs
+    (bearing, profile, point, steps) is read back instead of recomputed. The others are
+    independent tasks (:func:`ehdfem.cases.parallel.run_tasks`): on a dask
+    ``LocalCluster`` of ``n_workers`` processes (default: the cores, at most the cycles
+    to run), the workers of the dask scheduler at the address ``scheduler``, or in this
+    process, one after the other (``scheduler="serial"``). Each finished cycle's JSON
+    file is written as soon as it comes back, with its wall time (s) in ``wall_time``.
+
+    Raises
+    ------
+    RuntimeError
+        When a task failed on dask (its worker died, or it raised): after all the others
+        have finished and been written, naming the failed cycles. (A cycle that does not
+        converge is a result, ``converged`` False, not a failure.)
+    """
+    from ehdfem.cases.parallel import run_tasks
+
+    folder = work / f"cases_{settings.label}"
+    folder.mkdir(parents=True, exist_ok=True)
+    tasks = stage2_tasks(bearing, profiles, settings, folder)
+    entries, todo = {}, []
+    for task in tasks:
+        pname, label, point, path, key, profile = task
+        entry = _reuse(path, key)
+        if entry is not None:
+            entries[(pname, label)] = {**entry, "reused": True}
+            print(f"  [{pname}] {label}: reused", flush=True)
+        else:
+            todo.append(task)
+    case_data, source = bearing.case.to_dict(), bearing.case.source
+    _BEARINGS.setdefault(_digest(case_data, source), bearing)  # serial: this very bearing
+    failed, finished = [], [len(tasks) - len(todo)]
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), disable=not progress,
+               desc="stage 2", unit="cycle")
+
+    def done(task, res, error):
+        pname, label, point, path, key, _ = task
+        bar.update(1)
+        finished[0] += 1
+        if error is not None:
+            failed.append(f"{pname} {label}: {error}")
+            logger.error("stage-2 cycle %s %s failed: %s", pname, label, error)
+            return
+        entry = {**point, "key": key, "profile": pname, **res}
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(entry), encoding="utf-8")
+        os.replace(tmp, path)
+        entries[(pname, label)] = {**entry, "reused": False}
+        summary = (f"p_c {entry['peak_asperity_pressure'] * 1e-6:.3g} MPa, "
+                   f"gap_min {entry['gap_min'] * 1e6:.3g} um"
+                   if entry["converged"] else "did not converge")
+        bar.write(f"  [{pname} {finished[0]}/{len(tasks)}] {label}: {summary} "
+                  f"({entry['wall_time']:.0f} s)")
+
+    try:
+        run_tasks(cycle_task, [(t, (case_data, source, t[5], t[2], settings.n_steps))
+                               for t in todo], done, scheduler=scheduler, n_workers=n_workers,
+                  upload_files=(Path(__file__).resolve(),), key_prefix="testrig-stage2")
+    finally:
+        bar.close()
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {len(tasks)} stage-2 load cycles failed (the "
+                           "finished ones are kept; a rerun computes only these): "
+                           + "; ".join(failed))
+    out = {pname: {} for pname in profiles}
+    for pname, label, point, *_ in tasks:  # in the order of the study, however they finished
+        out[pname][label] = {**entries[(pname, label)], "series": point["series"]}
+    return out
+
+
+def _cores() -> int:
+    from ehdfem.cases.parallel import cores
+
+    return cores()
+
+
+def speedup_table(stage2: dict, workers=(1, 2, 4, 8, 22)) -> list[dict]:
+    """The ideal speed-up of stage 2 on ``workers`` workers from its cycles' wall times.
+
+    One row per worker count: ``workers``, ``makespan`` (s, the LPT schedule of the
+    cycles as independent tasks, :func:`ehdfem.cases.parallel.lpt_makespan`) and
+    ``speedup`` (the sum of the cycle times over the makespan). Start-up, the bearing's
+    set-up on each worker and the transfer of the results are not counted.
+    """
+    from ehdfem.cases.parallel import ideal_speedup, lpt_makespan
+
+    times = [e["wall_time"] for cases in stage2.values() for e in cases.values()]
+    return [{"workers": int(w), "makespan": lpt_makespan(times, int(w)),
+             "speedup": ideal_speedup(times, int(w))} for w in workers]
 
 
 def series(stage2: dict, profile: str, name: str, settings: Settings) -> list[dict]:
@@ -459,7 +559,7 @@ def trends(stage2: dict, settings: Settings) -> dict:
 
 
 def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None = None, *,
-        progress: bool = False) -> dict:
+        progress: bool = False, scheduler=None, n_workers: int | None = None) -> dict:
     """Run the study (resuming what a killed run finished) and write its results.
 
     Parameters
@@ -472,6 +572,15 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
         Folder of the bulky files: stage 1's outputs and checkpoint, the stage-2
         case files (default ``studies/testrig_running_in/output`` for the study's
         own ``results*`` folders, else ``<out>/work``).
+    progress : bool
+        Progress bars on stderr (the running-in's, and one over the stage-2 cycles).
+    scheduler : None, "serial", str or distributed.Client
+        Where the stage-2 cycles run (:func:`run_stage2`): None a ``LocalCluster`` of
+        ``n_workers`` processes, an address the dask scheduler there, ``"serial"`` this
+        process. Stage 1 always runs here: each running-in step starts from the wear of
+        the one before.
+    n_workers : int, optional
+        The ``LocalCluster``'s worker processes (default: the cores, at most the cycles).
 
     Returns
     -------
@@ -486,7 +595,7 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
         # settings' labels keep their checkpoints and case files apart
         own = out.resolve().parent == HERE.resolve() and out.name.startswith("results")
         work = HERE / "output" if own else out / "work"
-    work = Path(work)
+    work = Path(work).resolve()  # the same folder for dask workers started elsewhere
     out.mkdir(parents=True, exist_ok=True)
     work.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -514,7 +623,8 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
     worn = load_profile(stage1_dir / "worn_profile.npz", bearing.mesh)
     print(f"stage 2: {len(sensitivity_cases(settings))} operating points x 2 shells", flush=True)
     t0 = time.perf_counter()
-    stage2 = run_stage2(bearing, {"new": None, "worn": worn}, settings, work)
+    stage2 = run_stage2(bearing, {"new": None, "worn": worn}, settings, work,
+                        scheduler=scheduler, n_workers=n_workers, progress=progress)
     t_stage2 = time.perf_counter() - t0
 
     figures = {}
@@ -551,7 +661,11 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
                    "stage2_compute": sum(e["wall_time"] for c in stage2.values()
                                          for e in c.values()),
                    "stage2_computed": computed,
-                   "stage2_reused": sum(len(c) for c in stage2.values()) - computed},
+                   "stage2_reused": sum(len(c) for c in stage2.values()) - computed,
+                   "stage2_scheduler": ("LocalCluster" if scheduler is None else str(scheduler)),
+                   "stage2_workers": (n_workers or min(_cores(), max(computed, 1))
+                                      if scheduler is None else None),
+                   "stage2_ideal_speedup": speedup_table(stage2)},
         "figures": figures,
     }
     from ehdfem.io import write_json

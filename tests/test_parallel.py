@@ -1,0 +1,48 @@
+"""ehdfem.cases.parallel: the task runner shared by the sweep and the studies, and the LPT
+speed-up (the dask path itself: tests/test_sweep.py and tests/test_study_testrig_running_in.py)."""
+
+import pytest
+
+from ehdfem.cases.parallel import SERIAL, dask_client, ideal_speedup, lpt_makespan, run_tasks
+
+
+def test_lpt_schedule_known_cases():
+    # Graham's example of LPT above the optimum: 3, 3, 2, 2, 2 on 2 workers gives 3+2+2 | 3+2
+    # = 7 (the optimum 3+3 | 2+2+2 = 6); exact arithmetic on these floats
+    assert lpt_makespan([2.0, 3.0, 2.0, 3.0, 2.0], 2) == 7.0
+    assert ideal_speedup([2.0, 3.0, 2.0, 3.0, 2.0], 2) == 12.0 / 7.0
+    # one worker: the sum; as many workers as tasks or more: the longest task
+    assert lpt_makespan([1.0, 5.0, 2.0], 1) == 8.0
+    assert lpt_makespan([1.0, 5.0, 2.0], 3) == lpt_makespan([1.0, 5.0, 2.0], 50) == 5.0
+    # equal tasks: ceil(n / W) rounds of them
+    assert lpt_makespan([4.0] * 10, 4) == 12.0
+    assert ideal_speedup([], 4) == 1.0 and lpt_makespan([], 4) == 0.0
+
+
+@pytest.mark.parametrize("times, workers, named", [
+    ([1.0], 0, "workers"), ([1.0], 2.0, "workers"), ([1.0], True, "workers"),
+    ([1.0, -1.0], 2, "times"), ([float("nan")], 2, "times"),
+])
+def test_lpt_bad_input_names_the_parameter(times, workers, named):
+    with pytest.raises(ValueError, match=named):
+        lpt_makespan(times, workers)
+
+
+def test_serial_runs_in_order_and_raises_plainly():
+    seen = []
+    run_tasks(pow, [("a", (2, 3)), ("b", (3, 2))], lambda i, r, e: seen.append((i, r, e)),
+              scheduler=SERIAL)
+    assert seen == [("a", 8, None), ("b", 9, None)]
+    with pytest.raises(ZeroDivisionError):
+        run_tasks(divmod, [("x", (1, 0))], lambda *a: None, scheduler=SERIAL)
+
+
+def test_bad_scheduler_and_workers():
+    with pytest.raises(TypeError, match="scheduler"):
+        with dask_client(42):
+            pass
+    with pytest.raises(TypeError, match="serial"):
+        with dask_client(SERIAL):
+            pass
+    with pytest.raises(ValueError, match="n_workers"):
+        run_tasks(pow, [("a", (2, 3))], lambda *a: None, scheduler=SERIAL, n_workers=0)
