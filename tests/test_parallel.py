@@ -38,11 +38,9 @@ def test_serial_runs_in_order_and_raises_plainly():
 
 
 def test_bad_scheduler_and_workers():
-    with pytest.raises(TypeError, match="scheduler"):
-        with dask_client(42):
-            pass
-    with pytest.raises(TypeError, match="serial"):
-        with dask_client(SERIAL):
-            pass
+    with pytest.raises(TypeError, match="scheduler"), dask_client(42):
+        pass
+    with pytest.raises(TypeError, match="serial"), dask_client(SERIAL):
+        pass
     with pytest.raises(ValueError, match="n_workers"):
         run_tasks(pow, [("a", (2, 3))], lambda *a: None, scheduler=SERIAL, n_workers=0)

@@ -98,6 +98,14 @@ def test_report_and_figures_hold_the_runs_numbers(run):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert {"sensitivity", "stage1_wear", "stage1_history", "stage1_wear_axial_profile"} <= set(
         res["figures"])
+    # the task-graph table: on one worker the sum of the cycles' times, on 22 (more than the
+    # 4 cycles) the longest cycle
+    rows = res["timing"]["stage2_ideal_speedup"]
+    times = [e["wall_time"] for c in res["stage2"].values() for e in c.values()]
+    assert [r["workers"] for r in rows] == [1, 2, 4, 8, 22]
+    assert rows[0]["makespan"] == pytest.approx(res["timing"]["stage2_compute"], rel=1e-12)
+    assert rows[-1]["makespan"] == max(times)
+    assert f"| 2 | {rows[1]['makespan']:.0f} | {rows[1]['speedup']:.2f} |" in report
     on_disk = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert math.isclose(on_disk["stage1"]["max_wear_depth"], s1["max_wear_depth"], rel_tol=1e-12)
 

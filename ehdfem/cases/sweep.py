@@ -16,9 +16,10 @@ anything runs; each then runs through :func:`ehdfem.cases.runners.run_case` into
 folder of ``out_dir`` (named after its values and a fingerprint of its content),
 on a dask ``LocalCluster`` (default), an existing dask scheduler, or in this
 process (``scheduler="serial"``), through :func:`ehdfem.cases.parallel.run_tasks`.
-One table, ``out_dir/sweep.csv`` (and ``sweep.json`` with the units), gathers the inputs and every scalar result. A
-case whose folder already holds a finished run of the same content is not run
-again (resume). Failed cases are recorded in the table; the others finish.
+One table, ``out_dir/sweep.csv`` (and ``sweep.json`` with the units), gathers the
+inputs and every scalar result. A case whose folder already holds a finished run of
+the same content is not run again (resume). Failed cases are recorded in the table;
+the others finish.
 """
 
 from __future__ import annotations

@@ -358,6 +358,7 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
             f"{_ratio(new['wear_rate_max'], worn['wear_rate_max'])} | | "
             f"{'yes' if worn['peak_asperity_pressure'] < new['peak_asperity_pressure'] else 'no'} |")
     lines += ["", *_discussion(results, stage2, settings, agree_all, new, worn), ""]
+    lines += _timing(results)
     lines += ["## Files", "",
               "`results.json` holds every number of this report (SI units) and the resolved "
               "case; the PNGs are the figures above. The bulky outputs (stage 1's "
@@ -365,6 +366,34 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
               "cycle) are in the work folder, which is not committed.", ""]
     Path(path).write_text("\n".join(lines), encoding="utf-8")
     return Path(path)
+
+
+def _timing(results: dict) -> list[str]:
+    """The stage-2 cycles as independent tasks: where they ran, and the ideal speed-up."""
+    tm = results["timing"]
+    rows = tm.get("stage2_ideal_speedup") or []
+    where = tm.get("stage2_scheduler", "serial")
+    if where == "LocalCluster":
+        where = f"a dask LocalCluster of {tm.get('stage2_workers')} worker processes"
+    elif where != "serial":
+        where = f"the dask scheduler at {where}"
+    else:
+        where = "this process, one after the other"
+    lines = ["## Computing time of stage 2 on more workers", "",
+             "Stage 1 is sequential: each running-in step starts from the wear of the one "
+             "before. The stage-2 load cycles are independent tasks; this run computed "
+             f"{tm['stage2_computed']} of them on {where} in {tm['stage2']:.0f} s wall clock "
+             f"({tm['stage2_reused']} read back from an earlier run). From the cycles' own "
+             "wall times (as measured when each was computed), the ideal speed-up on W workers "
+             "is their sum over the makespan of the longest-first (LPT) schedule of the cycles "
+             "on W workers: an upper bound that leaves out the start-up of the workers, the "
+             "bearing's set-up on each (seconds) and a machine's cores shared by other jobs.",
+             ""]
+    if rows:
+        lines += ["| workers | makespan (s) | ideal speed-up |", "|---|---|---|"]
+        lines += [f"| {r['workers']} | {r['makespan']:.0f} | {r['speedup']:.2f} |" for r in rows]
+        lines.append("")
+    return lines
 
 
 def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:

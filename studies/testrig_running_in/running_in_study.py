@@ -386,8 +386,12 @@ def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path,
         summary = (f"p_c {entry['peak_asperity_pressure'] * 1e-6:.3g} MPa, "
                    f"gap_min {entry['gap_min'] * 1e6:.3g} um"
                    if entry["converged"] else "did not converge")
-        bar.write(f"  [{pname} {finished[0]}/{len(tasks)}] {label}: {summary} "
-                  f"({entry['wall_time']:.0f} s)")
+        line = (f"  [{pname} {finished[0]}/{len(tasks)}] {label}: {summary} "
+                f"({entry['wall_time']:.0f} s)")
+        if progress:
+            bar.write(line)  # above the bar
+        else:
+            print(line, flush=True)
 
     try:
         run_tasks(cycle_task, [(t, (case_data, source, t[5], t[2], settings.n_steps))
