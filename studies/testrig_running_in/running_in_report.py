@@ -379,11 +379,13 @@ def _timing(results: dict) -> list[str]:
         where = f"the dask scheduler at {where}"
     else:
         where = "this process, one after the other"
+    ran = (f"this run computed {tm['stage2_computed']} of them on {where} in "
+           f"{tm['stage2']:.0f} s wall clock ({tm['stage2_reused']} read back from an earlier run)"
+           if tm["stage2_computed"] else
+           f"this run read all {tm['stage2_reused']} back from an earlier run")
     lines = ["## Computing time of stage 2 on more workers", "",
              "Stage 1 is sequential: each running-in step starts from the wear of the one "
-             "before. The stage-2 load cycles are independent tasks; this run computed "
-             f"{tm['stage2_computed']} of them on {where} in {tm['stage2']:.0f} s wall clock "
-             f"({tm['stage2_reused']} read back from an earlier run). From the cycles' own "
+             f"before. The stage-2 load cycles are independent tasks; {ran}. From the cycles' own "
              "wall times (as measured when each was computed), the ideal speed-up on W workers "
              "is their sum over the makespan of the longest-first (LPT) schedule of the cycles "
              "on W workers: an upper bound that leaves out the start-up of the workers, the "
