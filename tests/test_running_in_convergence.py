@@ -86,3 +86,52 @@ def test_main_job_circumferential_refinement(tmp_path):
                             strict=True):
         assert mid < 0.05 * deepest
     assert (tmp_path / "res" / "report.md").is_file() and (tmp_path / "res" / "convergence.png").is_file()
+
+
+def _study():
+    sys.path.insert(0, str(ROOT / "studies" / "running_in_convergence"))
+    import convergence_study
+
+    return convergence_study
+
+
+def _summary(wear, power, z0=1e-3):
+    return {"max_wear_depth": wear, "max_wear_depth_mid_plane": 0.0,
+            "worn_zone_axial_extent_per_edge": [z0, z0], "worn_zone_circumferential_extent": 1.0,
+            "peak_asperity_pressure_first": 2e6, "asperity_load_share_cycle_mean_final": 1e-4,
+            "friction_power": power, "operating_time": 3600.0,
+            "gap_min_edge_z0_cycle_min_first": 3e-7, "gap_min_edge_z1_cycle_min_first": 3e-7}
+
+
+def test_study_analysis_sums_the_families_errors():
+    # synthetic runs: deepest wear = 1 um + 0.1 um (h_c / h0)^2 + 0.05 um (dw / dw0), friction
+    # power 400 W + 20 W (h_c / h0)^2; the analysis must give back both limits and orders
+    cs = _study()
+    rs = cs.runs(("circumferential", "wear"), 3)
+    assert [r["family"] for r in rs] == ["base", "circumferential", "circumferential", "wear",
+                                         "wear"]
+    assert rs[2]["mesh.n_circumferential"] == 4 * rs[0]["mesh.n_circumferential"]
+    assert rs[4]["wear.max_depth_increment"] == pytest.approx(rs[0]["wear.max_depth_increment"] / 4)
+
+    def h(r):  # relative circumferential cell and wear increment
+        return (rs[0]["mesh.n_circumferential"] / r["mesh.n_circumferential"],
+                r["wear.max_depth_increment"] / rs[0]["wear.max_depth_increment"])
+
+    summaries = [_summary(1e-6 + 0.1e-6 * h(r)[0] ** 2 + 0.05e-6 * h(r)[1],
+                          400.0 + 20.0 * h(r)[0] ** 2) for r in rs]
+    table = cs.analyse(rs, summaries, ("circumferential", "wear"))
+    wear = table["max_wear_depth"]
+    assert wear["families"]["circumferential"]["observed_order"] == pytest.approx(2.0, rel=1e-9)
+    assert wear["families"]["wear"]["observed_order"] == pytest.approx(1.0, rel=1e-9)
+    assert wear["extrapolated"] == pytest.approx(1e-6, rel=1e-9)
+    assert wear["relative_error"] == pytest.approx(0.15, rel=1e-9)  # 0.15 um of 1 um
+    power = table["friction_power"]
+    assert power["extrapolated"] == pytest.approx(400.0, rel=1e-12)
+    assert power["families"]["wear"]["status"] == "converged"
+    v = cs.verdict(table, edge=0.5e-3)
+    assert not v["max_wear_depth"]["ok"] and v["friction_power"]["ok"]  # 15 % and 5 %
+    assert v["worn_zone_z0"]["ok"] and v["worn_zone_z0"]["tolerance"] == 0.5e-3
+    text = cs.report(rs, table, v, 0.5e-3, [1.0] * len(rs), ("circumferential", "wear"))
+    assert "| circumferential | 1.15, 1.075, 1.056 | 2.00 | 0.1 |" in text
+    assert "| wear | 1.15, 1.125, 1.113 | 1.00 | 0.05 |" in text  # the base holds both errors
+    assert "Base 1.15, extrapolated 1 +- " in text and "| max_wear_depth | 15.0 % | 5 % | no |" in text

@@ -297,8 +297,8 @@ def report(rs, table, verdict_, edge, wall_times, families) -> str:
             vals = ", ".join(_fmt(v, unit) for v in e["values"])
             order = "-" if e["order"] is None else (
                 f"{e['order']:.2f}" + ("" if e["status"] == "asymptotic" else " f"))
-            if e["status"] == "oscillatory":
-                order = "oscillatory"
+            if e["status"] in ("oscillatory", "converged", "no estimate"):
+                order = e["status"]
             lines.append(f"| {f} | {vals} | {order} | {_fmt(e['base_error'], unit)} |")
         rel = t["relative_error"]
         lines += ["", f"Base {_fmt(t['base'], unit)}, extrapolated {_fmt(t['extrapolated'], unit)}"
