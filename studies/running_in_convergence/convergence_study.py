@@ -126,22 +126,31 @@ def _get(data: dict, dotted: str):
     return d
 
 
-def runs(families, n_levels: int, case_path: Path = CASE) -> list[dict]:
+def _n_levels(n_levels, family: str) -> int:
+    return int(n_levels.get(family, 3) if isinstance(n_levels, dict) else n_levels)
+
+
+def runs(families, n_levels, case_path: Path = CASE) -> list[dict]:
     """The distinct runs: [{"family": name or "base", "level": k, key: value, ...}], the base
-    first; every run holds every family's key (zip sweep)."""
+    first; every run holds every family's key (zip sweep: the same run has the same folder
+    whichever families a study selects, so a later study reuses it). ``n_levels``: an int
+    for every family, or family -> int (3 where absent)."""
     data = base_case(case_path)
-    base = {FAMILIES[f].key: _get(data, FAMILIES[f].key) for f in families}
+    base = {fam.key: _get(data, fam.key) for fam in FAMILIES.values()
+            if fam.key.split(".")[0] in data}
     out = [{"family": "base", "level": 0, **base}]
     for f in families:
         fam = FAMILIES[f]
-        for k, v in enumerate(fam.levels(base[fam.key], n_levels)):
+        if fam.key not in base:
+            continue  # the case has no such section (a rigid housing)
+        for k, v in enumerate(fam.levels(base[fam.key], _n_levels(n_levels, f))):
             if k == 0:
                 continue
             out.append({"family": f, "level": k, **base, fam.key: v})
     return out
 
 
-def run_sweep(families, n_levels: int, out: Path, *, scheduler=None, n_workers=None,
+def run_sweep(families, n_levels, out: Path, *, scheduler=None, n_workers=None,
               progress: bool = True, case_path: Path = CASE):
     """Run (or resume) every run of the study; returns (runs, SweepResult)."""
     from ehdfem.cases.sweep import sweep
@@ -319,7 +328,7 @@ def report(rs, table, verdict_, edge, wall_times, families) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(families=tuple(FAMILIES), n_levels: int = 3, out: Path | None = None,
+def run(families=tuple(FAMILIES), n_levels=3, out: Path | None = None,
         work: Path | None = None, *, scheduler=None, n_workers=None, progress: bool = True,
         case_path: Path = CASE) -> dict:
     """The whole study: run (or resume), analyse, write results/ (report.md, convergence.json,

@@ -29,8 +29,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--families", default=",".join(study.FAMILIES),
                     help=f"comma-separated subset of {', '.join(study.FAMILIES)}")
-    ap.add_argument("--levels", type=int, default=3,
-                    help="refinement levels per family, the base included (default 3)")
+    ap.add_argument("--levels", default="3",
+                    help="refinement levels per family, the base included: N for every family, "
+                         "or FAMILY=N,... (3 for the others); default 3")
     ap.add_argument("--case", type=Path, default=study.CASE, help="the base case file")
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the runs")
@@ -44,9 +45,17 @@ def main(argv=None) -> int:
     unknown = [f for f in families if f not in study.FAMILIES]
     if unknown:
         ap.error(f"--families: unknown {unknown} (known: {', '.join(study.FAMILIES)})")
-    if args.levels < 2:
-        ap.error(f"--levels must be >= 2, got {args.levels}")
-    study.run(families, args.levels, args.out, args.work, scheduler=args.scheduler,
+    try:
+        if "=" in args.levels:
+            levels = {k.strip(): int(v) for k, v in (p.split("=") for p in args.levels.split(","))}
+        else:
+            levels = int(args.levels)
+    except ValueError:
+        ap.error(f"--levels: N or FAMILY=N,..., got {args.levels!r}")
+    counts = levels.values() if isinstance(levels, dict) else [levels]
+    if any(n < 2 for n in counts) or (isinstance(levels, dict) and set(levels) - set(study.FAMILIES)):
+        ap.error(f"--levels: every count >= 2 and known families, got {args.levels!r}")
+    study.run(families, levels, args.out, args.work, scheduler=args.scheduler,
               n_workers=args.workers, progress=not args.no_progress, case_path=args.case)
     return 0
 
