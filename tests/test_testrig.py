@@ -48,10 +48,11 @@ def test_coarse_testrig_running_in_rigid(tmp_path):
     assert s["run_in"] is True
 
 
+@pytest.mark.slow
 def test_testrig_running_in_main_job(tmp_path):
-    """The README's main job: the elastic shaft and connecting rod, Roelands, the density,
-    flow factors (about 50 s CPU): wear only at the edges, nothing in the middle, as the
-    paper reports."""
+    """The README's main job at its converged resolution: the elastic shaft and connecting
+    rod, Roelands, the density, flow factors (minutes): wear only at the edges, nothing in
+    the middle, as the paper reports."""
     s, x, z, wear = run_case("running_in.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)
     # measured: 1.5 um at both edges (3 steps of the 0.5 um cap), 0 on the mid-plane
