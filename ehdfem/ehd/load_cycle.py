@@ -624,7 +624,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                    cavitation: str = "jfo", snapshot_times=(), progress: bool = False,
                    max_halvings: int = 6, tol: float = 1e-9, scheme: str = "bdf2",
                    elastic=None, require_periodic: bool = True,
-                   options: FilmOptions | None = None) -> CycleResult:
+                   options: FilmOptions | None = None, predictor: bool = True) -> CycleResult:
     """Run load cycles until the orbit and the film content repeat.
 
     Parameters
@@ -663,6 +663,12 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         The film's physics, as for :func:`ehdfem.ehd.instant.solve_film`, but for the
         shell speed, which is the cycle's ``shell_speed(t)`` (``options.shell_speed``
         must stay 0).
+    predictor : bool
+        True (default): each step's Newton starts from the linear extrapolation of the
+        two steps before it (pressure, fill fraction, journal position, structural
+        unknowns; :func:`predict_state`), and from the last step alone where that
+        start fails or no clean step precedes it. False: always from the last step.
+        The converged step is the same to the Newton tolerance either way.
 
     Returns
     -------
@@ -674,6 +680,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         raise ValueError(f"max_cycles must be an integer >= 1, got {max_cycles!r}")
     if not isinstance(require_periodic, bool):
         raise ValueError(f"require_periodic must be True or False, got {require_periodic!r}")
+    if not isinstance(predictor, bool):
+        raise ValueError(f"predictor must be True or False, got {predictor!r}")
     positive("periodic_tol", periodic_tol)
     if mass is not None:
         positive("mass", mass)
@@ -720,9 +728,10 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             for n in range(n_steps):
                 t1 = (n + 1) * dt0
                 prev2 = before if scheme == "bdf2" else None
+                guess = predict_state(state, before) if predictor and before is not None else None
                 new, e_hist, its, clean = _advance(mesh, geom, oil, cycle, state, n * dt0, dt0, mass,
                                                    (e_prev, e_prev2), cavitation, max_halvings, tol,
-                                                   options, prev2, elastic)
+                                                   options, prev2, elastic, guess)
                 before = state if clean else None
                 state = new
                 e_prev2, e_prev = e_hist
@@ -755,16 +764,60 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         history=tuple(residuals))
 
 
+class PredictedState:
+    """A Newton start extrapolated in time: the fields a warm start reads.
+
+    Attributes
+    ----------
+    pressure : ndarray
+        Film pressure, Pa (non-negative).
+    fill_fraction : ndarray
+        Fill fraction, in [0, 1].
+    extras : dict
+        ``"eccentricity"`` (m) and, with an elastic structure, ``"structural"`` (the
+        structural unknowns over the clearance).
+    """
+
+    def __init__(self, pressure, fill_fraction, extras):
+        self.pressure = pressure
+        self.fill_fraction = fill_fraction
+        self.extras = extras
+
+
+def predict_state(state, before) -> PredictedState:
+    """The next step's Newton start, the linear extrapolation of two equal steps.
+
+    ``2 x_n - x_{n-1}`` for the pressure, the fill fraction, the journal position and
+    the structural unknowns of ``state`` (x_n) and ``before`` (x_{n-1}, one step of the
+    same size earlier); the pressure clipped at zero and the fill fraction to [0, 1]
+    (the complementarity's bounds). Its error is O(dt^2) where the solution is smooth
+    in time; where the cavitation boundary jumps it is as far off as the last step.
+    """
+    def lin(a, b):
+        return 2.0 * np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+
+    extras = {"eccentricity": tuple(lin(state.extras["eccentricity"], before.extras["eccentricity"]))}
+    y1, y0 = state.extras.get("structural"), before.extras.get("structural")
+    if y1 is not None:
+        extras["structural"] = lin(y1, y0) if y0 is not None and np.shape(y0) == np.shape(y1) \
+            else np.array(y1, dtype=float)
+    return PredictedState(np.maximum(lin(state.pressure, before.pressure), 0.0),
+                          np.clip(lin(state.fill_fraction, before.fill_fraction), 0.0, 1.0), extras)
+
+
 def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, max_halvings, tol,
-             options, previous2=None, elastic=None):
+             options, previous2=None, elastic=None, guess=None):
     """One time step of size dt from t0, sub-stepped on failure (``options``: the
-    film's FilmOptions, its shell speed replaced by the cycle's).
+    film's FilmOptions, its shell speed replaced by the cycle's). ``guess``: the
+    predicted Newton start of the whole step (:func:`predict_state`), tried first; where
+    it fails the step is tried once more from ``state`` before it is sub-stepped.
 
     Returns (state, eccentricity history, Newton iterations, whether it was one clean step).
     """
     e_prev, e_prev2 = e_hist
     n_sub = 1
-    for _attempt in range(max_halvings + 1):
+    for _attempt in range(max_halvings + 1 + (guess is not None)):
+        start = guess if (_attempt == 0 and guess is not None) else None
         try:
             s, ep, ep2, its = state, e_prev, e_prev2, 0
             h = dt / n_sub
@@ -774,26 +827,31 @@ def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, ma
                 opts = replace(options, shell_speed=cycle.shell_speed(t),
                                journal_angle=options.journal_angle
                                + journal_rotation(cycle.speed, cycle.shell_speed, t))
+                warm = s if start is None else start
                 if elastic is None:
                     W = cycle.load(t)
                     if mass:  # a turning frame's inertial forces (zero in an inertial frame)
                         W = W + frame_force(cycle, mass, t, h, (ep, ep2))
                     sol, e = solve_instant(
                         mesh, geom, oil, W, cycle.speed(t), previous=s, dt=h,
-                        eccentricity0=np.asarray(s.extras["eccentricity"]), cavitation=cavitation,
-                        initial=s, mass=mass, e_history=(ep, ep2) if mass else None, tol=tol,
+                        eccentricity0=np.asarray(warm.extras["eccentricity"]), cavitation=cavitation,
+                        initial=warm, mass=mass, e_history=(ep, ep2) if mass else None, tol=tol,
                         previous2=previous2 if n_sub == 1 else None, options=opts)
                 else:
                     r = ehd_equilibrium(
                         mesh, geom, oil, cycle.load(t), cycle.speed(t), elastic, previous=s, dt=h,
-                        initial=s, cavitation=cavitation, tol=tol,
+                        initial=warm, cavitation=cavitation, tol=tol,
                         previous2=previous2 if n_sub == 1 else None, options=opts)
                     sol, e = r.solution, r.eccentricity
                 its += sol.history.iterations
                 s, ep2, ep = sol, ep, e
             return s, (ep2, ep), its, n_sub == 1
         except (ConvergenceError, ValueError) as err:
-            if _attempt == max_halvings:
+            if start is not None:
+                logger.info("step at t=%.6g s failed from the predicted start (%s); again from the "
+                            "last step", t0, err)
+                continue
+            if n_sub == 2 ** max_halvings:
                 raise ConvergenceError(
                     f"time step at t={t0:.6g} s did not converge even with dt={dt / n_sub:.3g} s "
                     f"({n_sub} sub-steps): {err}", history=getattr(err, "history", None)) from err

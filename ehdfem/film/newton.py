@@ -561,12 +561,16 @@ def _active_set_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_
 
 def _active_set_bound(film: _Film, state: _NewtonState) -> float:
     """The largest residual a full active-set step may reach (NewtonSettings.active_set_growth*):
-    ``active_set_growth`` times the first residual (at least 1); on the monotone retry of a
-    film nonlinear in p ``active_set_growth_nonlinear`` times the last one."""
+    ``active_set_growth`` times the first residual (at least 1), ``active_set_growth_step``
+    times it in a time step (a film problem with a storage term, ``dt``); on the monotone
+    retry of a film nonlinear in p ``active_set_growth_nonlinear`` times the last one."""
     newton = film.settings.newton
     if state.monotone:
         return newton.active_set_growth_nonlinear * state.residuals[-1]
-    return newton.active_set_growth * max(state.residuals[0], 1.0)
+    it = getattr(state, "it", None)
+    step = it is not None and getattr(it.prob, "dt", None) is not None
+    growth = newton.active_set_growth_step if step else newton.active_set_growth
+    return growth * max(state.residuals[0], 1.0)
 
 
 def _line_search(film: _Film, it: Iterate, direction: tuple) -> tuple:

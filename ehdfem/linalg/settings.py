@@ -153,6 +153,14 @@ class NewtonSettings:
         below this times the last residual: measured on the rig's load cycle with Roelands,
         one full step from a residual of 0.2 went to 171 (film pressures of 20 GPa), from
         where the line search crept for 60 steps; with the monotone steps it converged in 7.
+    active_set_growth_step : float
+        10. The same bound as ``active_set_growth`` for a time step's solve (a film with a
+        storage term, which starts from the step before or its extrapolation, close to the
+        solution). Measured on the rig's running-in load cycle (elastic rod and shaft,
+        Roelands, 48 x 12 film, 24 steps): at 1e3 the peak-load steps' full steps reached
+        residuals of 29, the line search crept from there and the monotone retry followed
+        (213 film assemblies in one step, 475 in the cycle); at 10 no step needed the retry
+        (236 assemblies in the cycle), at 1 (monotone from the start) 248.
     """
 
     local_rings: int = 4
@@ -162,6 +170,7 @@ class NewtonSettings:
     local_min_dofs: int = 8000
     active_set_growth: float = 1e3
     active_set_growth_nonlinear: float = 1.0
+    active_set_growth_step: float = 10.0
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,23 @@ Run from the repository root::
     PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --quick  # 60 x 16, 90 steps
     PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --profile  # + cProfile listing
 
-Writes ``studies/benchmarks/output/bench_load_cycle[_quick].json``. Not a test.
+The running-in rig (``--rig``): one load cycle of ``studies/testrig/running_in.toml``
+(or the case file given) on the new shell, loaded with ``ehdfem.cases``: the elastic
+shaft and connecting rod (their modes global unknowns of the film Newton), Roelands and
+Dowson-Higginson oil with Cross thinning, Patir-Cheng flow factors, Greenwood-Tripp
+contact. From the coupled static equilibrium at t = 0 (timed apart), one cycle of the
+case's steps (``--mesh``/``--steps`` override the case's resolution); per step the CPU
+time, its Newton iterations and film assemblies, and the split of the steps' CPU time
+(exclusive): film state (gap, viscosity, density), contact (Greenwood-Tripp), flow
+factors, Reynolds assembly, LU factorisation, linear solves (the m + 1 right-hand sides
+of the border), structure (the shaft's and housing's residual rows, gap fields and
+contact rows: StructureBlock), the border's Schur complement (dense), the coupling's
+Jacobian columns, the rest of Newton, and Python overhead (the rest)::
+
+    PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --rig                    # 48 x 12, 24
+    PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --rig --mesh 96 24 --steps 48
+
+Writes ``studies/benchmarks/output/bench_load_cycle[_quick|_rig].json``. Not a test.
 """
 
 from __future__ import annotations
@@ -59,6 +75,9 @@ from ehdfem.ehd.load_cycle import LoadCycle, run_load_cycle  # noqa: E402
 
 PEAK, MINIMUM, FREQUENCY = 20e3, 2e3, 80.0
 PARTS = ("assembly", "lu_factor", "newton", "jacobian_q", "gap", "post")
+RIG_CASE = HERE.parent / "testrig" / "running_in.toml"
+RIG_PARTS = ("film_state", "contact", "flow_factors", "viscosity", "assembly", "lu_factor",
+             "linear_solve", "structure", "schur", "coupling_jacobian", "newton", "post")
 
 
 def load_cycle():
@@ -185,6 +204,180 @@ def bench_cycle(n, n_steps, *, max_cycles, periodic_tol, scheme=None, profile=No
     }
 
 
+def rig_targets():
+    """Where a time step of the rig's elastic, mixed-lubrication load cycle spends its time."""
+    from ehdfem import contact
+    from ehdfem.ehd import instant
+    from ehdfem.film import newton
+    from ehdfem.linalg import solvers
+    from ehdfem.structure.coupling import StructureBlock
+
+    return [
+        ("film_state", instant.BearingFilm, "state"),
+        ("film_state", instant.BearingFilm, "pressure_jacobian"),
+        ("contact", contact.ContactModel, "pressure_and_derivative"),
+        ("contact", contact.ContactModel, "film_gap"),
+        ("flow_factors", instant, "poiseuille_conductance"),
+        ("flow_factors", instant, "shear_flow_factor_pc"),
+        ("viscosity", instant.BearingFilm, "viscosity"),
+        ("viscosity", instant.BearingFilm, "density"),
+        ("viscosity", instant.BearingFilm, "_shear_thinning_slope"),
+        ("viscosity", instant.BearingFilm, "_density_slope"),
+        ("viscosity", instant.BearingFilm, "_relative_viscosity_slope"),
+        ("assembly", instant, "assemble"),
+        ("lu_factor", solvers, "factorize"),
+        ("linear_solve", solvers.LinearSolver, "solve"),
+        ("structure", StructureBlock, "residual"),
+        ("structure", StructureBlock, "gap"),
+        ("structure", StructureBlock, "contact_jacobian"),
+        ("schur", newton, "_bordered_solve"),
+        ("coupling_jacobian", instant.FilmCoupling, "jacobians"),
+        ("newton", newton, "solve_film_problem"),
+        ("post", instant, "film_solution"),
+    ]
+
+
+def _rig_setup(case_path, n, n_steps):
+    """The rig case's bearing, structure and operating point (the case's resolution
+    unless ``n``/``n_steps`` are given)."""
+    from dataclasses import replace
+
+    from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
+    from ehdfem.cases.kinds import load_case
+    from ehdfem.ehd.options import FilmOptions
+
+    case = load_case(case_path)
+    if n is not None:
+        mesh_sec = replace(case.mesh, n_circumferential=int(n[0]), n_axial=int(n[1]))
+        case = replace(case, sections={**case.sections, "mesh": mesh_sec})
+    geom, oil, mesh = bearing_from_case(case)
+    elastic, _info = elastic_from_case(case, mesh)
+    op = case.operating
+    point = case.programme.build(op.temperature_C)[0]
+    film = FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure,
+                       contact=contact_from_case(case), profile=np.zeros(mesh.n_dofs))
+    ri = case.running_in
+    return case, geom, oil, mesh, elastic, point, film, n_steps or ri.n_steps
+
+
+def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True, profile=None):
+    """One load cycle of the running-in rig on the new shell, its steps timed and split."""
+    from ehdfem.ehd.instant import FilmCoupling, ehd_equilibrium
+    from ehdfem.structure.coupling import StructureBlock
+
+    case, geom, oil, mesh, elastic, point, film, n_steps = _rig_setup(case_path, n, n_steps)
+    ri = case.running_in
+    c0 = time.process_time()
+    eq = ehd_equilibrium(mesh, geom, oil, point.cycle.load(0.0), point.cycle.speed(0.0), elastic,
+                         cavitation=case.operating.cavitation, options=film)
+    cpu_start = time.process_time() - c0
+    steps, counts = [], {"assemblies": 0}
+    orig_advance, orig_problem = transient._advance, FilmCoupling.problem
+
+    def problem(self, *args, **kwargs):
+        counts["assemblies"] += 1
+        return orig_problem(self, *args, **kwargs)
+
+    def advance(*args, **kwargs):
+        a0, t0, c0 = counts["assemblies"], time.perf_counter(), time.process_time()
+        out = orig_advance(*args, **kwargs)
+        steps.append((time.perf_counter() - t0, time.process_time() - c0, int(out[2]),
+                      counts["assemblies"] - a0))
+        return out
+
+    with Instrument(rig_targets()) as ins:
+        transient._advance, FilmCoupling.problem = advance, problem
+        try:
+            if profile is not None:
+                profile.enable()
+            res = run_load_cycle(mesh, geom, oil, point.cycle, n_steps=n_steps,
+                                 initial=eq.solution, elastic=elastic, max_cycles=1,
+                                 require_periodic=False, periodic_tol=ri.periodic_tol,
+                                 scheme=ri.scheme, cavitation=case.operating.cavitation,
+                                 options=film, predictor=predictor)
+        finally:
+            if profile is not None:
+                profile.disable()
+            transient._advance, FilmCoupling.problem = orig_advance, orig_problem
+    secs, cpus, its, asm = (np.array([s[k] for s in steps]) for k in range(4))
+    c_steps = float(cpus.sum())
+    parts = {k: ins.exclusive(k, cpu=True) for k in RIG_PARTS}
+    parts["python_other"] = c_steps - sum(parts.values())
+    summary = res.summary()
+    return {
+        "case": str(case_path),
+        "mesh": f"{case.mesh.n_circumferential}x{case.mesh.n_axial}",
+        "dofs": int(mesh.n_dofs),
+        "structural_unknowns": int(StructureBlock.cached(mesh, elastic, geom.radial_clearance).m),
+        "n_steps": int(n_steps),
+        "predictor": predictor,
+        "cpu_static_start": cpu_start,
+        "cpu_per_step_mean": float(cpus.mean()),
+        "wall_per_step_mean": float(secs.mean()),
+        "cpu_cycle": c_steps,
+        "newton_per_step": its.tolist(),
+        "newton_per_step_mean": float(its.mean()),
+        "assemblies_per_step_mean": float(asm.mean()),
+        "lu_factorisations": int(ins.calls("lu_factor")),
+        "cpu_per_lu": parts["lu_factor"] / max(ins.calls("lu_factor"), 1),
+        "step_cpu_parts": parts,
+        "step_cpu_fractions": {k: v / c_steps for k, v in parts.items()},
+        "p_max": float(np.max(res.p_max)),
+        "gap_min": float(np.min(res.gap_min)),
+        "peak_asperity_pressure": float(np.max(res.peak_asperity_pressure)),
+        "friction_power": float(summary["friction_power"]),
+        "instrument_missing": ins.missing,
+    }
+
+
+RIG_COLUMNS = [
+    ("mesh", "mesh", None),
+    ("dofs", "dofs", "{:d}"),
+    ("struct.", "structural_unknowns", "{:d}"),
+    ("steps", "n_steps", "{:d}"),
+    ("cpu ms/step", lambda r: 1e3 * r["cpu_per_step_mean"], "{:.0f}"),
+    ("its/step", "newton_per_step_mean", "{:.2f}"),
+    ("assemblies/step", "assemblies_per_step_mean", "{:.1f}"),
+    ("ms/LU", lambda r: 1e3 * r["cpu_per_lu"], "{:.2f}"),
+    ("p_max Pa", "p_max", "{:.9e}"),
+    ("gap_min m", "gap_min", "{:.9e}"),
+    ("p_c max Pa", "peak_asperity_pressure", "{:.9e}"),
+    ("friction W", "friction_power", "{:.9e}"),
+]
+
+
+def _run_rig(args):
+    """The ``--rig`` runs: one cycle per step count."""
+    n = tuple(args.mesh) if args.mesh else None
+    out_path = args.out or OUTPUT / "bench_load_cycle_rig.json"
+    result = {"benchmark": "bench_load_cycle --rig", "environment": environment(),
+              "settings": {"case": str(args.rig), "mesh": n, "steps": args.steps,
+                           "predictor": not args.no_predictor, "blas_threads": args.blas_threads},
+              "runs": []}
+    for ns in args.steps or [None]:
+        prof = cProfile.Profile() if args.profile else None
+        r = bench_rig_cycle(args.rig, n, ns, predictor=not args.no_predictor, profile=prof)
+        result["runs"].append(r)
+        if prof is not None:
+            buf = io.StringIO()
+            pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(30)
+            ppath = out_path.with_name(f"{out_path.stem}_{r['mesh']}_profile.txt")
+            ppath.parent.mkdir(parents=True, exist_ok=True)
+            ppath.write_text(buf.getvalue())
+        write_json(out_path, result)
+    runs = result["runs"]
+    print(format_table(runs, RIG_COLUMNS, title="\none load cycle of the running-in rig, new shell"))
+    print(format_table(
+        runs, [("steps", "n_steps", "{:d}")]
+        + [(k, (lambda r, k=k: 100 * r["step_cpu_fractions"][k]), "{:.0f}%")
+           for k in (*RIG_PARTS, "python_other")],
+        title="\nwhere a step's CPU time goes (exclusive)"))
+    result["environment"]["load_average_end"] = list(os.getloadavg())
+    write_json(out_path, result)
+    print(f"\nwrote {out_path}")
+    return result
+
+
 COLUMNS = [
     ("mesh", "mesh", None),
     ("dofs", "dofs", "{:d}"),
@@ -241,9 +434,14 @@ def main(argv=None):
         help="limit the BLAS thread pools (threadpoolctl); default: leave them as they are",
     )
     ap.add_argument("--out", type=Path, default=None, help="JSON output file")
+    ap.add_argument("--rig", type=Path, nargs="?", const=RIG_CASE, default=None,
+                    help="one load cycle of the running-in rig's case file (default "
+                         "studies/testrig/running_in.toml) on the new shell, its steps' CPU split")
+    ap.add_argument("--no-predictor", action="store_true",
+                    help="--rig: start each step from the last one (run_load_cycle predictor=False)")
     args = ap.parse_args(argv)
     with blas_threads(args.blas_threads):
-        return _run(args)
+        return _run_rig(args) if args.rig is not None else _run(args)
 
 
 def _run(args):
