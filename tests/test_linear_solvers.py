@@ -531,7 +531,27 @@ def test_a_singular_schur_complement_is_a_convergence_error(monkeypatch):
 
     film = BearingFilm(mesh, geom, oil, speed=100.0)
     coupling = FilmCoupling(film, (0.0, 25e-6), load=(0.0, 2e3))
-    monkeypatch.setattr(newton.np.linalg, "solve", singular)
+    monkeypatch.setattr(newton.np.linalg, "solve", singular)  # (AMG's border)
+    monkeypatch.setattr(newton.sla, "lu_factor", singular)  # (SuperLU's border)
     with pytest.raises(ef.ConvergenceError, match="singular") as err:
         newton.solve_film_problem(None, "jfo", coupling=coupling)
     assert len(err.value.history.residuals) >= 1
+
+
+def test_an_exactly_singular_schur_complement_is_a_convergence_error(monkeypatch):
+    """A zero pivot of the border's Schur factors (scipy's lu_factor only warns) raises
+    numpy's 'Singular matrix' too, and so ends in a ConvergenceError."""
+    import scipy.linalg as sla
+
+    from ehdfem.ehd.instant import BearingFilm, FilmCoupling
+    from ehdfem.film import newton
+
+    geom = ef.BearingGeometry(diameter=0.05, width=0.05, radial_clearance=50e-6)
+    oil = ef.Lubricant.newtonian(viscosity=0.02)
+    mesh = ef.film_mesh(geom, n_circumferential=24, n_axial=6)
+    film = BearingFilm(mesh, geom, oil, speed=100.0)
+    coupling = FilmCoupling(film, (0.0, 25e-6), load=(0.0, 2e3))
+    lu_factor = sla.lu_factor
+    monkeypatch.setattr(newton.sla, "lu_factor", lambda S, **kw: lu_factor(0.0 * S, **kw))
+    with pytest.raises(ef.ConvergenceError, match="singular"):
+        newton.solve_film_problem(None, "jfo", coupling=coupling)

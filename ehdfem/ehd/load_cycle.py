@@ -667,7 +667,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         True (default): each step's Newton starts from the linear extrapolation of the
         two steps before it (pressure, fill fraction, journal position, structural
         unknowns; :func:`predict_state`), and from the last step alone where that
-        start fails or no clean step precedes it. False: always from the last step.
+        start fails, no clean step precedes it, or the last step moved the journal by
+        more than ``PREDICTOR_MAX_MOVE`` (0.1) times the clearance. False: always from the last step.
         The converged step is the same to the Newton tolerance either way.
 
     Returns
@@ -728,7 +729,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             for n in range(n_steps):
                 t1 = (n + 1) * dt0
                 prev2 = before if scheme == "bdf2" else None
-                guess = predict_state(state, before) if predictor and before is not None else None
+                guess = predict_state(state, before) if predictor and before is not None and \
+                    _smooth(state, before, c) else None
                 new, e_hist, its, clean = _advance(mesh, geom, oil, cycle, state, n * dt0, dt0, mass,
                                                    (e_prev, e_prev2), cavitation, max_halvings, tol,
                                                    options, prev2, elastic, guess)
@@ -782,6 +784,19 @@ class PredictedState:
         self.pressure = pressure
         self.fill_fraction = fill_fraction
         self.extras = extras
+
+
+#: the predictor extrapolates only where the last step moved the journal by at most this
+#: times the clearance: measured on a 4-step cycle (4-40 kN) a step after a move of 0.23 c
+#: took 38 Newton iterations from the extrapolation, 6 from the last step; on 24 steps of
+#: the same cycle (moves up to 0.055 c) the extrapolation saved an iteration in 12 steps
+PREDICTOR_MAX_MOVE = 0.1
+
+
+def _smooth(state, before, c) -> bool:
+    """Whether the last step was short enough for the predictor (PREDICTOR_MAX_MOVE)."""
+    move = np.subtract(state.extras["eccentricity"], before.extras["eccentricity"])
+    return bool(np.linalg.norm(move) <= PREDICTOR_MAX_MOVE * c)
 
 
 def predict_state(state, before) -> PredictedState:

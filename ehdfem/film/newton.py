@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
@@ -196,6 +198,7 @@ class _FreeBlocks:
         if shared is None or not np.array_equal(shared["free"], free):  # (a hash collision)
             shared = workspace[key] = {"free": free.copy(), "slicing": {}, "sums": []}
         self._slicing, self._sums = shared["slicing"], shared["sums"]
+        self.shared = shared  # also the border's kept Schur factors ("schur", _bordered_solve)
         self._blocks = {}  # name -> (owner, block) of the last Newton direction
         self._in_place = in_place  # the Newton matrix's values overwritten at every step
         self._matrix = None  # (sum, its matrix) of this solve
@@ -349,6 +352,8 @@ class _NewtonState:
     converged: bool = False
     monotone: bool = False  # full active-set steps only where they lower the residual
     failure: str | None = None  # why the phases stopped early (a singular Newton matrix)
+    schur_fresh: int = 0  # border Schur complements formed and factorised
+    schur_reused: int = 0  # ... solved by GMRES on kept factors instead
 
     def accept(self, it: Iterate, lam: float, tol: float) -> None:
         """Take the step to ``it`` of length ``lam``."""
@@ -429,11 +434,13 @@ def _direction(film: _Film, state: _NewtonState, it: Iterate, eta: float) -> tup
 def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, pattern, elim,
                     rtol: float) -> tuple:
     """The Newton system with the coupling's m global unknowns, by block elimination of
-    the border: one factorisation (or hierarchy) of A, m + 1 solves and the m x m Schur
-    complement (cheaper than factorising the bordered matrix, whose dense columns spoil
-    the fill-reducing order). With AMG the border's columns go to a fixed 1e-8: at the
-    forcing term's 1e-2 the Schur complement is too inexact and Newton stalls.
-    Returns (y, dq)."""
+    the border: one factorisation (or hierarchy) of A and the m x m Schur complement
+    S = dQ/dq - C A^-1 B (cheaper than factorising the bordered matrix, whose dense
+    columns spoil the fill-reducing order). Direct: S's factors are kept with the film
+    mesh, and a later step solves its S by GMRES preconditioned with them
+    (:func:`_reused_schur`); only where that does not converge is S formed afresh from
+    m + 1 solves. With AMG the border's columns go to a fixed 1e-8: at the forcing term's
+    1e-2 the Schur complement is too inexact and Newton stalls. Returns (y, dq)."""
     Da, ca, Ds, cs = elim
     free, P, solver = film.free, film.P, state.solver
     dRdq, dQdp, dQds, dQdq = film.coupling.jacobians(it.prob, it.p, it.s, it.q)
@@ -441,19 +448,67 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     if not (film.jfo or film.linear):
         B = it.db[:, None] * B
     # global rows in y: dQ/dp dp + dQ/ds ds = (dQdp P Da + dQds Ds) y + const
-    Cq = dQdp[:, free] * P * Da + dQds[:, free] * Ds
-    rq = -it.Q - dQdp[:, free] @ (P * ca) - dQds[:, free] @ cs
+    Cq = dQdp[:, free] * (P * Da)
+    rq = -it.Q - dQdp[:, free] @ (P * ca)
+    if np.any(dQds):
+        Cq = Cq + dQds[:, free] * Ds
+        rq = rq - dQds[:, free] @ cs
     if solver.iterative:
         Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
         YB, its_b = solver.solve(A, B, rtol=min(rtol, 1e-8), pattern=pattern)
-        Y = np.column_stack([Y0, YB])
         state.krylov.append(its + its_b)
-    else:
-        Y, _ = solver.solve(A, np.column_stack([rhs, B]))
+        S = dQdq - Cq @ YB
+        dq = np.linalg.solve(S, rq - Cq @ Y0)
+        return Y0 - YB @ dq, dq
+    inv = solver.inverse(A)
+    out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq)
+    if out is not None:
+        return out
+    Y = inv(np.column_stack([rhs, B]))
     y0, YB = Y[:, 0], Y[:, 1:]
     S = dQdq - Cq @ YB
-    dq = np.linalg.solve(S, rq - Cq @ y0)
+    with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)
+        warnings.simplefilter("ignore", sla.LinAlgWarning)
+        lu = sla.lu_factor(S, check_finite=False)
+    if not np.all(np.diagonal(lu[0])):  # as numpy's solve: a diverged iterate
+        raise np.linalg.LinAlgError("Singular matrix (the border's Schur complement)")
+    if film.settings.direct.schur_reuse_max_iter > 0:
+        state.blocks.shared["schur"] = lu
+    state.schur_fresh += 1
+    dq = sla.lu_solve(lu, rq - Cq @ y0, check_finite=False)
     return y0 - YB @ dq, dq
+
+
+def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq) -> tuple | None:
+    """The bordered system by the kept Schur factors: GMRES on ``S dq = rq - C A^-1 rhs``,
+    ``S v = dQdq v - C A^-1 (B v)`` (one sparse solve per iteration, nothing m x m formed
+    but the products), preconditioned with the kept factors of an earlier S;
+    None where there are none, they do not fit, or the true residual does not reach
+    ``settings.direct.schur_reuse_rtol`` in ``schur_reuse_max_iter`` iterations."""
+    direct = film.settings.direct
+    kept = state.blocks.shared.get("schur")
+    m = dQdq.shape[0]
+    if direct.schur_reuse_max_iter <= 0 or kept is None or kept[0].shape != (m, m):
+        return None
+    y0 = inv(rhs)
+    b = rq - Cq @ y0
+    nb = float(np.linalg.norm(b))
+    if nb == 0.0:
+        return y0, np.zeros(m)
+
+    def schur(v):
+        return dQdq @ v - Cq @ inv(B @ v)
+
+    S = spla.LinearOperator((m, m), matvec=schur, dtype=float)
+    M = spla.LinearOperator((m, m), matvec=lambda v: sla.lu_solve(kept, v, check_finite=False),
+                            dtype=float)
+    k = direct.schur_reuse_max_iter
+    dq, _info = spla.gmres(S, b, rtol=0.1 * direct.schur_reuse_rtol, atol=0.0, restart=k,
+                           maxiter=1, M=M)
+    if not np.all(np.isfinite(dq)) or np.linalg.norm(b - schur(dq)) > direct.schur_reuse_rtol * nb:
+        return None
+    state.schur_reused += 1
+    return y0 - inv(B @ dq), dq
 
 
 def _band_graph(film: _Film, state: _NewtonState) -> sp.csr_matrix:

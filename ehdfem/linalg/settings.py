@@ -114,6 +114,15 @@ class DirectSettings:
         is solved by that LU and a Woodbury correction (0: never).
     lu_update_tol : float
         1e-13. ... accepted when the normwise backward error is below this (SuperLU's own: 1e-16).
+    schur_reuse_max_iter : int
+        12. The border's m x m Schur complement (a coupled film's global unknowns: journal
+        position, shaft, housing modes) is factorised once and kept with the film mesh; a
+        later Newton step solves its own Schur system by GMRES preconditioned with the kept
+        factors, one sparse solve per iteration, in at most this many iterations (else the
+        Schur complement is formed and factorised afresh). 0: always afresh.
+    schur_reuse_rtol : float
+        1e-12. ... accepted when the Schur system's true residual is below this times its
+        right-hand side (the fresh factorisation's round-off is about 1e-13 there).
     """
 
     ordered_pivot_threshold: float = 0.1
@@ -122,6 +131,8 @@ class DirectSettings:
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
     lu_update_tol: float = 1e-13
+    schur_reuse_max_iter: int = 12
+    schur_reuse_rtol: float = 1e-12
 
 
 @dataclass(frozen=True)

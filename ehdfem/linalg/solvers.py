@@ -403,6 +403,11 @@ class LinearSolver:
             if x is not None:
                 self.lu_updates += 1
                 return x
+        return self._factors(A, keep).solve(B)
+
+    def _factors(self, A: sp.spmatrix, keep: bool):
+        """SuperLU's factors of A (kept for later calls with ``keep``)."""
+        direct = self.settings.direct
         # a fixed-pattern Newton matrix stores the eliminated unknowns' columns as zeros: SuperLU
         # and the cavity-last predictor would take them for entries (more fill)
         Af = _without_zeros(A)
@@ -415,7 +420,22 @@ class LinearSolver:
         if keep:
             self.factorizations += 1
             self.lu = (lu, sp.csr_matrix(A, copy=True))
-        return lu.solve(B)
+        return lu
+
+    def inverse(self, A: sp.spmatrix):
+        """``A^-1`` as a function of right-hand sides (an ndarray of one or several
+        columns), for several solves with one matrix in turn (SuperLU only): the kept
+        factors where A is the matrix they belong to, else A's own (kept)."""
+        if self.iterative:
+            raise ValueError(f"inverse() needs the direct solver, not {self.kind!r}")
+        if A.shape[0] == 0:
+            return lambda b: np.zeros_like(b, dtype=float)
+        if self.lu is not None:
+            A0 = self.lu[1]
+            Ac = sp.csr_matrix(A)
+            if A0.shape == Ac.shape and _same_pattern(Ac, A0) and np.array_equal(Ac.data, A0.data):
+                return self.lu[0].solve
+        return self._factors(A, True).solve
 
     def _permuted_pattern(self, A: sp.spmatrix, order: np.ndarray | None) -> PermutedPattern | None:
         """A's CSR pattern permuted in ``order``, from the workspace when it has it (built and

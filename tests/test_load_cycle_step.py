@@ -1,0 +1,114 @@
+"""The load-cycle time step's cost: the predicted Newton start and the kept Schur factors.
+
+A smooth cycle: the test-rig bearing (24 x 6 film) with a smooth rank-12 housing
+compliance (its modes global unknowns of the film Newton) and Greenwood-Tripp contact,
+4-40 kN at 80 Hz, 3000 rpm.
+"""
+
+import numpy as np
+import pytest
+from test_housing_speed import smooth_compliance
+
+import ehdfem as ef
+from ehdfem.contact import ContactModel
+from ehdfem.ehd.instant import BearingFilm, FilmCoupling, ehd_equilibrium
+from ehdfem.ehd.load_cycle import LoadCycle, predict_state, run_load_cycle
+from ehdfem.film import newton
+from ehdfem.linalg.settings import DirectSettings, SolverSettings
+from ehdfem.structure.coupling import ElasticModel
+
+C = 24e-6
+
+
+@pytest.fixture(scope="module")
+def rig():
+    geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=C,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=0.007)
+    mesh = ef.film_mesh(geom, 24, 6, axial_grading=0.6)
+    V, lam = smooth_compliance(mesh, 12)
+    el = ElasticModel(housing_modes=V, housing_values=lam)
+    contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33)
+    return geom, oil, mesh, el, ef.FilmOptions(contact=contact)
+
+
+def _cycle(rig, n_steps, predictor):
+    geom, oil, mesh, el, opts = rig
+    cyc = LoadCycle.pulsating(40e3, 4e3, 80.0, 3000 * np.pi / 30)
+    return run_load_cycle(mesh, geom, oil, cyc, n_steps=n_steps, max_cycles=1,
+                          require_periodic=False, elastic=el, options=opts, predictor=predictor)
+
+
+def test_the_predictor_saves_newton_iterations_on_a_smooth_cycle(rig):
+    """24 steps per cycle (the journal moves at most 0.055 c a step): from the extrapolation
+    the steps take at least 10 % fewer Newton iterations than from the last step (measured
+    72 against 83), and the cycle is the same to the Newton tolerance (tol 1e-9 on the
+    scaled residuals: 1e-6 relative on the summary leaves a factor of 1000 for the
+    conditioning)."""
+    with_p = _cycle(rig, 24, True)
+    without = _cycle(rig, 24, False)
+    n_with, n_without = int(with_p.newton_iterations.sum()), int(without.newton_iterations.sum())
+    assert n_with <= 0.9 * n_without
+    for key in ("p_max", "gap_min", "peak_asperity_pressure"):
+        a, b = np.asarray(getattr(with_p, key)), np.asarray(getattr(without, key))
+        assert np.allclose(a, b, rtol=1e-6, atol=1e-6 * np.abs(b).max()), key
+    assert with_p.summary()["friction_power"] == pytest.approx(without.summary()["friction_power"],
+                                                                rel=1e-6)
+
+
+def test_the_predictor_is_off_after_a_long_step(rig):
+    """4 steps per cycle: after a step that moved the journal by 0.23 c the extrapolation is
+    not used (PREDICTOR_MAX_MOVE 0.1; measured from it 38 iterations instead of 6), so no
+    step needs more iterations than from the last step plus one."""
+    with_p = _cycle(rig, 4, True)
+    without = _cycle(rig, 4, False)
+    assert np.all(with_p.newton_iterations <= without.newton_iterations + 1)
+
+
+def test_predict_state_is_the_clipped_linear_extrapolation():
+    """2 x_n - x_{n-1}, the pressure clipped at 0 and the fill fraction to [0, 1]."""
+    class S:
+        def __init__(self, p, f, e, y):
+            self.pressure, self.fill_fraction = np.array(p), np.array(f)
+            self.extras = {"eccentricity": e, "structural": np.array(y)}
+
+    g = predict_state(S([2.0, 1.0], [1.0, 0.7], (1e-6, 2e-6), [0.1]),
+                      S([1.0, 3.0], [0.9, 0.2], (0.5e-6, 3e-6), [0.3]))
+    assert np.allclose(g.pressure, [3.0, 0.0])
+    assert np.allclose(g.fill_fraction, [1.0, 1.0])
+    assert np.allclose(g.extras["eccentricity"], (1.5e-6, 1e-6))
+    assert np.allclose(g.extras["structural"], [-0.1])
+
+
+def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):
+    """A coupled film solve whose border Schur systems go by GMRES on the kept factors of an
+    earlier solve (one sparse solve per iteration) gives the solve with every Schur
+    complement formed afresh, to 1e-10 (the GMRES tolerance 1e-12 on each direction, and
+    the Newton tolerance 1e-10 on the iterates, which then take the same path)."""
+    geom, oil, mesh, el, opts = rig
+    reused = []
+    orig = newton._reused_schur
+
+    def counted(*args):
+        out = orig(*args)
+        reused.append(out is not None)
+        return out
+
+    monkeypatch.setattr(newton, "_reused_schur", counted)
+
+    speed = 3000 * np.pi / 30
+    eq = ehd_equilibrium(mesh, geom, oil, (0.0, 20e3), speed, el, options=opts)  # keeps S's factors
+
+    def solve(settings):  # 10 % more load, from the equilibrium at 20 kN
+        film = BearingFilm(mesh, geom, oil, speed=speed, options=opts)
+        cpl = FilmCoupling(film, eq.eccentricity, load=(0.0, 22e3), elastic=el,
+                           y0=eq.structural_unknowns)
+        return newton.solve_film_problem(None, "jfo", coupling=cpl, initial=eq.solution,
+                                         settings=settings)
+
+    reused.clear()
+    a = solve(SolverSettings())
+    assert any(reused)
+    b = solve(SolverSettings(direct=DirectSettings(schur_reuse_max_iter=0)))
+    assert np.abs(a.pressure - b.pressure).max() <= 1e-10 * np.abs(b.pressure).max()
+    assert np.allclose(a.globals, b.globals, rtol=1e-10, atol=1e-10 * np.abs(b.globals).max())
