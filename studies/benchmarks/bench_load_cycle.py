@@ -294,7 +294,7 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
                                  initial=eq.solution, elastic=elastic, max_cycles=1,
                                  require_periodic=False, periodic_tol=ri.periodic_tol,
                                  scheme=ri.scheme, cavitation=case.operating.cavitation,
-                                 options=film, predictor=predictor)
+                                 options=film, **({} if predictor else {"predictor": False}))
         finally:
             if profile is not None:
                 profile.disable()
