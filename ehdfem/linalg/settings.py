@@ -114,6 +114,15 @@ class DirectSettings:
         is solved by that LU and a Woodbury correction (0: never).
     lu_update_tol : float
         1e-13. ... accepted when the normwise backward error is below this (SuperLU's own: 1e-16).
+    schur_reuse_max_iter : int
+        12. The border's m x m Schur complement (a coupled film's global unknowns: journal
+        position, shaft, housing modes) is factorised once and kept with the film mesh; a
+        later Newton step solves its own Schur system by GMRES preconditioned with the kept
+        factors, one sparse solve per iteration, in at most this many iterations (else the
+        Schur complement is formed and factorised afresh). 0: always afresh.
+    schur_reuse_rtol : float
+        1e-12. ... accepted when the Schur system's true residual is below this times its
+        right-hand side (the fresh factorisation's round-off is about 1e-13 there).
     """
 
     ordered_pivot_threshold: float = 0.1
@@ -122,6 +131,8 @@ class DirectSettings:
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
     lu_update_tol: float = 1e-13
+    schur_reuse_max_iter: int = 12
+    schur_reuse_rtol: float = 1e-12
 
 
 @dataclass(frozen=True)
@@ -153,6 +164,14 @@ class NewtonSettings:
         below this times the last residual: measured on the rig's load cycle with Roelands,
         one full step from a residual of 0.2 went to 171 (film pressures of 20 GPa), from
         where the line search crept for 60 steps; with the monotone steps it converged in 7.
+    active_set_growth_step : float
+        10. The same bound as ``active_set_growth`` for a time step's solve (a film with a
+        storage term, which starts from the step before or its extrapolation, close to the
+        solution). Measured on the rig's running-in load cycle (elastic rod and shaft,
+        Roelands, 48 x 12 film, 24 steps): at 1e3 the peak-load steps' full steps reached
+        residuals of 29, the line search crept from there and the monotone retry followed
+        (213 film assemblies in one step, 475 in the cycle); at 10 no step needed the retry
+        (236 assemblies in the cycle), at 1 (monotone from the start) 248.
     """
 
     local_rings: int = 4
@@ -162,6 +181,7 @@ class NewtonSettings:
     local_min_dofs: int = 8000
     active_set_growth: float = 1e3
     active_set_growth_nonlinear: float = 1.0
+    active_set_growth_step: float = 10.0
 
 
 @dataclass(frozen=True)
