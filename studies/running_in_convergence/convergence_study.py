@@ -74,14 +74,16 @@ class Family:
         return [int(round(v)) if isinstance(base, int) else float(v) for v in out]
 
 
+#: the families, the most expensive first (the runs are submitted in this order, so the
+#: longest start first on a cluster of few workers)
 FAMILIES = {
+    # the rod meshes' bore element sizes 4.0 and 2.5 mm: ratio 1.6
+    "housing": Family("housing.mesh", ratio=1.6,
+                      values=("../../meshes/rod_coarse.msh", "../../meshes/rod_fine.msh")),
     "circumferential": Family("mesh.n_circumferential"),
     "axial": Family("mesh.n_axial"),
     "time": Family("running_in.n_steps"),
     "wear": Family("wear.max_depth_increment", factor=0.5, formal_order=1.0),
-    # the rod meshes' bore element sizes 4.0 and 2.5 mm: ratio 1.6
-    "housing": Family("housing.mesh", ratio=1.6,
-                      values=("../../meshes/rod_coarse.msh", "../../meshes/rod_fine.msh")),
 }
 
 #: the headline numbers: name -> (how to read it from a summary.json, unit, what it is)
