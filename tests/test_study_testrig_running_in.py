@@ -185,12 +185,18 @@ def test_stage2_on_dask_equals_serial_and_resumes(study_module, tmp_path):
         for lab in serial[p]:
             a, b = _numbers(serial[p][lab]), _numbers(again[p][lab])
             assert a.keys() == b.keys() and a["converged"]
+            # the same to the Newton's tolerance, not to round-off: a process keeps the
+            # factorised Schur complement of its last solve on a mesh and reuses it in the
+            # next (ehdfem.linalg.settings.DirectSettings.schur_reuse_*), so the serial run's
+            # later cycles take another path to the same solution than a fresh worker's
+            # (measured: 1.2e-7 relative in the asperity share)
             for k in a:
                 if isinstance(a[k], float):
-                    assert b[k] == pytest.approx(a[k], rel=1e-12, abs=1e-300), (p, lab, k)
+                    assert b[k] == pytest.approx(a[k], rel=1e-5, abs=1e-12), (p, lab, k)
                 elif k == "history":
                     for h in a[k]:
-                        np.testing.assert_allclose(b[k][h], a[k][h], rtol=1e-12, atol=0.0)
+                        np.testing.assert_allclose(b[k][h], a[k][h], rtol=1e-5,
+                                                   atol=1e-5 * np.abs(a[k][h]).max())
                 else:
                     assert b[k] == a[k], (p, lab, k)
     # the deeper the edges' relief, the less edge contact (318, 122, 34 MPa measured)

@@ -70,6 +70,7 @@ STEP_METRICS = (
     "side_flow_z0_cycle_mean",
     "side_flow_z1_cycle_mean",
     "flow_balance_cycle_integral",
+    "mass_balance_cycle_integral",
     "friction_torque_hydrodynamic_cycle_mean",
     "friction_torque_asperity_cycle_mean",
 )
