@@ -55,14 +55,17 @@ def test_testrig_running_in_main_job(tmp_path):
     the middle, as the paper reports."""
     s, x, z, wear = run_case("running_in.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)
-    # measured: 1.5 um at both edges (3 steps of the 0.5 um cap), 0 on the mid-plane
+    # measured: 0.348 um at both edges (1.0 mm zones), 0 on the mid-plane, after 3.28 h
     assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
     assert max(lo, hi) == pytest.approx(s["max_wear_depth"], rel=1e-9)
     assert min(lo, hi) > 0.3 * s["max_wear_depth"]
     assert mid < 0.02 * s["max_wear_depth"]
+    assert 0.2e-6 < s["max_wear_depth"] < 0.5e-6
     pc = np.array(s["history"]["peak_asperity_pressure"])
-    assert pc[-1] < 5e6 < pc[0]  # measured 82.6 -> 3.6 MPa: run in by the criterion
+    # measured 2.38 -> 1.77 -> 0.94 MPa: the steps land on the 1 MPa criterion
+    assert pc[-1] < 1e6 < pc[0] and pc[-1] > 0.85e6
     assert np.all(np.diff(pc) < 0)
     assert s["run_in"] is True
+    assert s["resolution"]["n_circumferential"] == 96 and s["resolution"]["n_axial"] == 24
     # the piezoviscous film carries the load: under 0.1 % on the asperities throughout
     assert max(s["history"]["asperity_load_share"]) < 1e-3
