@@ -16,8 +16,8 @@ before); the independent stage-2 cycles run on dask.distributed: a LocalCluster 
 thread each), ``--scheduler tcp://HOST:8786`` for the workers of a running dask
 scheduler, ``--scheduler serial`` for one after the other in this process.
 
-The default runs the elastic connecting rod in both stages on a 48 x 12 film with
-24 steps per load cycle. Options: ``--fine`` (96 x 24 film, 48 steps per cycle),
+The default runs the elastic connecting rod in both stages on the main job's 96 x 24
+film with 24 steps per load cycle. Options: ``--fine`` (192 x 48 film, 48 steps per cycle),
 ``--rigid`` (a rigid housing instead of the rod), ``--progress`` (progress bars
 on stderr); ``--housing`` (the rod) is accepted for older scripts: it is the default.
 """
@@ -40,7 +40,7 @@ import running_in_study as study  # noqa: E402 - the study module beside this sc
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fine", action="store_true", help="96 x 24 film, 48 steps per cycle")
+    ap.add_argument("--fine", action="store_true", help="192 x 48 film, 48 steps per cycle")
     ap.add_argument("--rigid", action="store_true", help="rigid housing instead of the elastic rod")
     ap.add_argument("--housing", action="store_true", help="the elastic rod (the default)")
     ap.add_argument("--out", type=Path, default=None, help="results folder")

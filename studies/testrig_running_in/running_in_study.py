@@ -70,8 +70,8 @@ class Settings:
     """
 
     housing: bool = True
-    n_circumferential: int = 48
-    n_axial: int = 12
+    n_circumferential: int = 96
+    n_axial: int = 24
     n_steps: int = 24
     max_steps: int = 12
     baseline: tuple = (3000.0, 100.0, 1.0)
@@ -81,13 +81,13 @@ class Settings:
     label: str = "default"
 
 
-#: the default run (elastic rod, 48 x 12 film, 24 steps per cycle: minutes on 2 cores)
-DEFAULT = Settings(label="rod")
-#: ``--fine``: twice the resolution in space and time (96 x 24 film, 48 steps per cycle)
-FINE = Settings(n_circumferential=96, n_axial=24, n_steps=48, label="fine")
+#: the default run (elastic rod, the main job's 96 x 24 film, 24 steps per cycle)
+DEFAULT = Settings(label="rod96")
+#: ``--fine``: twice the resolution in space and time (192 x 48 film, 48 steps per cycle)
+FINE = Settings(n_circumferential=192, n_axial=48, n_steps=48, label="fine192")
 #: ``--rigid``: the default with a rigid housing (the study's default before the rod
 #: became cheap: the same mechanism, but wear across the whole width once the edges open)
-RIGID = Settings(housing=False, label="default")
+RIGID = Settings(housing=False, n_circumferential=48, n_axial=12, label="default")
 
 #: stage-2 parameters: name -> (Settings field, heading, unit)
 PARAMETERS = {
