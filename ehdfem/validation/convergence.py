@@ -42,8 +42,8 @@ class RichardsonEstimate:
     errors : tuple of float
         Each level's estimated error, value - extrapolated.
     uncertainty : float
-        The GCI of the finest level in units of the quantity (|difference of the two
-        finest| x safety / (r^p - 1)).
+        The GCI of the finest level in units of the quantity (the absolute difference
+        of the two finest x safety / (r^p - 1)).
     status : str
         ``"asymptotic"`` (observed order used), ``"formal order"`` (two levels, or an
         observed order out of range), ``"oscillatory"`` (the differences change sign:
@@ -60,7 +60,7 @@ class RichardsonEstimate:
     status: str
 
     def relative_error(self, level: int = 0) -> float:
-        """|error / extrapolated| of a level (0: the coarsest); NaN if f* is 0 or unknown."""
+        """abs(error / extrapolated) of a level (0: the coarsest); NaN if f* is 0 or unknown."""
         f = self.extrapolated
         if not math.isfinite(f) or f == 0.0:
             return math.nan
