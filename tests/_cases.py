@@ -37,3 +37,32 @@ STATIC_OPERATING = """
 speed_rpm = 3000.0
 load_N = [0.0, 8000.0]
 """
+
+
+#: the test rig's steel shaft: the 47.8 mm test journal between two 54 mm support journals on
+#: rigid supports at their centres
+SHAFT = """
+[shaft]
+supports = [-23.1e-3, 23.1e-3]
+
+[[shaft.sections]]
+z_start = -35.6e-3
+z_end = -10.6e-3
+diameter = 54e-3
+E = 210e9
+nu = 0.3
+
+[[shaft.sections]]
+z_start = -10.6e-3
+z_end = 10.6e-3
+diameter = 47.8e-3
+E = 210e9
+nu = 0.3
+
+[[shaft.sections]]
+z_start = 10.6e-3
+z_end = 35.6e-3
+diameter = 54e-3
+E = 210e9
+nu = 0.3
+"""

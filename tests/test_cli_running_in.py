@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _cases import RIG_BEARING, mesh_table
+from _cases import RIG_BEARING, SHAFT, mesh_table
 
 import ehdfem as ef
 from ehdfem.cases import CaseError, load_case, parse_case
@@ -42,31 +42,6 @@ E_shell = 70e9
 nu_shell = 0.33
 """
 
-SHAFT = """
-[shaft]
-supports = [-23.1e-3, 23.1e-3]
-
-[[shaft.sections]]
-z_start = -35.6e-3
-z_end = -10.6e-3
-diameter = 54e-3
-E = 210e9
-nu = 0.3
-
-[[shaft.sections]]
-z_start = -10.6e-3
-z_end = 10.6e-3
-diameter = 47.8e-3
-E = 210e9
-nu = 0.3
-
-[[shaft.sections]]
-z_start = 10.6e-3
-z_end = 35.6e-3
-diameter = 54e-3
-E = 210e9
-nu = 0.3
-"""
 
 # a shaft that stops short of the bearing's edge at z = -B/2
 SHORT_SHAFT = """

@@ -14,7 +14,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 import numpy as np
 import pytest
-from _cases import RIG_BEARING, mesh_table
+from _cases import RIG_BEARING, SHAFT, mesh_table
 from scipy.optimize import brentq
 
 from ehdfem import ConvergenceError
@@ -323,31 +323,6 @@ n_steps = 16
     assert np.isfinite(s["energy_balance_residual"])
 
 
-SHAFT = """
-[shaft]
-supports = [-23.1e-3, 23.1e-3]
-
-[[shaft.sections]]
-z_start = -35.6e-3
-z_end = -10.6e-3
-diameter = 54e-3
-E = 210e9
-nu = 0.3
-
-[[shaft.sections]]
-z_start = -10.6e-3
-z_end = 10.6e-3
-diameter = 47.8e-3
-E = 210e9
-nu = 0.3
-
-[[shaft.sections]]
-z_start = 10.6e-3
-z_end = 35.6e-3
-diameter = 54e-3
-E = 210e9
-nu = 0.3
-"""
 
 
 def test_ehd_kind_iterates_the_temperature(tmp_path):

@@ -342,12 +342,12 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
             peak = float(res.peak_asperity_pressure.max())
             share = float(res.asperity_load_share.max())
             last = records[-1] if records and records[-1].point == point else None
-            met = criteria.met(peak, share, float((rate * dt_op).max()) if rate.size else 0.0)
+            full = float((rate * dt_op).max()) if rate.size else 0.0  # a full step's deepest wear
+            met = criteria.met(peak, share, full)
             if met:  # run in on this profile: the point ends without wearing it further
                 dt_op = 0.0
             else:  # land on the criterion's crossing instead of stepping past it
-                dt_op *= criteria.landing_fraction(last, peak, share,
-                                                   float((rate * dt_op).max()), contact)
+                dt_op *= criteria.landing_fraction(last, peak, share, full, contact)
             increment = rate * dt_op
             profile = profile + increment
             t_point += dt_op
