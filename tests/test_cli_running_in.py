@@ -248,12 +248,18 @@ def test_worn_zone_extents_on_a_known_field():
     zone = worn_zone(mesh, wear)
     assert zone["max_wear_depth"] == pytest.approx(wear.max())
     np.testing.assert_allclose(zone["max_wear_location"], [np.pi / 2, B / 2], atol=1e-12)
-    # stations B/4, 3B/8, B/2: dual cells B/16 + B/8 + B/16 from z = B/4 - B/16 to the edge
-    assert zone["worn_zone_axial_extent"] == pytest.approx(B / 2 - (B / 4 - B / 16), rel=1e-12)
-    np.testing.assert_allclose(zone["worn_zone_axial_extent_per_edge"], [0.0, 5 * B / 16],
+    # axial profile (deepest around): 0 at B/8, 1, 1.125, 1.25 um at B/4, 3B/8, B/2; the 5 %
+    # contour (0.0625 um) lies on the linear interpolant between B/8 and B/4
+    thr = 0.05 * 1.25e-6
+    z_contour = B / 8 + (thr / 1e-6) * (B / 8)
+    assert zone["worn_zone_axial_extent"] == pytest.approx(B / 2 - z_contour, rel=1e-12)
+    np.testing.assert_allclose(zone["worn_zone_axial_extent_per_edge"], [0.0, B / 2 - z_contour],
                                rtol=1e-12, atol=1e-15)
-    # 60, 70, ..., 120 deg: seven angles, 10 deg each
-    assert zone["worn_zone_circumferential_extent"] == pytest.approx(np.radians(70.0), rel=1e-12)
+    # circumferential profile (deepest across, at z = B/2): above the threshold from 60 to 120
+    # deg, 0 at 50 and 130 deg, the contour on the interpolant in each of those two cells
+    f60 = 1e-6 * (1.25 - np.pi / 6)
+    expect = np.radians(60.0) + 2 * np.radians(10.0) * (1 - thr / f60)
+    assert zone["worn_zone_circumferential_extent"] == pytest.approx(expect, rel=1e-12)
     assert zone["worn_zone_threshold"] == 0.05
     assert zone["max_wear_depth_mid_plane"] == 0.0
     none = worn_zone(mesh, np.zeros(mesh.n_dofs))
@@ -454,3 +460,33 @@ def test_resolution_and_error_estimate_in_the_summary(tmp_path):
     e = json.loads((tmp_path / "b" / "summary.json").read_text())["discretisation_error"]
     assert status == 0 and e["status"] == "the study's base resolution differs (n_steps)"
     assert "discretisation error: the study's base resolution differs (n_steps)" in out
+
+
+def test_worn_zone_contour_converges_at_second_order():
+    """The interpolated contour of a smooth edge-worn field: the 5 % contour of
+    w = exp(-((B/2 - z) / l)^2) lies at l sqrt(ln 20) from the edge; linear interpolation
+    between the axial nodes makes its error O(h^2) on uniform meshes (a cell-quantised
+    extent would be O(h))."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=B, radial_clearance=24e-6)
+    ell = 0.15 * B
+    exact = ell * np.sqrt(np.log(20.0))
+    levels = np.array([16, 32, 64, 128, 256])
+    errors = []
+    for n_axial in levels:
+        mesh = ef.film_mesh(geom, 12, int(n_axial))
+        wear = 1e-6 * np.exp(-(((B / 2 - mesh.z) / ell) ** 2))
+        zone = worn_zone(mesh, wear)
+        assert zone["worn_zone_axial_extent_per_edge"][0] == 0.0
+        assert zone["worn_zone_axial_extent"] == pytest.approx(
+            zone["worn_zone_axial_extent_per_edge"][1], rel=1e-12)
+        errors.append(abs(zone["worn_zone_axial_extent_per_edge"][1] - exact))
+    errors = np.array(errors) / exact
+    # O(h^2): the interpolation error's constant depends on where the contour falls within
+    # its cell, so the pairwise orders scatter (1.5 to 2.4 measured); the least-squares slope
+    # over the five levels is 1.9 and error x n^2 stays within 5.8 to 9.2 while n^2 grows 256
+    # times (a cell-quantised extent would grow like n there)
+    slope = -np.polyfit(np.log(levels), np.log(errors), 1)[0]
+    assert 1.6 < slope < 2.4, slope
+    scaled = errors * levels.astype(float) ** 2
+    assert scaled.max() < 2.0 * scaled.min(), scaled
+    assert errors[-1] < 1e-3  # 256 axial cells: within 0.1 % of the exact contour

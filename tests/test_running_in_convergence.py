@@ -58,8 +58,8 @@ def test_running_in_outcome_converges_at_second_order_under_mesh_refinement():
         assert zone["worn_zone_axial_extent_per_edge"][0] == 0.0
         assert 0.0 < zone["worn_zone_axial_extent_per_edge"][1] < 0.2 * 0.016
         assert res.profile[mesh.z < 0.0].max() < 0.05 * res.profile.max()
-    # the worn zone's extent from the edge converges as well (2.24, 1.74, 1.51 mm): each
-    # refinement moves it by less than the previous one
+    # the worn zone's extent from the edge (its interpolated 5 % contour) converges as well
+    # (2.88, 1.94, 1.60 mm): each refinement moves it by less than the previous one
     ext = [worn_zone(m, r.profile)["worn_zone_axial_extent_per_edge"][1] for m, r in levels]
     assert abs(ext[2] - ext[1]) < abs(ext[1] - ext[0])
 

@@ -87,22 +87,51 @@ RECORD_KINDS = {
 }
 
 
-def _dual_cells(pos, lo, hi):
-    """Lengths of the dual cells of sorted positions on [lo, hi] (ends clipped)."""
-    edges = np.concatenate([[lo], 0.5 * (pos[1:] + pos[:-1]), [hi]])
-    return edges, np.diff(edges)
+def _above(pos, f, thr, lo, hi, periodic=False):
+    """Length of {x : f(x) > thr} for the piecewise-linear interpolant of ``f`` on the
+    sorted positions ``pos``; on [lo, hi] (constant beyond the first and last position), or
+    on the circle [lo, hi) for ``periodic``."""
+    a = np.asarray(f, dtype=float) - thr
+    x = np.asarray(pos, dtype=float)
+    if periodic:
+        x, a = np.append(x, x[0] + (hi - lo)), np.append(a, a[0])
+    else:
+        total = (x[0] - lo) * (a[0] > 0) + (hi - x[-1]) * (a[-1] > 0)
+    d = np.diff(x)
+    a0, a1 = a[:-1], a[1:]
+    both = (a0 > 0) & (a1 > 0)
+    cross = (a0 > 0) != (a1 > 0)
+    part = np.where(cross, np.maximum(a0, a1) / np.where(cross, np.abs(a0 - a1), 1.0), 0.0)
+    inside = float(np.sum(d * both) + np.sum(d * part))
+    return inside if periodic else float(total + inside)
+
+
+def _from_edge(pos, f, thr, lo):
+    """Distance from ``lo`` (pos[0] == lo) to where the piecewise-linear interpolant of ``f``
+    first falls to ``thr``; 0 where f(lo) <= thr, pos[-1] - lo where it never does."""
+    if not f[0] > thr:
+        return 0.0
+    below = np.flatnonzero(np.asarray(f) <= thr)
+    if below.size == 0:
+        return float(pos[-1] - lo)
+    k = int(below[0])
+    s = (f[k - 1] - thr) / (f[k - 1] - f[k])
+    return float(pos[k - 1] + s * (pos[k] - pos[k - 1]) - lo)
 
 
 def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
     """The deepest wear and the extent of the worn zone of a nodal wear field.
 
-    The worn zone is the set of film dofs whose depth exceeds ``threshold`` times the
-    largest depth. Its axial extent is the total length of the axial node positions
-    (stations) at which some dof is worn, each station standing for its dual cell
-    (from midway to the previous station to midway to the next, the edge stations
-    half a cell); per edge, the same for the stations worn without a break from that
-    edge. Its circumferential extent is the total angle of the circumferential node
-    positions at which some dof is worn, by the same dual cells (periodic).
+    The worn zone is where the wear depth exceeds ``threshold`` times the largest depth.
+    Its extents are measured on two profiles of the field, linearly interpolated between
+    the nodes: the axial profile (at every axial node position, the deepest wear around
+    the circumference) and the circumferential profile (at every circumferential node
+    position, the deepest wear across the width). The axial extent is the length over
+    which the axial profile exceeds the threshold; per edge, the distance from that edge
+    to where the axial profile first falls to the threshold (the worn zone's contour);
+    the circumferential extent is the angle over which the circumferential profile
+    exceeds it (periodic). Interpolated contours move continuously with the field, so
+    they converge under mesh refinement instead of jumping by whole cells.
 
     Parameters
     ----------
@@ -116,10 +145,10 @@ def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
     dict
         ``max_wear_depth`` (m), ``max_wear_location`` ([phi in [0, 2 pi), z], rad and
         m), ``worn_zone_axial_extent`` (m), ``worn_zone_axial_extent_per_edge``
-        ([at z = -B/2, at z = +B/2], m), ``worn_zone_circumferential_extent`` (rad),
-        ``worn_area`` (m^2, with the lumped nodal areas), ``worn_zone_threshold`` (-),
-        ``max_wear_depth_mid_plane`` (m, the deepest wear at the axial station nearest
-        z = 0: edge wear has it well below ``max_wear_depth``).
+        ([from z = -B/2, from z = +B/2], m), ``worn_zone_circumferential_extent`` (rad),
+        ``worn_area`` (m^2: the lumped nodal areas of the nodes above the threshold),
+        ``worn_zone_threshold`` (-), ``max_wear_depth_mid_plane`` (m, the deepest wear at
+        the axial station nearest z = 0: edge wear has it well below ``max_wear_depth``).
     """
     w = np.asarray(wear, dtype=float)
     phi = np.mod(mesh.phi, 2 * np.pi)
@@ -139,27 +168,24 @@ def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
     out["max_wear_depth_mid_plane"] = float(w[mid].max())
     if not wmax > 0:
         return out
-    worn = w > threshold * wmax
-    hit = np.zeros(zs.size, dtype=bool)
-    hit[station[worn]] = True
-    edges, cells = _dual_cells(zs, mesh.z_min, mesh.z_min + mesh.width)
-    n0 = int(np.argmin(hit)) if not hit.all() else hit.size  # worn stations from z = -B/2
-    n1 = int(np.argmin(hit[::-1])) if not hit.all() else hit.size
+    thr = threshold * wmax
+    lo, hi = mesh.z_min, mesh.z_min + mesh.width
+    axial = np.full(zs.size, -np.inf)
+    np.maximum.at(axial, station, w)
     # circumferential node positions (the grid lines and the nodes snapped to hole circles)
     ph, inv = np.unique(np.round(phi, 12), return_inverse=True)
-    hit_p = np.zeros(ph.size, dtype=bool)
-    hit_p[inv[worn]] = True
-    ext = np.concatenate([[ph[-1] - 2 * np.pi], ph, [ph[0] + 2 * np.pi]])
-    cells_p = 0.5 * (ext[2:] - ext[:-2])
+    around = np.full(ph.size, -np.inf)
+    np.maximum.at(around, inv, w)
     out.update(
         {
-            "worn_zone_axial_extent": float(cells[hit].sum()),
+            "worn_zone_axial_extent": _above(zs, axial, thr, lo, hi),
             "worn_zone_axial_extent_per_edge": [
-                float(edges[n0] - edges[0]),
-                float(edges[-1] - edges[-1 - n1]),
+                _from_edge(zs - lo, axial, thr, 0.0),
+                _from_edge((hi - zs)[::-1], axial[::-1], thr, 0.0),
             ],
-            "worn_zone_circumferential_extent": float(cells_p[hit_p].sum()),
-            "worn_area": float(mesh.lumped_mass()[worn].sum()),
+            "worn_zone_circumferential_extent": _above(ph, around, thr, 0.0, 2 * np.pi,
+                                                       periodic=True),
+            "worn_area": float(mesh.lumped_mass()[w > thr].sum()),
         }
     )
     return out

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ehdfem.cases.sweep import sweep_points
+from ehdfem.running_in import worn_zone
 from ehdfem.validation.convergence import richardson
 
 logger = logging.getLogger("running_in_convergence")
@@ -152,17 +154,38 @@ def runs(families, n_levels, case_path: Path = CASE) -> list[dict]:
     return out
 
 
+def _params(rs: list[dict]) -> dict:
+    """The zip sweep's parameters of the runs ``rs``: key -> [value of each run]."""
+    keys = [k for k in rs[0] if k not in ("family", "level")]
+    return {k: [r[k] for r in rs] for k in keys}
+
+
 def run_sweep(families, n_levels, out: Path, *, scheduler=None, n_workers=None,
               progress: bool = True, case_path: Path = CASE):
     """Run (or resume) every run of the study; returns (runs, SweepResult)."""
     from ehdfem.cases.sweep import sweep
 
     rs = runs(families, n_levels, case_path)
-    keys = [k for k in rs[0] if k not in ("family", "level")]
-    params = {k: [r[k] for r in rs] for k in keys}
-    res = sweep(str(case_path), params, out_dir=out, scheduler=scheduler, n_workers=n_workers,
+    res = sweep(str(case_path), _params(rs), out_dir=out, scheduler=scheduler, n_workers=n_workers,
                 progress=progress, mode="zip")
     return rs, res
+
+
+def refresh_worn_zone(summary: dict, folder: Path, case) -> dict:
+    """``summary`` with its worn-zone keys computed afresh from the run's worn profile
+    (``worn_profile.npz``) by :func:`ehdfem.running_in.worn_zone`: a run reused from an
+    earlier study gets the current definition of the extents. ``case``: the run's case (its
+    film mesh is rebuilt). Unchanged where the run has no worn profile or started from a
+    worn shell (its profile is not its own wear)."""
+    path = folder / "worn_profile.npz"
+    if not path.exists() or case.geometry.profile_file is not None:
+        return summary
+    mesh = case.mesh.build(case.geometry.build())
+    with np.load(path) as f:
+        x, z, profile = f["x"], f["z"], f["profile"]
+    if x.shape != mesh.x.shape or not (np.allclose(x, mesh.x) and np.allclose(z, mesh.z)):
+        raise RuntimeError(f"{path}: its nodes are not those of the run's film mesh")
+    return {**summary, **worn_zone(mesh, profile)}
 
 
 def headlines(summary: dict) -> dict:
@@ -344,6 +367,9 @@ def run(families=tuple(FAMILIES), n_levels=3, out: Path | None = None,
         msgs = "; ".join(f"{r.get('folder')}: {r.get('error')}" for r in res.failed)
         raise RuntimeError(f"{len(res.failed)} run(s) of the convergence study failed: {msgs}")
     summaries = [json.loads((work / r["folder"] / "summary.json").read_text()) for r in res.rows]
+    cases = {pt.folder: pt.case for pt in sweep_points(str(case_path), _params(rs), mode="zip")}
+    summaries = [refresh_worn_zone(s, work / r["folder"], cases[r["folder"]])
+                 for s, r in zip(summaries, res.rows, strict=True)]
     table = analyse(rs, summaries, families)
     edge = edge_cell(base_case(case_path))
     v = verdict(table, edge)
