@@ -571,9 +571,31 @@ def benchmarks(quick: bool):
             "static start + cycles until periodic to 1e-4 (all timed)")
     if not quick:
         note += "; warm-up: the 60x16, 90-step cycle"
+    rig_n = (48, 12) if quick else None  # None: the main job's own resolution
+    rig_label = "48x12, 24 steps" if quick else "the case's resolution"
+
+    def rig_run(_state):
+        r = bench_rig_cycle(RIG_CASE, rig_n)
+        return {"mesh": r["mesh"], "n_steps": r["n_steps"],
+                "structural_unknowns": r["structural_unknowns"],
+                "cpu_per_step_ms": 1e3 * r["cpu_per_step_mean"],
+                "newton_per_step": r["newton_per_step_mean"],
+                "assemblies_per_step": r["assemblies_per_step_mean"],
+                "lu_per_step": r["lu_factorisations"] / r["n_steps"],
+                "cpu_per_lu_ms": 1e3 * r["cpu_per_lu"],
+                "cpu_static_start_s": r["cpu_static_start"],
+                "step_cpu_fractions": r["step_cpu_fractions"]}
+
     return [Benchmark("load_cycle", f"testrig {n[0]}x{n[1]}, {steps} steps", run, setup=setup,
                       warmup=None if quick else (lambda _state: wrun(wsetup())), repeats=3,
-                      show=("cycles", "newton_its_per_step"), note=note)]
+                      show=("cycles", "newton_its_per_step"), note=note),
+            Benchmark("load_cycle_rig", f"studies/testrig/running_in.toml, {rig_label}", rig_run,
+                      setup=lambda: None, warmup=False, repeats=1,
+                      show=("mesh", "cpu_per_step_ms", "newton_per_step", "structural_unknowns"),
+                      note="one load cycle of the README main job's case on the new shell (shaft, "
+                           "rod modes, Roelands, flow factors, contact) from its static start; "
+                           "timed: case set-up (compliance from the cache), static start and "
+                           "cycle; cpu_per_step_ms is the steps' own CPU")]
 
 
 def finalize(results):
