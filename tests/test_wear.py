@@ -9,6 +9,7 @@ from ehdfem.ehd.load_cycle import LoadCycle
 from ehdfem.running_in.loop import (
     Criteria,
     OperatingPoint,
+    RunningInRecord,
     load_profile,
     run_running_in,
     running_in,
@@ -146,3 +147,54 @@ def test_steps_land_on_a_near_threshold(small_misaligned):
     assert len(res.records) == 3 and inc[-1] == 0.0
     assert 0.1 * wm.max_depth_increment <= inc[0] < 0.5 * wm.max_depth_increment
     assert peak[1] > 40e6 > peak[2] > 0.95 * 40e6  # 1.2 % below the threshold
+
+
+def _record(peak, increment, share=0.5, point=0):
+    return RunningInRecord(step=0, point=point, point_name="", operating_time=0.0, duration=1.0,
+                           peak_asperity_pressure=peak, asperity_load_share=share, gap_min=0.0,
+                           p_max=0.0, friction_power=0.0, friction_torque=0.0,
+                           max_wear_depth=increment, max_increment=increment, worn_volume=0.0,
+                           cycles=1)
+
+
+def test_steps_to_run_in_follow_the_trend():
+    """The progress bar's estimate: a peak asperity pressure halving per 0.25 um of wear,
+    8 -> 4 MPa over the last step, reaches 1 MPa after 0.5 um more from the last cycle, of
+    which the last step's 0.25 um is worn already: one more full step, then the step whose
+    cycle is run in."""
+    crit = Criteria(peak_asperity_pressure=1e6, asperity_load_share=0.0)
+    inc = 0.25e-6
+    recs = [_record(8e6, inc), _record(4e6, inc)]
+    assert crit.steps_to_run_in(recs, inc) == 2
+    assert crit.steps_to_run_in(recs, inc / 2) == 3  # half the increment: twice the steps
+    # from 16 MPa: 1 MPa is 4 halvings away, 3 after this step's wear
+    assert crit.steps_to_run_in([_record(32e6, inc), _record(16e6, inc)], inc) == 4
+    assert crit.steps_to_run_in([_record(4e6, inc), _record(0.5e6, 0.0)], inc) == 0  # run in
+    # not falling, or no active contact criterion: no estimate
+    assert crit.steps_to_run_in([_record(4e6, inc), _record(5e6, inc)], inc) is None
+    assert Criteria(peak_asperity_pressure=0.0, asperity_load_share=0.0).steps_to_run_in(
+        recs, inc) is None
+    assert crit.steps_to_run_in([_record(4e6, inc)], inc) is None  # one step, no contact law
+    with pytest.raises(ValueError, match="max_depth_increment"):
+        crit.steps_to_run_in(recs, -1.0)
+
+
+def test_running_in_bar_total_is_the_estimate():
+    from types import SimpleNamespace
+
+    from ehdfem.cases.runners import _bar_total
+    from ehdfem.wear import WearModel
+
+    inc = 0.25e-6
+    cycle = LoadCycle.pulsating(80e3, 4e3, 80.0, 300.0, np.pi / 2)
+    crit = Criteria(peak_asperity_pressure=1e6, asperity_load_share=0.0)
+    wear = WearModel(coefficient=1e-17, max_depth_increment=inc)
+    one = SimpleNamespace(points=(OperatingPoint(cycle),), criteria=crit, contact=None)
+    recs = [_record(8e6, inc), _record(4e6, inc)]
+    assert _bar_total(recs, one, wear, 20) == 4  # two done, two to come
+    assert _bar_total(recs, one, wear, 3) == 3  # never beyond max_steps
+    assert _bar_total(recs[:1], one, wear, 20) == 20  # no trend yet (and no contact law)
+    # a point with a duration ends by time: the step limit stays the total
+    timed = SimpleNamespace(points=(OperatingPoint(cycle, duration=60.0),), criteria=crit,
+                            contact=None)
+    assert _bar_total(recs, timed, wear, 20) == 20

@@ -732,6 +732,18 @@ def _set_up_running_in(case: Case, out_dir: Path) -> _RunningInSetup:
                            checkpoint, resumed)
 
 
+def _bar_total(records: list, s: _RunningInSetup, wear, max_steps: int) -> int:
+    """The running-in bar's total after ``records``: the steps so far plus the criteria's
+    estimate of those to come on the last operating point (one without a duration), at most
+    ``max_steps``; ``max_steps`` where there is no estimate."""
+    last = records[-1]
+    if last.point != len(s.points) - 1 or s.points[last.point].duration is not None:
+        return max_steps
+    here = [r for r in records if r.point == last.point]
+    est = s.criteria.steps_to_run_in(here, wear.max_depth_increment, s.contact)
+    return max_steps if est is None else min(max_steps, len(records) + est)
+
+
 def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
     """The running-in records of a case (resumed ones first), with a tqdm bar on stderr."""
     op = case.operating
@@ -739,6 +751,7 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
     cycle = CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol, scheme=ri.scheme,
                           cavitation=op.cavitation)
     records = []
+    wear = case.wear.build()
     bar = tqdm(total=ri.max_steps, desc="running-in", unit="step", disable=not progress)
     try:
         for rec in running_in(
@@ -746,7 +759,7 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
             s.geom,
             s.oil,
             s.points,
-            case.wear.build(),
+            wear,
             contact=s.contact,
             elastic=s.elastic,
             n_steps=ri.n_steps,
@@ -760,11 +773,13 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
             options=FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure),
         ):
             records.append(rec)
-            bar.update(1)
+            bar.total = _bar_total(records, s, wear, ri.max_steps)
             bar.set_postfix_str(
                 f"p_c {rec.peak_asperity_pressure * 1e-6:.3g} MPa, "
-                f"wear {rec.max_wear_depth * 1e6:.3g} um"
+                f"wear {rec.max_wear_depth * 1e6:.3g} um",
+                refresh=False,
             )
+            bar.update(1)
     except (ConvergenceError, ValueError) as err:
         kept = (
             f"; the checkpoint keeps the {len(records)} finished steps"

@@ -14,7 +14,7 @@ lets a killed run resume from the last finished step with the same result.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -131,6 +131,43 @@ class Criteria:
             slope = (np.log(before) - np.log(now)) / previous.max_increment  # per metre of wear
             theta = min(theta, float(np.log(now / limit) / (slope * increment)))
         return float(np.clip(theta, MIN_LANDING_FRACTION, 1.0))
+
+
+    def steps_to_run_in(self, records: Sequence[RunningInRecord], max_depth_increment: float,
+                        contact=None) -> int | None:
+        """An estimate of the running-in steps still to come after ``records`` (those of
+        one operating point, the last one not run in): the wear still needed to bring the
+        peak asperity pressure or the share to its criterion, by the trend of the last two
+        steps (one step: the contact law's slope, as :meth:`landing_fraction`), in steps of
+        ``max_depth_increment``, plus the step whose cycle finds the point run in. None
+        when no contact criterion is active and falling (the step limit is the only
+        estimate). For progress bars: the landing steps and a changing trend make it
+        approximate."""
+        positive("max_depth_increment", max_depth_increment)
+        last = records[-1]
+        if self.met(last.peak_asperity_pressure, last.asperity_load_share, last.max_increment):
+            return 0
+        before = records[-2] if len(records) > 1 else None
+        needed = []
+        for name, limit in (("peak_asperity_pressure", self.peak_asperity_pressure),
+                            ("asperity_load_share", self.asperity_load_share)):
+            now = getattr(last, name)
+            if limit <= 0.0 or not now > limit:
+                continue
+            if before is not None and before.max_increment > 0.0:
+                prev = getattr(before, name)
+                if not prev > now:
+                    continue  # not falling
+                slope = (np.log(prev) - np.log(now)) / before.max_increment
+            elif name == "peak_asperity_pressure" and contact is not None:
+                slope = _contact_slope(contact, now)
+            else:
+                continue
+            if slope > 0.0:
+                needed.append(np.log(now / limit) / slope - last.max_increment)
+        if not needed:
+            return None
+        return int(np.ceil(max(min(needed), 0.0) / max_depth_increment - 1e-9)) + 1
 
 
 #: the smallest fraction of a full step :meth:`Criteria.landing_fraction` shortens a step to
