@@ -543,7 +543,8 @@ class FilmCoupling:
         dR = np.empty((p.size, m))
         for name, cols, G in self._groups:
             a_q, a_n = self._weights(name)
-            dR[:, cols] = element(a_q) @ G + Jn @ (a_n[:, None] * G)
+            # one sparse product with the group's dense generators (Jn diag(a_n) in the matrix)
+            dR[:, cols] = (element(a_q) + Jn.multiply(a_n[None, :]).tocsr()) @ G
         if self._dQdp is None:  # constant: built once per coupling
             rows_p = []
             if self.solve_position:

@@ -284,10 +284,16 @@ def poiseuille_conductance(gap, sigma: float, gamma: float = 1.0) -> tuple:
         positive coefficient there adds its own floor.
     """
     sig = positive("sigma", sigma)
-    H = np.asarray(gap, dtype=float) / sig
+    shape = np.shape(gap)
+    H = np.atleast_1d(np.asarray(gap, dtype=float) / sig)
     h_fit = pressure_fit_range(gamma)
+    below = H < h_fit
+    Hb = H[below]  # the continued branch only where it applies (the few points in contact)
     out = []
     for g in (gamma, 1.0 / gamma):
+        if out and gamma == 1.0 / gamma:  # isotropic: k_z = k_x
+            out.append(out[0])
+            break
         i, j, w = peklenik_weights(g)
         Hc = np.maximum(H, h_fit)
         phi, dphi = _blend(_phi_x_table, i, j, w, Hc)
@@ -296,11 +302,12 @@ def poiseuille_conductance(gap, sigma: float, gamma: float = 1.0) -> tuple:
         phi_j, dphi_j = _blend(_phi_x_table, i, j, w, np.float64(h_fit))
         k_j = phi_j * h_fit**3
         dlog_j = (dphi_j * h_fit**3 + 3.0 * phi_j * h_fit**2) / k_j
-        below = H < h_fit
-        kc, dkc = _continued(k_j, dlog_j, h_fit, np.minimum(H, h_fit))
-        out.append((np.where(below, kc, kappa) * sig**3, np.where(below, dkc, dkappa) * sig**2))
+        kappa[below], dkappa[below] = _continued(k_j, dlog_j, h_fit, Hb)
+        out.append((kappa * sig**3, dkappa * sig**2))
     (kx, dkx), (kz, dkz) = out
-    return kx, kz, dkx, dkz
+    if kz is kx:  # two arrays, as the caller may change one in place
+        kz, dkz = kx.copy(), dkx.copy()
+    return tuple(a.reshape(shape) for a in (kx, kz, dkx, dkz))
 
 
 def shear_flow_factor_pc(H, gamma: float = 1.0, variance_ratio_difference: float = 1.0) -> tuple:
@@ -348,19 +355,22 @@ def shear_flow_factor_pc(H, gamma: float = 1.0, variance_ratio_difference: float
     vr = float(variance_ratio_difference)
     if not -1.0 <= vr <= 1.0:
         raise ValueError(f"variance_ratio_difference must lie in [-1, 1], got {variance_ratio_difference!r}")
-    H = np.asarray(H, dtype=float)
+    shape = np.shape(H)
+    H = np.atleast_1d(np.asarray(H, dtype=float))
     i, j, w = peklenik_weights(gamma)
     Hc = np.maximum(H, _SHEAR_H_FIT)
     v, d = _blend(_phi_s_table, i, j, w, Hc)
     vj, dj = _blend(_phi_s_table, i, j, w, np.float64(_SHEAR_H_FIT))
-    log_t, dlog_t = _mean_gap_ratio(np.minimum(H, _SHEAR_H_FIT))
+    below = H < _SHEAR_H_FIT
+    # the continued branch only where it applies (the few points in contact)
+    log_t, dlog_t = _mean_gap_ratio(H[below])
     log_tj, dlog_tj = _mean_gap_ratio(np.float64(_SHEAR_H_FIT))
     tj, dtj = np.exp(log_tj), dlog_tj * np.exp(log_tj)
     # t (a + b t): value vj and slope dj at t_j (dPhi/dH = (a + 2 b t) dt/dH)
     b = (dj / dtj - vj / tj) / tj
     a = vj / tj - b * tj
     t = np.exp(log_t)
-    vc = t * (a + b * t)
-    dc = (a + 2.0 * b * t) * dlog_t * t
-    below = H < _SHEAR_H_FIT
-    return vr * np.where(below, vc, v), vr * np.where(below, dc, d)
+    v, d = np.array(v, dtype=float), np.array(d, dtype=float)
+    v[below] = t * (a + b * t)
+    d[below] = (a + 2.0 * b * t) * dlog_t * t
+    return (vr * v).reshape(shape), (vr * d).reshape(shape)

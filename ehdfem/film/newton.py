@@ -354,6 +354,7 @@ class _NewtonState:
     failure: str | None = None  # why the phases stopped early (a singular Newton matrix)
     schur_fresh: int = 0  # border Schur complements formed and factorised
     schur_reused: int = 0  # ... solved by GMRES on kept factors instead
+    free_columns: dict = field(default_factory=dict)  # id -> (array, its free columns)
 
     def accept(self, it: Iterate, lam: float, tol: float) -> None:
         """Take the step to ``it`` of length ``lam``."""
@@ -444,15 +445,17 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     Da, ca, Ds, cs = elim
     free, P, solver = film.free, film.P, state.solver
     dRdq, dQdp, dQds, dQdq = film.coupling.jacobians(it.prob, it.p, it.s, it.q)
-    B = (dRdq[free] / film.D[free, None])
+    B = dRdq[free]
+    B /= film.D[free, None]
     if not (film.jfo or film.linear):
-        B = it.db[:, None] * B
+        B *= it.db[:, None]
     # global rows in y: dQ/dp dp + dQ/ds ds = (dQdp P Da + dQds Ds) y + const
-    Cq = dQdp[:, free] * (P * Da)
-    rq = -it.Q - dQdp[:, free] @ (P * ca)
-    if np.any(dQds):
-        Cq = Cq + dQds[:, free] * Ds
-        rq = rq - dQds[:, free] @ cs
+    dQdp_f, dQds_f = _free_columns(state, dQdp, free), _free_columns(state, dQds, free)
+    Cq = dQdp_f * (P * Da)
+    rq = -it.Q - dQdp_f @ (P * ca)
+    if dQds_f is not None:
+        Cq += dQds_f * Ds
+        rq = rq - dQds_f @ cs
     if solver.iterative:
         Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
         YB, its_b = solver.solve(A, B, rtol=min(rtol, 1e-8), pattern=pattern)
@@ -461,7 +464,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         dq = np.linalg.solve(S, rq - Cq @ Y0)
         return Y0 - YB @ dq, dq
     inv = solver.inverse(A)
-    out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq)
+    out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq, it.norm())
     if out is not None:
         return out
     Y = inv(np.column_stack([rhs, B]))
@@ -479,12 +482,39 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     return y0 - YB @ dq, dq
 
 
-def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq) -> tuple | None:
+def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.ndarray | None:
+    """``D[:, free]`` of a border row block (None where D is zero), kept for the solve while
+    the coupling returns the same array (its constant dQ/dp and dQ/ds: a copy of m x n
+    values saved in every Newton step)."""
+    kept = state.free_columns.get(id(D))
+    if kept is None or kept[0] is not D:
+        if len(state.free_columns) >= 4:  # a coupling with new arrays at every step
+            state.free_columns.pop(next(iter(state.free_columns)))
+        kept = state.free_columns[id(D)] = (D, D[:, free] if np.any(D) else None)
+    return kept[1]
+
+
+#: GMRES on the kept Schur factors gives up once its relative (preconditioned) residual is
+#: still above SCHUR_STALL_RESIDUAL after SCHUR_STALL_ITERATIONS iterations: measured on the
+#: running-in rig's load cycle (96 x 24, m = 434) the solves that did not converge in 40
+#: iterations stood at 1e-2 to 1 after 8, those that converged below 1e-3; forming S afresh
+#: costs about as much as 60 iterations
+SCHUR_STALL_ITERATIONS = 8
+SCHUR_STALL_RESIDUAL = 1e-2
+
+
+class _SchurStall(Exception):
+    """GMRES on the kept Schur factors stalls (SCHUR_STALL_*)."""
+
+
+def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq,
+                  residual: float) -> tuple | None:
     """The bordered system by the kept Schur factors: GMRES on ``S dq = rq - C A^-1 rhs``,
     ``S v = dQdq v - C A^-1 (B v)`` (one sparse solve per iteration, nothing m x m formed
     but the products), preconditioned with the kept factors of an earlier S;
     None where there are none, they do not fit, or the true residual does not reach
-    ``settings.direct.schur_reuse_rtol`` in ``schur_reuse_max_iter`` iterations."""
+    the step's tolerance (``DirectSettings.schur_tolerance`` of the iterate's scaled
+    ``residual``) in ``schur_reuse_max_iter`` iterations."""
     direct = film.settings.direct
     kept = state.blocks.shared.get("schur")
     m = dQdq.shape[0]
@@ -503,9 +533,20 @@ def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq) -
     M = spla.LinearOperator((m, m), matvec=lambda v: sla.lu_solve(kept, v, check_finite=False),
                             dtype=float)
     k = direct.schur_reuse_max_iter
-    dq, _info = spla.gmres(S, b, rtol=0.1 * direct.schur_reuse_rtol, atol=0.0, restart=k,
-                           maxiter=1, M=M)
-    if not np.all(np.isfinite(dq)) or np.linalg.norm(b - schur(dq)) > direct.schur_reuse_rtol * nb:
+    rtol = direct.schur_tolerance(residual)  # the Newton step's forcing term
+    count = [0]
+
+    def stall(pr_norm):  # kept factors too far from S: not worth the remaining iterations
+        count[0] += 1
+        if count[0] >= SCHUR_STALL_ITERATIONS and pr_norm > SCHUR_STALL_RESIDUAL:
+            raise _SchurStall
+
+    try:
+        dq, _info = spla.gmres(S, b, rtol=0.1 * rtol, atol=0.0, restart=k, maxiter=1, M=M,
+                               callback=stall, callback_type="pr_norm")
+    except _SchurStall:
+        return None
+    if not np.all(np.isfinite(dq)) or np.linalg.norm(b - schur(dq)) > rtol * nb:
         return None
     state.schur_reused += 1
     return y0 - inv(B @ dq), dq
@@ -798,7 +839,9 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         viscosity), ``pressure_jacobian(prob, p, s)`` (an extra sparse dR/dp, or None),
         ``residual(prob, p, s, q)`` (its m scaled global residuals) and
         ``jacobians(prob, p, s, q)`` returning ``(dR_dq (n, m), dQ_dp (m, n),
-        dQ_ds (m, n), dQ_dq (m, m))``. Then ``prob`` may be None.
+        dQ_ds (m, n), dQ_dq (m, m))``. Then ``prob`` may be None. A ``dQ_dp`` or
+        ``dQ_ds`` returned again as the same array object is taken as unchanged (its
+        free columns are kept for the solve).
     linear_solver : {"direct", "amg", "auto"}
         The Newton systems' solver (:class:`~ehdfem.linalg.solvers.LinearSolver`):
         SuperLU; Ruge-Stuben AMG with the rupture-boundary strip solved exactly,

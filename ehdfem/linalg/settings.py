@@ -115,14 +115,30 @@ class DirectSettings:
     lu_update_tol : float
         1e-13. ... accepted when the normwise backward error is below this (SuperLU's own: 1e-16).
     schur_reuse_max_iter : int
-        12. The border's m x m Schur complement (a coupled film's global unknowns: journal
+        40. The border's m x m Schur complement (a coupled film's global unknowns: journal
         position, shaft, housing modes) is factorised once and kept with the film mesh; a
         later Newton step solves its own Schur system by GMRES preconditioned with the kept
         factors, one sparse solve per iteration, in at most this many iterations (else the
-        Schur complement is formed and factorised afresh). 0: always afresh.
+        Schur complement is formed and factorised afresh; earlier where GMRES stalls,
+        ``ehdfem.film.newton.SCHUR_STALL_*``). 0: always afresh. Measured on the running-in
+        rig's load cycle (96 x 24, m = 434): 40 iterations cost about two thirds of a
+        fresh Schur complement; 108 of 162 Newton steps took the kept factors with 12,
+        134 with 40.
     schur_reuse_rtol : float
         1e-12. ... accepted when the Schur system's true residual is below this times its
-        right-hand side (the fresh factorisation's round-off is about 1e-13 there).
+        right-hand side (the fresh factorisation's round-off is about 1e-13 there), or
+        below the Newton step's own forcing term where that is looser (next two).
+    schur_reuse_forcing, schur_reuse_rtol_max : float
+        1e-3, 1e-6. The forcing term of a Newton step on the kept factors: the reused
+        Schur solve is accepted at ``min(schur_reuse_rtol_max, schur_reuse_forcing * r)``
+        times its right-hand side (at least ``schur_reuse_rtol``), r the scaled residual
+        (max norm) of the iterate it starts from. An inexact Newton step whose linear
+        residual is eta times its right-hand side lands at C r^2 + O(eta r); with eta
+        below 1e-3 r the second term is a thousandth of the first, so the steps converge
+        as the exact ones (measured on the running-in rig's load cycle, 96 x 24: the same
+        Newton iterations in every step, the main job's summary the same to 2e-12
+        relative in its wear depths) while 11 of the 65 Newton steps that formed S
+        afresh take the kept factors instead. 0 (either): 1e-12 always.
     """
 
     ordered_pivot_threshold: float = 0.1
@@ -131,8 +147,22 @@ class DirectSettings:
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
     lu_update_tol: float = 1e-13
-    schur_reuse_max_iter: int = 12
+    schur_reuse_max_iter: int = 40
     schur_reuse_rtol: float = 1e-12
+    schur_reuse_forcing: float = 1e-3
+    schur_reuse_rtol_max: float = 1e-6
+
+    def __post_init__(self):
+        for name in ("schur_reuse_rtol", "schur_reuse_forcing", "schur_reuse_rtol_max"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v < 1.0:
+                raise ValueError(f"DirectSettings.{name} must be a number in [0, 1), got {v!r}")
+
+    def schur_tolerance(self, residual: float) -> float:
+        """The relative residual at which a Newton step from an iterate of scaled residual
+        ``residual`` accepts its Schur system solved on the kept factors."""
+        eta = min(self.schur_reuse_rtol_max, self.schur_reuse_forcing * float(residual))
+        return max(self.schur_reuse_rtol, eta)
 
 
 @dataclass(frozen=True)
