@@ -83,8 +83,9 @@ def test_predict_state_is_the_clipped_linear_extrapolation():
 def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):
     """A coupled film solve whose border Schur systems go by GMRES on the kept factors of an
     earlier solve (one sparse solve per iteration) gives the solve with every Schur
-    complement formed afresh, to 1e-10 (the GMRES tolerance 1e-12 on each direction, and
-    the Newton tolerance 1e-10 on the iterates, which then take the same path)."""
+    complement formed afresh, to 1e-10 (the GMRES tolerance on each direction, the Newton
+    step's forcing term min(1e-6, 1e-3 r) for an iterate of residual r, costs no iteration,
+    and the converged iterates meet the Newton tolerance 1e-10 either way)."""
     geom, oil, mesh, el, opts = rig
     reused = []
     orig = newton._reused_schur
@@ -112,3 +113,50 @@ def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):
     b = solve(SolverSettings(direct=DirectSettings(schur_reuse_max_iter=0)))
     assert np.abs(a.pressure - b.pressure).max() <= 1e-10 * np.abs(b.pressure).max()
     assert np.allclose(a.globals, b.globals, rtol=1e-10, atol=1e-10 * np.abs(b.globals).max())
+
+
+def test_schur_reuse_tolerance_is_the_newton_forcing_term():
+    """The reused Schur solve's tolerance: min(1e-6, 1e-3 r), never below 1e-12; either
+    factor 0 gives 1e-12 always; a bad value is refused with its name."""
+    d = DirectSettings()
+    assert d.schur_tolerance(0.3) == pytest.approx(1e-6)  # the cap
+    assert d.schur_tolerance(1e-5) == pytest.approx(1e-8)  # 1e-3 r
+    assert d.schur_tolerance(1e-12) == pytest.approx(1e-12)  # the floor
+    assert DirectSettings(schur_reuse_forcing=0.0).schur_tolerance(0.3) == 1e-12
+    assert DirectSettings(schur_reuse_rtol_max=0.0).schur_tolerance(0.3) == 1e-12
+    for name, bad in (("schur_reuse_forcing", -1e-3), ("schur_reuse_rtol_max", 1.5),
+                      ("schur_reuse_rtol", "1e-12")):
+        with pytest.raises(ValueError, match=name):
+            DirectSettings(**{name: bad})
+
+
+
+def test_reused_schur_stops_where_the_kept_factors_do_not_fit():
+    """GMRES on kept factors: the kept S itself solves the system (one iteration); the
+    factors of an unrelated matrix stall (residual above 1e-2 after 8 iterations on this
+    random S) and give None, the caller's cue to form S afresh."""
+    import types
+
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(3)
+    m, n = 30, 50
+    B, Cq = rng.standard_normal((n, m)), rng.standard_normal((m, n)) / n
+    dQdq = np.eye(m)
+    S = dQdq - Cq @ B
+    rhs, rq = rng.standard_normal(n), rng.standard_normal(m)
+
+    def solve_with(kept):
+        film = types.SimpleNamespace(settings=SolverSettings())
+        state = types.SimpleNamespace(blocks=types.SimpleNamespace(shared={"schur": kept}),
+                                      schur_reused=0)
+        return newton._reused_schur(film, state, lambda b: np.array(b, dtype=float), rhs, B, Cq,
+                                    dQdq, rq, 1e-3)
+
+    y, dq = solve_with(sla.lu_factor(S))
+    exact = np.linalg.solve(S, rq - Cq @ rhs)
+    # the tolerance min(1e-6, 1e-3 * 1e-3) = 1e-6 on the Schur residual; S is well conditioned
+    assert np.abs(dq - exact).max() <= 1e-5 * np.abs(exact).max()
+    assert np.allclose(y, rhs - B @ dq)
+    other = rng.standard_normal((m, m)) + 0.1 * np.eye(m)
+    assert solve_with(sla.lu_factor(other)) is None
