@@ -48,6 +48,17 @@ MESHES = {
     "ring_fine": ("ring", {"outer_radius": 40e-3, "size": 3.0e-3, "n_axial": 4}),
     "rod_coarse": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "n_axial": 2}),
     "rod_fine": ("rod", {"size": 5.0e-3, "bore_size": 2.5e-3, "n_axial": 4}),
+    # axially graded family (studies/housing_convergence): the layers clustered towards both
+    # bore edges, where the edge contact and the wear sit; layers doubled at a fixed
+    # cross-section, then the cross-section refined at 6 layers
+    "rod_graded_3": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "n_axial": 3,
+                             "axial_grading": 0.6}),
+    "rod_graded_6": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "n_axial": 6,
+                             "axial_grading": 0.6}),
+    "rod_graded_12": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "n_axial": 12,
+                              "axial_grading": 0.6}),
+    "rod_graded_6_fine": ("rod", {"size": 5.0e-3, "bore_size": 2.5e-3, "n_axial": 6,
+                                  "axial_grading": 0.6}),
 }
 
 
@@ -67,10 +78,39 @@ def _start(name: str):
     return gmsh
 
 
-def _extrude(gmsh, surfaces, width, n_axial):
-    """Extrude cross-section surfaces (dim 2 tags) along +Z; return {surface: volume}."""
+def axial_layers(n_axial: int, axial_grading: float = 0.0) -> list[float]:
+    """Cumulative layer heights of the extrusion as fractions of the width (last 1.0).
+
+    ``axial_grading`` g in [0, 1) clusters the layers towards both bore edges by the film
+    mesh's rule (``ehdfem.film.mesh``): the node at xi in [-1, 1] sits at
+    s = (1 - g) xi + g sin(pi xi / 2), so the edge layers are about (1 - g) times the
+    uniform height; g = 0 gives ``n_axial`` equal layers.
+    """
+    if not (isinstance(n_axial, int) and n_axial >= 1):
+        raise ValueError(f"n_axial must be an integer >= 1, got {n_axial!r}")
+    if not 0.0 <= axial_grading < 1.0:
+        raise ValueError(f"axial_grading must lie in [0, 1), got {axial_grading!r}")
+    out = []
+    for k in range(1, n_axial + 1):
+        xi = -1.0 + 2.0 * k / n_axial
+        s = (1.0 - axial_grading) * xi + axial_grading * math.sin(0.5 * math.pi * xi)
+        out.append(0.5 * (s + 1.0))
+    out[-1] = 1.0
+    return out
+
+
+def _extrude(gmsh, surfaces, width, n_axial, axial_grading=0.0):
+    """Extrude cross-section surfaces (dim 2 tags) along +Z; return {surface: volume}.
+
+    Without grading, ``n_axial`` equal layers (the shipped meshes' original call); with it,
+    one element per layer at the cumulative heights of :func:`axial_layers`.
+    """
+    if axial_grading == 0.0:
+        layers = {"numElements": [n_axial]}
+    else:
+        layers = {"numElements": [1] * n_axial, "heights": axial_layers(n_axial, axial_grading)}
     out = gmsh.model.occ.extrude([(2, s) for s in surfaces], 0.0, 0.0, width,
-                                 numElements=[n_axial], recombine=False)
+                                 recombine=False, **layers)
     gmsh.model.occ.synchronize()
     # extrude returns, for each input surface: top surface, volume, lateral surfaces...
     vols = {}
@@ -120,8 +160,10 @@ def _finish(gmsh, path: Path, order: int = 1):
 
 
 def ring(path: Path, *, radius: float = BORE_RADIUS, outer_radius: float = 40e-3,
-         width: float = WIDTH, size: float = 4e-3, n_axial: int = 3):
-    """Thick-walled ring, cross-section triangles of edge ``size`` (m), ``n_axial`` layers."""
+         width: float = WIDTH, size: float = 4e-3, n_axial: int = 3,
+         axial_grading: float = 0.0):
+    """Thick-walled ring, cross-section triangles of edge ``size`` (m), ``n_axial`` layers
+    clustered towards both edges by ``axial_grading`` (:func:`axial_layers`; 0: equal)."""
     gmsh = _start(path.stem)
     occ = gmsh.model.occ
     z0 = -width / 2
@@ -132,7 +174,7 @@ def ring(path: Path, *, radius: float = BORE_RADIUS, outer_radius: float = 40e-3
     gmsh.option.setNumber("Mesh.MeshSizeMin", size)
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     # the bore circle gets the same nominal size; its exact count is rounded
-    _extrude(gmsh, [s for _, s in section], width, n_axial)
+    _extrude(gmsh, [s for _, s in section], width, n_axial, axial_grading)
     tol = 1e-3 * radius
     bore = [s for _, s in gmsh.model.getEntities(2) if _on_radius(gmsh, s, radius, tol)]
     outer_s = [s for _, s in gmsh.model.getEntities(2) if _on_radius(gmsh, s, outer_radius, tol)]
@@ -150,11 +192,13 @@ def ring(path: Path, *, radius: float = BORE_RADIUS, outer_radius: float = 40e-3
 def rod(path: Path, *, radius: float = BORE_RADIUS, width: float = WIDTH,
         lining: float = 0.3e-3, back: float = 1.5e-3, eye_radius: float = 40e-3,
         shank_width: float = 30e-3, shank_length: float = 40e-3, size: float = 5e-3,
-        bore_size: float = 3e-3, n_axial: int = 3):
+        bore_size: float = 3e-3, n_axial: int = 3, axial_grading: float = 0.0):
     """Connecting-rod big end with a two-layer shell (lining, steel back), shank along +Y.
 
     ``size`` is the element edge in the rod, ``bore_size`` along the bore and the
     shell (both m); the lining and the back are one element thick radially.
+    ``n_axial`` layers across the width, clustered towards both edges by
+    ``axial_grading`` (:func:`axial_layers`; 0: equal layers).
     """
     gmsh = _start(path.stem)
     occ = gmsh.model.occ
@@ -202,7 +246,7 @@ def rod(path: Path, *, radius: float = BORE_RADIUS, width: float = WIDTH,
     gmsh.model.mesh.field.setNumber(thr, "DistMax", 4 * size)
     gmsh.model.mesh.field.setAsBackgroundMesh(thr)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    vols = _extrude(gmsh, rod_tags + back_tags + lin_tags, width, n_axial)
+    vols = _extrude(gmsh, rod_tags + back_tags + lin_tags, width, n_axial, axial_grading)
     bore = [s for _, s in gmsh.model.getEntities(2) if _on_radius(gmsh, s, radius, 1e-3 * radius)]
     shank_end = _surfaces_where(
         gmsh, lambda bb: abs(bb[1] - y_end) < tol and abs(bb[4] - y_end) < tol)
