@@ -1,0 +1,305 @@
+"""Convergence of the connecting-rod mesh: ``python studies/housing_convergence/run.py``.
+
+For each rod mesh of ``meshes/`` (the shipped ``rod_coarse`` and ``rod_fine`` and the
+axially graded family ``rod_graded_*``), on the README's main job
+(``studies/testrig/running_in.toml``: 96 x 24 film, axial grading 0.6, elastic shaft,
+full housing compliance, Roelands oil, flow factors, Greenwood-Tripp contact) with only
+``housing.mesh`` changed:
+
+* the compliance's numerical rank (the modes the coupled Newton carries,
+  ``ehdfem.cases.build.FULL_RANK_RTOL``) and its build time (a fresh disk cache);
+* one coupled steady EHD solve at the rig's peak load (80 kN towards the upper shell,
+  3000 rpm): the smallest gap at each edge and on the mid-plane, the peak asperity
+  pressure, the peak film pressure, the asperity load share, the bore's largest radial
+  deflection at the edges and on the mid-plane;
+* the wall time of one 24-step load cycle from that start (meshes up to
+  ``--cycle-max-modes`` modes).
+
+Each mesh's numbers are kept in ``--work`` (default ``studies/housing_convergence/output/``,
+not committed; a killed study started again reuses them). The analysis (Richardson
+extrapolation on the graded family, ``ehdfem.validation.convergence.richardson``) writes
+``report.md``, ``housing_convergence.json`` and ``housing_convergence.png`` into ``--out``
+(default ``studies/housing_convergence/results/``). Page: docs/running_in_convergence.md
+("The housing mesh").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+CASE = ROOT / "studies" / "testrig" / "running_in.toml"
+MESH_DIR = ROOT / "meshes"
+
+#: the meshes studied, in order of cost; the graded family refines the axial layers by 2
+#: at a fixed cross-section (bore elements 4 mm), the last one the cross-section too
+MESHES = ("rod_coarse", "rod_graded_3", "rod_graded_6", "rod_graded_12", "rod_fine",
+          "rod_graded_6_fine")
+#: the refinement sequence for Richardson: axial layers 3, 6, 12 (ratio 2), formal order 2
+SEQUENCE = ("rod_graded_3", "rod_graded_6", "rod_graded_12")
+RATIO, FORMAL_ORDER = 2.0, 2.0
+
+#: name -> (how to read it from a mesh's record, unit, what it is, tolerance on the base)
+QUANTITIES = {
+    "gap_min_edge_z0": ("um", "smallest gap, edge z = -B/2"),
+    "gap_min_edge_z1": ("um", "smallest gap, edge z = +B/2"),
+    "gap_min_mid_plane": ("um", "smallest gap, mid-plane"),
+    "peak_asperity_pressure": ("MPa", "peak asperity pressure"),
+    "p_max": ("MPa", "peak film pressure"),
+    "asperity_load_share": ("-", "asperity share of the load"),
+    "deflection_edge": ("um", "bore radial deflection, edges (max)"),
+    "deflection_mid_plane": ("um", "bore radial deflection, mid-plane (max)"),
+    "deflection_edge_minus_mid": ("um", "edge deflection less mid-plane's, loaded angle"),
+}
+SCALE = {"um": 1e6, "MPa": 1e-6, "-": 1.0}
+#: the acceptance: 5 % of the extrapolated value, or 0.05 um on gaps and deflections
+REL_TOL, GAP_TOL = 0.05, 0.05e-6
+
+
+def _case(mesh_name: str):
+    from ehdfem.cases.kinds import load_case
+
+    case = load_case(CASE)
+    housing = replace(case.sections["housing"], mesh=str(MESH_DIR / f"{mesh_name}.msh"))
+    return replace(case, sections={**case.sections, "housing": housing})
+
+
+def _axial_profile(mesh, u, mid) -> dict:
+    """The bore's radial deflection along the width at the angle of its mid-plane maximum,
+    and the edges' (mean of both) less the mid-plane's there (negative: the edges yield
+    less than the middle, the bore is barrelled and the edges close in)."""
+    k = np.flatnonzero(mid)[np.argmax(u[mid])]
+    on = np.isclose(np.mod(mesh.phi - mesh.phi[k] + np.pi, 2 * np.pi) - np.pi, 0.0, atol=1e-9)
+    order = np.argsort(mesh.z[on])
+    z, w = mesh.z[on][order], u[on][order]
+    return {"deflection_edge_minus_mid": float(0.5 * (w[0] + w[-1]) - u[k]),
+            "profile_phi": float(np.mod(mesh.phi[k], 2 * np.pi)),
+            "profile_z": z.tolist(), "profile_deflection": w.tolist()}
+
+
+def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
+    """Every number of one housing mesh (SI), see the module docstring."""
+    from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
+    from ehdfem.ehd.instant import ehd_equilibrium
+    from ehdfem.ehd.load_cycle import run_load_cycle
+    from ehdfem.ehd.options import FilmOptions
+    from ehdfem.film.results import film_metrics
+
+    case = _case(mesh_name)
+    geom, oil, mesh = bearing_from_case(case)
+    t0 = time.perf_counter()
+    elastic, info = elastic_from_case(case, mesh)
+    t_build = time.perf_counter() - t0
+    op = case.operating
+    point = case.programme.build(op.temperature_C)[0]
+    film = FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure,
+                       contact=contact_from_case(case), profile=np.zeros(mesh.n_dofs))
+    t_peak = 0.5 * point.cycle.period
+    t0 = time.perf_counter()
+    eq = ehd_equilibrium(mesh, geom, oil, point.cycle.load(t_peak), point.cycle.speed(t_peak),
+                         elastic, cavitation=op.cavitation, options=film)
+    t_solve = time.perf_counter() - t0
+    sol = eq.solution
+    m = film_metrics(sol)
+    B = geom.width
+    z = mesh.z
+    u = np.asarray(eq.displacement)
+    edge = np.isclose(np.abs(z - (mesh.z_min + 0.5 * mesh.width)), 0.5 * B, atol=1e-9)
+    z_mid = z[np.argmin(np.abs(z - (mesh.z_min + 0.5 * mesh.width)))]
+    mid = np.isclose(z, z_mid, atol=1e-12)
+    rec = {
+        "mesh": mesh_name,
+        "modes": int(info["housing_modes"]),
+        "compliance_build_time": float(info["housing_compliance_time"]),
+        "elastic_setup_time": t_build,
+        "steady_solve_time": t_solve,
+        "gap_min_edge_z0": m["gap_min_edge_z0"],
+        "gap_min_edge_z1": m["gap_min_edge_z1"],
+        "gap_min_mid_plane": m["gap_min_mid_plane"],
+        "peak_asperity_pressure": float(sol.peak_asperity_pressure),
+        "p_max": float(sol.p_max),
+        "asperity_load_share": float(sol.asperity_load_share),
+        "deflection_edge": float(u[edge].max()),
+        "deflection_mid_plane": float(u[mid].max()),
+        **_axial_profile(mesh, u, mid),
+        "eccentricity_ratio": eq.eccentricity_ratio,
+        "cycle_wall_time": None,
+    }
+    if rec["modes"] <= cycle_max_modes:
+        ri = case.running_in
+        t0 = time.perf_counter()
+        run_load_cycle(mesh, geom, oil, point.cycle, n_steps=ri.n_steps, initial=sol,
+                       elastic=elastic, max_cycles=1, require_periodic=False,
+                       periodic_tol=ri.periodic_tol, scheme=ri.scheme, cavitation=op.cavitation,
+                       options=film)
+        rec["cycle_wall_time"] = time.perf_counter() - t0
+    return rec
+
+
+def analyse(records: dict) -> dict:
+    """Richardson on :data:`SEQUENCE` per quantity; each mesh's deviation from the
+    extrapolated value and whether it meets the tolerance."""
+    from ehdfem.validation.convergence import richardson
+
+    out = {}
+    for q, (unit, _) in QUANTITIES.items():
+        seq = [records[n][q] for n in SEQUENCE if n in records]
+        entry = {"values": seq, "meshes": list(SEQUENCE[:len(seq)])}
+        if len(seq) >= 2:
+            est = richardson(seq, ratio=RATIO, formal_order=FORMAL_ORDER)
+            x = est.extrapolated
+            entry.update(observed_order=est.observed_order, order=est.order, status=est.status,
+                         extrapolated=x, gci=est.uncertainty)
+            entry["deviation"] = {}
+            for n, r in records.items():
+                d = r[q] - x if math.isfinite(x) else float("nan")
+                gapish = unit == "um"
+                tol = GAP_TOL if gapish else REL_TOL * abs(x)
+                entry["deviation"][n] = {"error": d, "relative": d / x if x else float("nan"),
+                                         "tolerance": tol, "ok": bool(abs(d) <= tol)}
+        out[q] = entry
+    return out
+
+
+def _fmt(v, unit):
+    return "-" if v is None or not math.isfinite(v) else f"{v * SCALE[unit]:.4g}"
+
+
+def report(records: dict, table: dict) -> str:
+    names = [n for n in MESHES if n in records]
+    lines = ["# Convergence of the connecting-rod mesh", "",
+             "From `python studies/housing_convergence/run.py`: the main job",
+             "(`studies/testrig/running_in.toml`, 96 x 24 film) with only `housing.mesh` changed;",
+             "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
+             "3000 rpm, on the new shell.", "", "## Cost", "",
+             "| mesh | modes | compliance build (s) | steady solve (s) | one 24-step cycle (s) |",
+             "|---|---|---|---|---|"]
+    for n in names:
+        r = records[n]
+        cyc = "-" if r["cycle_wall_time"] is None else f"{r['cycle_wall_time']:.0f}"
+        lines.append(f"| {n} | {r['modes']} | {r['compliance_build_time']:.1f} | "
+                     f"{r['steady_solve_time']:.1f} | {cyc} |")
+    lines += ["", "## The numbers at 80 kN", "",
+              "| quantity | " + " | ".join(names) + " | extrapolated | GCI | order |",
+              "|---|" + "---|" * (len(names) + 3)]
+    for q, (unit, what) in QUANTITIES.items():
+        t = table[q]
+        vals = " | ".join(_fmt(records[n][q], unit) for n in names)
+        order = t.get("status", "-")
+        if t.get("order") is not None and t.get("status") == "asymptotic":
+            order = f"{t['order']:.2f}"
+        elif t.get("order") is not None:
+            order = f"{t['order']:.2f} f ({t['status']})"
+        lines.append(f"| {what} ({unit}) | {vals} | {_fmt(t.get('extrapolated'), unit)} | "
+                     f"{_fmt(t.get('gci'), unit)} | {order} |")
+    lines += ["", "Extrapolated: Richardson on " + ", ".join(SEQUENCE) + " (axial layers 3, 6, 12;",
+              "ratio 2; the observed order where the three levels give one in range, else the",
+              "formal order 2, marked f). GCI: Roache's grid convergence index of the finest level.",
+              "", "## Within tolerance of the extrapolated value", "",
+              "Tolerance: 5 % of the extrapolated value, 0.05 um on gaps and deflections.", "",
+              "| mesh | modes | " + " | ".join(QUANTITIES) + " |",
+              "|---|---|" + "---|" * len(QUANTITIES)]
+    for n in names:
+        cells = []
+        for q, (unit, _) in QUANTITIES.items():
+            d = table[q].get("deviation", {}).get(n)
+            if d is None or not math.isfinite(d["error"]):
+                cells.append("-")
+                continue
+            err = (f"{d['error'] * SCALE[unit]:+.3g} um" if unit == "um"
+                   else f"{100 * d['relative']:+.1f} %")
+            cells.append(("ok " if d["ok"] else "NO ") + err)
+        lines.append(f"| {n} | {records[n]['modes']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(records: dict, table: dict, path: Path) -> Path:
+    """Each quantity against the modes of every mesh, the extrapolated value dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in MESHES if n in records]
+    fig, axes = plt.subplots(3, 4, figsize=(16, 9.5))
+    for ax, (q, (unit, what)) in zip(axes.ravel(), QUANTITIES.items(), strict=False):
+        for n in names:
+            r = records[n]
+            mk = "o" if n in SEQUENCE else "s"
+            ax.plot(r["modes"], r[q] * SCALE[unit], mk, label=n)
+        seq = [n for n in SEQUENCE if n in records]
+        ax.plot([records[n]["modes"] for n in seq], [records[n][q] * SCALE[unit] for n in seq],
+                "k-", lw=0.8)
+        x = table[q].get("extrapolated")
+        if x is not None and math.isfinite(x):
+            ax.axhline(x * SCALE[unit], color="k", ls="--", lw=0.8)
+        ax.set_title(what, fontsize=9)
+        ax.set_xlabel("housing modes")
+        ax.set_ylabel(unit)
+    axes[0, 0].legend(fontsize=7)
+    ax = axes.ravel()[len(QUANTITIES)]
+    for n in names:
+        r = records[n]
+        z, w = np.array(r["profile_z"]), np.array(r["profile_deflection"])
+        ax.plot(z * 1e3, (w - w[len(w) // 2]) * 1e6, ".-", label=n)
+    ax.set_title("bore deflection less the mid-plane's, loaded angle", fontsize=9)
+    ax.set_xlabel("z (mm)")
+    ax.set_ylabel("um")
+    ax.legend(fontsize=7)
+    for ax in axes.ravel()[len(QUANTITIES) + 1:]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--meshes", default=",".join(MESHES), help="comma-separated rod meshes")
+    ap.add_argument("--out", type=Path, default=HERE / "results")
+    ap.add_argument("--work", type=Path, default=HERE / "output")
+    ap.add_argument("--cycle-max-modes", type=int, default=1500,
+                    help="time one load cycle for meshes with at most this many modes")
+    ap.add_argument("--analyse-only", action="store_true")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args.work.mkdir(parents=True, exist_ok=True)
+    os.environ["EHDFEM_CACHE"] = str(args.work / "cache")  # a fresh cache: the build is timed
+    for name in [n.strip() for n in args.meshes.split(",") if n.strip()]:
+        path = args.work / f"{name}.json"
+        if path.is_file() or args.analyse_only:
+            continue
+        rec = measure(name, cycle_max_modes=args.cycle_max_modes)
+        path.write_text(json.dumps(rec, indent=1) + "\n")
+        print(f"{name}: {rec['modes']} modes, edge gaps {rec['gap_min_edge_z0'] * 1e6:.3f} / "
+              f"{rec['gap_min_edge_z1'] * 1e6:.3f} um, p_c {rec['peak_asperity_pressure'] / 1e6:.3g}"
+              f" MPa", flush=True)
+    records = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))}
+    records = {n: records[n] for n in MESHES if n in records}
+    table = analyse(records)
+    args.out.mkdir(parents=True, exist_ok=True)
+    doc = {"case": str(CASE.relative_to(ROOT)), "sequence": list(SEQUENCE), "ratio": RATIO,
+           "formal_order": FORMAL_ORDER, "records": records, "analysis": table}
+    (args.out / "housing_convergence.json").write_text(json.dumps(doc, indent=1) + "\n")
+    (args.out / "report.md").write_text(report(records, table))
+    plot(records, table, args.out / "housing_convergence.png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,103 @@
+"""The axially graded rod meshes (meshes/make_meshes.py, ``axial_grading``).
+
+gmsh is not a test dependency: the committed meshes are read with meshio and
+checked against the layer heights the script states; a slow test shows the
+family's global compliance converged and its bore-edge compliance resolved
+monotonically by the graded layers.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import ehdfem as ef
+from ehdfem.structure.compliance import compliance_matrix
+from ehdfem.structure.housing import STEEL, ElasticMaterial, Support, load_housing
+
+MESHES = Path(__file__).resolve().parents[1] / "meshes"
+R_I, WIDTH = 23.9e-3, 17.2e-3
+GEOM = ef.BearingGeometry(diameter=2 * R_I, width=WIDTH, radial_clearance=24e-6)
+FAMILY = ("rod_graded_3", "rod_graded_6", "rod_graded_12")
+GRADED = (*FAMILY, "rod_graded_6_fine")
+MATERIALS = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
+
+
+@pytest.fixture(scope="module")
+def make_meshes():
+    sys.path.insert(0, str(MESHES))
+    try:
+        import make_meshes  # stdlib only at import: gmsh is imported when a mesh is made
+    finally:
+        sys.path.remove(str(MESHES))
+    return make_meshes
+
+
+@pytest.mark.parametrize("name", GRADED)
+def test_graded_mesh_has_its_groups_and_stated_layers(name, make_meshes):
+    family, params = make_meshes.MESHES[name]
+    assert family == "rod" and params["axial_grading"] == 0.6
+    m = meshio.read(MESHES / f"{name}.msh")
+    assert set(m.field_data) == {"bore", "shank_end", "lining", "back", "rod"}
+    # every vertex on one of the n + 1 layer planes the script states (extrusion: exact
+    # to the 17-digit ASCII coordinates)
+    z = np.unique(np.round(m.points[:, 2], 12))
+    expected = -WIDTH / 2 + WIDTH * np.array([0.0, *make_meshes.axial_layers(params["n_axial"],
+                                                                            0.6)])
+    assert_allclose(z, expected, rtol=0, atol=1e-12)
+    h = np.diff(z)
+    n = params["n_axial"]
+    # graded: symmetric, growing from each edge to the middle, the edge layer thinner than
+    # the uniform B / n (the sine's slope vanishes at the edges: s' = 1 - g there)
+    assert_allclose(h, h[::-1], rtol=1e-9)
+    assert np.all(np.diff(h[: (n + 1) // 2]) > 0)
+    assert h[0] < WIDTH / n
+
+
+def test_axial_layers_without_grading_are_equal_and_bad_input_is_named(make_meshes):
+    assert_allclose(make_meshes.axial_layers(4), [0.25, 0.5, 0.75, 1.0], rtol=1e-15)
+    # nested: the boundaries of n layers are among those of 2 n at the same grading
+    coarse, fine = make_meshes.axial_layers(3, 0.6), make_meshes.axial_layers(6, 0.6)
+    assert_allclose(coarse, fine[1::2], rtol=1e-14)
+    with pytest.raises(ValueError, match="axial_grading"):
+        make_meshes.axial_layers(3, 1.0)
+    with pytest.raises(ValueError, match="n_axial"):
+        make_meshes.axial_layers(0, 0.5)
+
+
+def _responses(name):
+    """On the main job's film (96 x 24, grading 0.6): the mid-plane deflection at phi = 90 deg
+    under a smooth half-cosine pressure of 10 MPa peak there, and the edge deflection under a
+    film-resolved edge patch (10 MPa, raised cosine over 30 deg, falling linearly to 0 over the
+    outer 1 mm of the width at z = -B/2), m."""
+    h = load_housing(MESHES / f"{name}.msh", MATERIALS, supports=(Support("shank_end"),), order=2)
+    fm = ef.film_mesh(GEOM, 96, 24, axial_grading=0.6)
+    C = compliance_matrix(h, fm, use_cache=False)
+    A = fm.lumped_mass()
+    dphi = np.mod(fm.phi - np.pi / 2 + np.pi, 2 * np.pi) - np.pi
+    on = np.isclose(dphi, 0.0, atol=1e-9)
+    k_mid = np.flatnonzero(on)[np.argmin(np.abs(fm.z[on]))]
+    k_edge = np.flatnonzero(on)[np.argmin(fm.z[on])]
+    smooth = C.apply(10e6 * np.maximum(np.cos(dphi), 0.0) * A)
+    half = np.radians(15.0)
+    bump = np.where(np.abs(dphi) < half, 0.5 * (1 + np.cos(np.pi * dphi / half)), 0.0)
+    patch = C.apply(10e6 * bump * np.clip(1 - (fm.z - fm.z_min) / 1e-3, 0.0, None) * A)
+    return smooth[k_mid], patch[k_edge]
+
+
+@pytest.mark.slow
+def test_family_converges_globally_and_resolves_the_edge_compliance():
+    # about 10 min: three P2 compliances on the 96 x 24 film (the largest 86 325 dofs)
+    mid, edge = np.array([_responses(n) for n in FAMILY]).T
+    # the global compliance is mesh-converged already on the coarsest: the mid-plane
+    # deflection under a smooth load agrees to 1 % (measured spread 0.7 % over rod_coarse,
+    # rod_fine and the family)
+    assert np.ptp(mid) <= 0.01 * mid.mean()
+    # the local compliance of the bore edge (free end face beside it) is resolved by the
+    # graded layers: each doubling softens the edge further (measured 0.152, 0.194 um, ...)
+    assert edge[0] < edge[1] < edge[2]
