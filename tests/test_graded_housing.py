@@ -87,17 +87,23 @@ def _responses(name):
     half = np.radians(15.0)
     bump = np.where(np.abs(dphi) < half, 0.5 * (1 + np.cos(np.pi * dphi / half)), 0.0)
     patch = C.apply(10e6 * bump * np.clip(1 - (fm.z - fm.z_min) / 1e-3, 0.0, None) * A)
-    return smooth[k_mid], patch[k_edge]
+    return smooth[k_mid], patch[k_edge], C.matrix[k_edge, k_edge]
 
 
 @pytest.mark.slow
 def test_family_converges_globally_and_resolves_the_edge_compliance():
-    # about 10 min: three P2 compliances on the 96 x 24 film (the largest 86 325 dofs)
-    mid, edge = np.array([_responses(n) for n in FAMILY]).T
+    # about 10-20 min: three P2 compliances on the 96 x 24 film (the largest 86 325 dofs)
+    mid, edge, point = np.array([_responses(n) for n in FAMILY]).T
     # the global compliance is mesh-converged already on the coarsest: the mid-plane
-    # deflection under a smooth load agrees to 1 % (measured spread 0.7 % over rod_coarse,
-    # rod_fine and the family)
-    assert np.ptp(mid) <= 0.01 * mid.mean()
-    # the local compliance of the bore edge (free end face beside it) is resolved by the
-    # graded layers: each doubling softens the edge further (measured 0.152, 0.194 um, ...)
+    # deflection under a smooth load agrees to 1.5 % (measured spread 0.9 % over the family,
+    # 2.867-2.893 um; rod_coarse and rod_fine lie inside it)
+    assert np.ptp(mid) <= 0.015 * mid.mean()
+    # the local compliance of the bore edge under a film-resolved edge load is resolved by
+    # the graded layers: each doubling softens the edge, by less each time (measured 0.152,
+    # 0.194, 0.218 um: observed order 0.8, not yet asymptotic)
     assert edge[0] < edge[1] < edge[2]
+    assert edge[2] - edge[1] < edge[1] - edge[0]
+    # a point force on a film node has no mesh limit (a concentrated force on a continuum):
+    # its compliance grows with each doubling (measured x 1.73, x 1.55), which is why the
+    # film's nodal forces, applied as point forces, make the finest housings' bore wavy
+    assert point[1] > 1.3 * point[0] and point[2] > 1.3 * point[1]

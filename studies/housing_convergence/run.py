@@ -94,13 +94,19 @@ def _axial_profile(mesh, u, mid) -> dict:
 def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     """Every number of one housing mesh (SI), see the module docstring."""
     from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
+    from ehdfem.cases.kinds import case_path
     from ehdfem.ehd.instant import ehd_equilibrium
+    from ehdfem.structure.compliance import compliance_key, default_cache_dir
     from ehdfem.ehd.load_cycle import run_load_cycle
     from ehdfem.ehd.options import FilmOptions
     from ehdfem.film.results import film_metrics
 
     case = _case(mesh_name)
     geom, oil, mesh = bearing_from_case(case)
+    sec = case.sections["housing"]
+    # no cached matrix: the build is timed (the probe reads the one this build writes)
+    key = compliance_key(sec.build(case_path(case, sec.mesh)), mesh)
+    (default_cache_dir() / f"compliance-{key}.npz").unlink(missing_ok=True)
     t0 = time.perf_counter()
     elastic, info = elastic_from_case(case, mesh)
     t_build = time.perf_counter() - t0
@@ -150,6 +156,36 @@ def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     return rec
 
 
+def probe(mesh_name: str) -> dict:
+    """The compliance's response to three loads on the main job's film at the loaded angle
+    phi = 90 deg (the compliance read from the cache :func:`measure` filled), m: the
+    mid-plane deflection under a smooth half-cosine pressure of 10 MPa peak; the edge
+    deflection under a film-resolved edge patch (10 MPa, a raised cosine over 30 deg,
+    falling linearly to 0 over the outer 1 mm of the width at z = -B/2); the compliance of
+    a point force on the edge node, m/N (the diagonal of C)."""
+    from ehdfem.cases.build import bearing_from_case
+    from ehdfem.cases.kinds import case_path
+    from ehdfem.structure.compliance import compliance_matrix
+
+    case = _case(mesh_name)
+    _, _, fm = bearing_from_case(case)
+    sec = case.sections["housing"]
+    C = compliance_matrix(sec.build(case_path(case, sec.mesh)), fm)
+    A = fm.lumped_mass()
+    dphi = np.mod(fm.phi - np.pi / 2 + np.pi, 2 * np.pi) - np.pi
+    on = np.isclose(dphi, 0.0, atol=1e-9)
+    k_mid = np.flatnonzero(on)[np.argmin(np.abs(fm.z[on]))]
+    k_edge = np.flatnonzero(on)[np.argmin(fm.z[on])]
+    smooth = C.apply(10e6 * np.maximum(np.cos(dphi), 0.0) * A)
+    half = np.radians(15.0)
+    bump = np.where(np.abs(dphi) < half, 0.5 * (1 + np.cos(np.pi * dphi / half)), 0.0)
+    patch = C.apply(10e6 * bump * np.clip(1 - (fm.z - fm.z_min) / 1e-3, 0.0, None) * A)
+    return {"smooth_mid": float(smooth[k_mid]),
+            "smooth_edge_minus_mid": float(smooth[k_edge] - smooth[k_mid]),
+            "patch_edge": float(patch[k_edge]),
+            "point_edge": float(C.matrix[k_edge, k_edge])}
+
+
 def analyse(records: dict) -> dict:
     """Richardson on :data:`SEQUENCE` per quantity; each mesh's deviation from the
     extrapolated value and whether it meets the tolerance."""
@@ -186,6 +222,8 @@ def report(records: dict, table: dict) -> str:
              "(`studies/testrig/running_in.toml`, 96 x 24 film) with only `housing.mesh` changed;",
              "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
              "3000 rpm, on the new shell.", "", "## Cost", "",
+             "Wall times on a shared 2-core machine (up to two of these runs at once beside",
+             "other work, load average 2-6): indicative to a factor of about 2.", "",
              "| mesh | modes | compliance build (s) | steady solve (s) | one 24-step cycle (s) |",
              "|---|---|---|---|---|"]
     for n in names:
@@ -193,6 +231,19 @@ def report(records: dict, table: dict) -> str:
         cyc = "-" if r["cycle_wall_time"] is None else f"{r['cycle_wall_time']:.0f}"
         lines.append(f"| {n} | {r['modes']} | {r['compliance_build_time']:.1f} | "
                      f"{r['steady_solve_time']:.1f} | {cyc} |")
+    lines += ["", "## The compliance alone", "",
+              "Responses at the loaded angle phi = 90 deg on the 96 x 24 film: a smooth",
+              "half-cosine pressure (10 MPa peak) at the mid-plane and the edge less the",
+              "mid-plane; an edge patch (10 MPa over 30 deg and the outer 1 mm) at the edge;",
+              "a point force on the edge film node (the diagonal of C).", "",
+              "| mesh | smooth, mid-plane (um) | smooth, edge - mid (um) | edge patch, edge (um) |"
+              " point force, edge (nm/N) |", "|---|---|---|---|---|"]
+    for n in names:
+        r = records[n]
+        if "patch_edge" in r:
+            lines.append(f"| {n} | {r['smooth_mid'] * 1e6:.4f} | "
+                         f"{r['smooth_edge_minus_mid'] * 1e6:.4f} | {r['patch_edge'] * 1e6:.4f} | "
+                         f"{r['point_edge'] * 1e9:.4g} |")
     lines += ["", "## The numbers at 80 kN", "",
               "| quantity | " + " | ".join(names) + " | extrapolated | GCI | order |",
               "|---|" + "---|" * (len(names) + 3)]
@@ -289,6 +340,10 @@ def main(argv=None) -> int:
         print(f"{name}: {rec['modes']} modes, edge gaps {rec['gap_min_edge_z0'] * 1e6:.3f} / "
               f"{rec['gap_min_edge_z1'] * 1e6:.3f} um, p_c {rec['peak_asperity_pressure'] / 1e6:.3g}"
               f" MPa", flush=True)
+    for path in sorted(args.work.glob("*.json")):
+        rec = json.loads(path.read_text())
+        if "patch_edge" not in rec:  # records of before the probe: the compliance is cached
+            path.write_text(json.dumps(rec | probe(rec["mesh"]), indent=1) + "\n")
     records = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))}
     records = {n: records[n] for n in MESHES if n in records}
     table = analyse(records)
