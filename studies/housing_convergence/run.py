@@ -30,7 +30,6 @@ import json
 import logging
 import math
 import os
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -53,7 +52,7 @@ MESHES = ("rod_coarse", "rod_graded_3", "rod_graded_6", "rod_graded_12", "rod_fi
 SEQUENCE = ("rod_graded_3", "rod_graded_6", "rod_graded_12")
 RATIO, FORMAL_ORDER = 2.0, 2.0
 
-#: name -> (how to read it from a mesh's record, unit, what it is, tolerance on the base)
+#: the quantities of a mesh's record: name -> (unit, what it is)
 QUANTITIES = {
     "gap_min_edge_z0": ("um", "smallest gap, edge z = -B/2"),
     "gap_min_edge_z1": ("um", "smallest gap, edge z = +B/2"),
@@ -96,10 +95,10 @@ def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
     from ehdfem.cases.kinds import case_path
     from ehdfem.ehd.instant import ehd_equilibrium
-    from ehdfem.structure.compliance import compliance_key, default_cache_dir
     from ehdfem.ehd.load_cycle import run_load_cycle
     from ehdfem.ehd.options import FilmOptions
     from ehdfem.film.results import film_metrics
+    from ehdfem.structure.compliance import compliance_key, default_cache_dir
 
     case = _case(mesh_name)
     geom, oil, mesh = bearing_from_case(case)
