@@ -92,7 +92,8 @@ def _responses(name):
 
 @pytest.mark.slow
 def test_family_converges_globally_and_resolves_the_edge_compliance():
-    # about 10-20 min: three P2 compliances on the 96 x 24 film (the largest 86 325 dofs)
+    # 8 min measured beside other work: three P2 compliances on the 96 x 24 film (the
+    # largest 86 325 dofs)
     mid, edge, point = np.array([_responses(n) for n in FAMILY]).T
     # the global compliance is mesh-converged already on the coarsest: the mid-plane
     # deflection under a smooth load agrees to 1.5 % (measured spread 0.9 % over the family,
