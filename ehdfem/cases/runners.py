@@ -674,7 +674,8 @@ def _case_sections(case: Case) -> dict:
     and ``running_in.checkpoint`` (a resumed run may go further than the first),
     ``running_in.error_estimate`` (it reads a result, it does not change one), and
     ``mesh.memory_check`` and ``mesh.memory_fraction`` (they refuse a run, never change it). Files
-    named by the case count by their content.
+    named by the case count by their content. ``housing.load_transfer`` counts only when it is
+    not the default "nodal" (checkpoints written before the key existed resume).
     """
     d = case.to_dict()
     for name in ("case", "assumptions"):
@@ -693,6 +694,8 @@ def _case_sections(case: Case) -> dict:
     if d.get("housing"):
         housing = dict(d["housing"])
         housing["mesh"] = file_digest(case_path(case, housing["mesh"]))
+        if housing.get("load_transfer") == "nodal":  # the default: the fingerprints of before
+            del housing["load_transfer"]
         d["housing"] = housing
     return {name: fingerprint(sec)[:16] for name, sec in sorted(d.items())}
 

@@ -24,7 +24,7 @@ from ..geometry import HOLE_FRAMES, BearingGeometry, SupplyGroove, SupplyHole
 from ..linalg.settings import MemorySettings
 from ..lubricant import DENSITY_LAWS, PRESSURE_LAWS, Lubricant
 from ..running_in.loop import Criteria, OperatingPoint, rig_programme
-from ..structure.housing import ElasticMaterial, Support, load_housing
+from ..structure.housing import LOAD_TRANSFERS, ElasticMaterial, Support, load_housing
 from ..structure.shaft import Shaft, ShaftMaterial, ShaftSection, ShaftSupport
 from ..thermal import HeatBalance
 from ..wear import WearModel
@@ -1199,6 +1199,14 @@ class HousingSection:
         "rank, eigenvalues above 1e-12 of the largest: a truncated one loses the local "
         "compliance that limits the edge pressure peaks)",
     )
+    load_transfer: str = key(
+        "nodal",
+        Choice(LOAD_TRANSFERS),
+        "-",
+        "how the film's load reaches the bore: nodal (the film's nodal forces as point forces "
+        "on the bore, interpolation) or distributed (the pressure as a traction, integrated "
+        "against the bore's shape functions: an edge compliance with a mesh limit)",
+    )
 
     def validate(self, k: str) -> None:
         if not self.mesh.strip():
@@ -1214,7 +1222,11 @@ class HousingSection:
             "lining": ElasticMaterial(self.lining_E, self.lining_nu),
         }
         return load_housing(
-            path, mats, supports=(Support(self.support_surface),), order=self.order
+            path,
+            mats,
+            supports=(Support(self.support_surface),),
+            order=self.order,
+            load_transfer=self.load_transfer,
         )
 
 

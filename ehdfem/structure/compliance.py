@@ -9,8 +9,10 @@ film dofs (m, positive outwards, so pressure opens the gap):
 
 with S the static flexibility of the housing (supports and inertia relief,
 :class:`~ehdfem.structure.housing.StaticSolver`), N the radial components at
-the bore nodes and P the interpolation from bore nodes to film dofs
-(:meth:`~ehdfem.structure.housing.Housing.transfer`). The stiffness is
+the bore nodes and P the transfer from bore nodes to film dofs
+(:meth:`~ehdfem.structure.housing.Housing.transfer`: interpolation for the
+housing's ``load_transfer = "nodal"``, the lumped L2 projection for
+``"distributed"``). The stiffness is
 factorised once and all right-hand sides are solved in blocks, on whichever
 side is smaller: the film dofs (C = B (S B^T)) or the bore nodes
 (S_b = N S N^T, then C = P S_b P^T).
@@ -290,7 +292,13 @@ def default_cache_dir() -> Path:
 
 
 def compliance_key(housing: Housing, film_mesh) -> str:
-    """SHA-256 of the housing (mesh, materials, supports, order) and the film dof coordinates."""
+    """SHA-256 of the housing (mesh, materials, supports, order, load transfer) and the film
+    dof coordinates.
+
+    The load transfer enters through :meth:`~ehdfem.structure.housing.Housing.fingerprint`:
+    a "nodal" and a "distributed" compliance of the same housing and film never share a
+    cache entry (the "nodal" key is the one of before the option existed).
+    """
     h = hashlib.sha256()
     h.update(_CACHE_VERSION.encode())
     h.update(housing.fingerprint().encode())

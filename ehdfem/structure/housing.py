@@ -19,8 +19,10 @@ motion those dofs impose).
 
 The bore is found by a tolerance band on the radius (not facet midpoints,
 which lie inside a curved surface); the transfer between film dofs and the
-bore is by interpolation in the (R phi, z) parametrisation of the bore
-triangles (:meth:`Housing.transfer`).
+bore works in the (R phi, z) parametrisation of the bore triangles
+(:meth:`Housing.transfer`): by interpolation at the film dofs (``"nodal"``, the
+film's nodal forces act as point forces) or by the film's pressure integrated
+against the bore's shape functions (``"distributed"``, a traction).
 
 Sign convention (docs/theory.md, "The gap"): the radial displacement of the bore
 surface is positive outwards (away from the journal); a radial nodal force is
@@ -52,6 +54,7 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "STEEL",
+    "LOAD_TRANSFERS",
     "ElasticMaterial",
     "Housing",
     "StaticSolver",
@@ -116,6 +119,17 @@ class Support:
         c = self.components
         if not c or any(ch not in "xyz" for ch in c) or len(set(c)) != len(c):
             raise ValueError(f"Support.components must be a non-empty subset of 'xyz', got {c!r}")
+
+
+#: the film-to-bore load transfers of :meth:`Housing.transfer` (the first is the default)
+LOAD_TRANSFERS = ("nodal", "distributed")
+
+
+def _check_load_transfer(load_transfer) -> str:
+    if not isinstance(load_transfer, str) or load_transfer not in LOAD_TRANSFERS:
+        raise ValueError(f"load_transfer must be one of {', '.join(map(repr, LOAD_TRANSFERS))}, "
+                         f"got {load_transfer!r}")
+    return load_transfer
 
 
 #: ``Housing.factorize`` orders the stiffness by nested dissection from this many free
@@ -251,6 +265,10 @@ class Housing:
         Scalar nodes on the bore (indices into ``doflocs``).
     bore_facets : ndarray, shape (3 or 6, n_bore_triangles)
         Nodes of each bore triangle: vertices, then (P2) edges 01, 12, 20.
+    load_transfer : str
+        How the film's load reaches the bore, "nodal" (default) or "distributed"
+        (:meth:`transfer`); ``dataclasses.replace(housing, load_transfer=...)`` gives
+        the same housing with the other one.
     """
 
     mesh: MeshTet1
@@ -271,6 +289,10 @@ class Housing:
     bore_facets: np.ndarray
     _gram: np.ndarray
     volume: float
+    load_transfer: str = "nodal"
+
+    def __post_init__(self):
+        _check_load_transfer(self.load_transfer)
 
     @property
     def n_nodes(self) -> int:
@@ -305,24 +327,36 @@ class Housing:
         return sp.csr_matrix((n.T.ravel(), (rows, cols)), shape=(nb.size, self.n_dofs))
 
     def transfer(self, film_mesh) -> sp.csr_matrix:
-        """Interpolation P (n_film_dofs x n_bore_nodes) from bore nodes to film dofs.
+        """Transfer P (n_film_dofs x n_bore_nodes) between bore nodes and film dofs.
 
-        Each film dof (phi, z) is located in a bore triangle in the (R phi, z)
-        parametrisation and weighted by the triangle's P1 or P2 shape functions
-        there. ``P @ u_r`` is the radial displacement at the film dofs; ``P.T @ f``
-        the work-equivalent radial nodal forces of film nodal forces ``f``. The
-        weights of every row sum to 1, so the total force is kept.
+        ``P @ u_r`` is the radial displacement at the film dofs for the radial
+        displacement ``u_r`` of the bore nodes; ``P.T @ f`` the radial nodal forces of
+        the bore for film nodal forces ``f`` (``p * film_mesh.lumped_mass()``). The
+        weights of every row sum to 1, so the total force is kept. Both work in the
+        (R phi, z) parametrisation of the bore triangles; by :attr:`load_transfer`:
+
+        * ``"nodal"``: each film dof is located in a bore triangle and weighted by the
+          triangle's P1 or P2 shape functions there (interpolation; the film's nodal
+          forces act on the bore as point forces).
+        * ``"distributed"``: P = D^{-1} M^T with M[i, j] = int N_i phi_j dA over the
+          film (N_i the bore's shape functions, phi_j the film's P1 ones, the film's
+          quadrature) and D = diag(int phi_j dA) the film's lumped mass. ``P @ u_r`` is
+          the lumped L2 projection of the bore's displacement onto the film, ``P.T @ f``
+          the work-equivalent bore forces of the traction p = D^{-1} f.
 
         Raises
         ------
         ValueError
-            If a film dof lies outside the bore (film wider than the bore, or a
-            film radius different from the bore's).
+            If a film dof (or, distributed, a film quadrature point) lies outside the
+            bore (film wider than the bore, or a film radius different from the bore's).
         """
         R = self.bore_radius
         if film_mesh.radius is not None and abs(film_mesh.radius - R) > 1e-3 * R:
             raise ValueError(f"film radius {film_mesh.radius!r} m differs from the bore radius "
                              f"{R!r} m")
+        if self.load_transfer == "distributed":
+            return _distributed_transfer(self.doflocs, self.bore_nodes, self.bore_facets, R,
+                                         film_mesh, self.order)
         s_f = np.mod(film_mesh.phi, 2 * np.pi) * R
         z_f = film_mesh.z
         return _transfer(self.doflocs, self.bore_nodes, self.bore_facets, R, s_f, z_f,
@@ -361,7 +395,9 @@ class Housing:
         return StaticSolver(housing=self, _solve=solve, _free=free, blas_threads=n_blas_threads)
 
     def fingerprint(self) -> str:
-        """SHA-256 of the mesh, order, materials, supports and rigid-mode treatment."""
+        """SHA-256 of the mesh, order, materials, supports, rigid-mode treatment and load
+        transfer (the default "nodal" adds nothing: its fingerprints, and the compliance
+        cache keys made from them, are those of the housings before the option existed)."""
         h = hashlib.sha256()
         h.update(b"ehdfem.housing/1")
         h.update(np.ascontiguousarray(self.mesh.p, dtype="<f8").tobytes())
@@ -374,6 +410,8 @@ class Housing:
             h.update(repr((s.surface, s.components)).encode())
             h.update(np.ascontiguousarray(self.surfaces[s.surface], dtype="<i8").tobytes())
         h.update(np.ascontiguousarray(self.bore_facets, dtype="<i8").tobytes())
+        if self.load_transfer != "nodal":
+            h.update(repr(("load_transfer", self.load_transfer)).encode())
         return h.hexdigest()
 
 
@@ -381,7 +419,7 @@ def load_housing(source: str | PathLike | object,
                  materials: ElasticMaterial | Mapping[str, ElasticMaterial],
                  *, supports: tuple = (), rigid_modes: str = "inertia_relief", order: int = 2,
                  bore_radius: float | None = None, bore_tolerance: float | None = None,
-                 bore_group: str = "bore") -> Housing:
+                 bore_group: str = "bore", load_transfer: str = "nodal") -> Housing:
     """Read a tetrahedral mesh and build the elastic housing.
 
     Parameters
@@ -406,6 +444,8 @@ def load_housing(source: str | PathLike | object,
         the thinnest layer of the shipped meshes is 1.3e-2 R).
     bore_group : str
         Name of the bore's physical surface (used only to find the radius).
+    load_transfer : {"nodal", "distributed"}
+        How the film's load reaches the bore (:meth:`Housing.transfer`).
 
     Returns
     -------
@@ -417,6 +457,7 @@ def load_housing(source: str | PathLike | object,
         raise ValueError(f"rigid_modes must be 'inertia_relief' or 'minimal', got {rigid_modes!r}")
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2, got {order!r}")
+    _check_load_transfer(load_transfer)
     m = source if isinstance(source, meshio.Mesh) else meshio.read(Path(source))
     points, tets, tet_tags, tris = _read_cells(m)
     names = {int(v[0]): k for k, v in m.field_data.items()} if m.field_data else {}
@@ -515,7 +556,7 @@ def load_housing(source: str | PathLike | object,
                    rigid_modes=rigid_modes, stiffness=K, fixed_dofs=fixed_dofs,
                    free_modes=free_modes, mass_modes=MN, anchor_dofs=anchor,
                    bore_radius=R, bore_nodes=bore_nodes, bore_facets=local, _gram=gram,
-                   volume=volume)
+                   volume=volume, load_transfer=load_transfer)
 
 
 # ----------------------------------------------------------------------------- reading
@@ -680,8 +721,11 @@ def _anchor_dofs(N) -> np.ndarray:
 # ----------------------------------------------------------------------------- transfer
 
 
-def _transfer(doflocs, bore_nodes, facets, R, s_f, z_f, order) -> sp.csr_matrix:
-    """Interpolation from bore nodes to points (s = R phi, z); see Housing.transfer."""
+def _transfer(doflocs, bore_nodes, facets, R, s_f, z_f, order, what="film dof") -> sp.csr_matrix:
+    """Interpolation from bore nodes to points (s = R phi, z); see Housing.transfer.
+
+    Row k holds the bore's shape functions at point k (``what`` names the points in the
+    error for one outside the bore)."""
     nb = bore_nodes
     phi = np.mod(np.arctan2(doflocs[1, nb], doflocs[0, nb]), 2 * np.pi)
     z = doflocs[2, nb]
@@ -713,7 +757,7 @@ def _transfer(doflocs, bore_nodes, facets, R, s_f, z_f, order) -> sp.csr_matrix:
     worst = lmin[r, best]
     if np.any(worst < -1e-6):
         i = int(np.argmin(worst))
-        raise ValueError(f"film dof {i} at (R phi, z) = ({s_f[i]!r}, {z_f[i]!r}) m lies outside "
+        raise ValueError(f"{what} {i} at (R phi, z) = ({s_f[i]!r}, {z_f[i]!r}) m lies outside "
                          "the bore surface of the housing mesh")
     L = np.column_stack([l0[r, best], l1[r, best], l2[r, best]])
     L = np.clip(L, 0.0, None)
@@ -731,3 +775,46 @@ def _transfer(doflocs, bore_nodes, facets, R, s_f, z_f, order) -> sp.csr_matrix:
     P.sum_duplicates()
     P.eliminate_zeros()
     return P
+
+
+#: quadrature points per call of :func:`_transfer` in :func:`_distributed_transfer` (its
+#: candidate search holds about 2 kB per point)
+_TRANSFER_CHUNK = 50_000
+
+
+def _distributed_transfer(doflocs, bore_nodes, facets, R, film_mesh, order) -> sp.csr_matrix:
+    """Q = D^{-1} M^T (n_film_dofs x n_bore_nodes), M[i, j] = int N_i phi_j dA; see
+    Housing.transfer.
+
+    The integral is the film's quadrature (points and weights of its P1 basis); the bore's
+    shape functions N_i at those points are the interpolation :func:`_transfer`. On a film
+    triangle inside one bore triangle the integrand N_i phi_j is a polynomial of degree
+    order + 1 (at most 3), integrated exactly by the film's default intorder 4; a film
+    triangle a bore edge crosses sees a kink of N_i, integrated approximately. Each row's
+    weights still sum to 1 exactly (the N_i sum to 1 at every point), and D is the film's
+    lumped mass (periodic seam included: the film's element dofs wrap).
+    """
+    ops = film_mesh.ops
+    dofs, phi_q, dx = ops.dofs, ops.phi_q, ops.dx  # (3, ne), (3, nq), (ne, nq)
+    ne, nq = dx.shape
+    xq, zq = film_mesh.quadrature_points()
+    R_f = R if film_mesh.radius is None else float(film_mesh.radius)
+    s_q = np.mod(xq / R_f, 2 * np.pi).ravel() * R  # as the dofs' (R phi) in Housing.transfer
+    z_q = zq.ravel()
+    # W[j, q] = phi_j(x_q) w_q: the film's side of the integral, (n_film_dofs x n_points)
+    w = (phi_q[:, None, :] * dx[None, :, :]).reshape(3, ne * nq)  # (3, ne * nq)
+    cols = np.arange(ne * nq)
+    rows = np.repeat(dofs, nq, axis=1)  # (3, ne * nq): the dof of local function a at point q
+    W = sp.csr_matrix((w.ravel(), (rows.ravel(), np.tile(cols, 3))),
+                      shape=(film_mesh.n_dofs, ne * nq))
+    M = sp.csr_matrix((film_mesh.n_dofs, bore_nodes.size))
+    for start in range(0, ne * nq, _TRANSFER_CHUNK):
+        stop = min(start + _TRANSFER_CHUNK, ne * nq)
+        Nb = _transfer(doflocs, bore_nodes, facets, R, s_q[start:stop], z_q[start:stop], order,
+                       what="film quadrature point")
+        M = M + W[:, start:stop] @ Nb
+    D = np.asarray(W.sum(axis=1)).ravel()  # int phi_j dA, the film's lumped mass
+    Q = (sp.diags(1.0 / D) @ M).tocsr()
+    Q.sum_duplicates()
+    Q.eliminate_zeros()
+    return Q
