@@ -224,3 +224,105 @@ def test_case_key_builds_the_housing_and_a_bad_value_names_the_key():
     assert dist["housing"] != base["housing"]
     assert {k: v for k, v in dist.items() if k != "housing"} == \
         {k: v for k, v in base.items() if k != "housing"}
+
+
+# ---------------------------------------------------------------------------------------------
+# the bore edge under housing refinement: the axially graded family rod_graded_3, _6, _12
+# (meshes/README.md: the layers halve at every level, edge layers 4.87, 1.84, 0.75 mm; the
+# cross-section fixed, bore elements 4 mm)
+
+#: films: the main job's (edge cells 0.33 mm across, 1.56 mm around), one and two halvings
+#: coarser (the housing's edge layers then as fine as, or finer than, the film's cells)
+PROBE_FILMS = {"96x24": (96, 24), "48x12": (48, 12), "24x6": (24, 6)}
+_PROBES: dict = {}
+
+
+def _edge_probe(name):
+    """For each film of PROBE_FILMS and each transfer, at the edge film node (phi = 90 deg,
+    z = -B/2): its compliance (a unit nodal force there: a point force "nodal", a hat traction
+    over its film cells "distributed"), m/N, and its deflection under an edge patch (10 MPa,
+    raised cosine over 30 deg, falling linearly to 0 over the outer 1 mm of the width), m.
+    One factorisation of the housing and two solves per film and transfer (not the full
+    compliance: C e_k = P N S N^T P^T e_k)."""
+    if name in _PROBES:
+        return _PROBES[name]
+    h = load_housing(MESHES / f"{name}.msh", ROD_MATERIALS, supports=(Support("shank_end"),),
+                     order=2)
+    solver, Nr = h.factorize(), h.radial_operator()
+    out = {}
+    for film, n in PROBE_FILMS.items():
+        fm = ef.film_mesh(GEOM, *n, axial_grading=0.6)
+        dphi = np.mod(fm.phi - np.pi / 2 + np.pi, 2 * np.pi) - np.pi
+        on = np.isclose(dphi, 0.0, atol=1e-9)
+        k = np.flatnonzero(on)[np.argmin(fm.z[on])]
+        half = np.radians(15.0)
+        bump = np.where(np.abs(dphi) < half, 0.5 * (1 + np.cos(np.pi * dphi / half)), 0.0)
+        F = np.zeros((fm.n_dofs, 2))
+        F[k, 0] = 1.0
+        F[:, 1] = 10e6 * bump * np.clip(1 - (fm.z - fm.z_min) / 1e-3, 0.0, None) * fm.lumped_mass()
+        for lt in ("nodal", "distributed"):
+            P = dataclasses.replace(h, load_transfer=lt).transfer(fm)
+            U = P @ (Nr @ solver.solve(Nr.T @ (P.T @ F)))
+            out[film, lt] = (U[k, 0], U[k, 1])
+    _PROBES[name] = out
+    return out
+
+
+def test_edge_compliance_stops_growing_with_the_distributed_transfer():
+    """rod_graded_3 -> rod_graded_6 (about 20 s: two factorisations, 24 solves)."""
+    a, b = _edge_probe("rod_graded_3"), _edge_probe("rod_graded_6")
+
+    def growth(film, lt, q):
+        return b[film, lt][q] / a[film, lt][q]
+
+    # a point force on a continuum has no mesh limit: the nodal transfer's edge compliance
+    # grows by x 1.73 (7.24 -> 12.53 nm/N, the same on every film: it is the bore's own
+    # value at the node); a film-coarse patch load, resolved by few nodal forces, grows with
+    # it (24 x 6: 0.555 -> 0.961 um, x 1.73; 48 x 12: 0.200 -> 0.281 um, x 1.40)
+    assert growth("24x6", "nodal", 0) > 1.5 and growth("24x6", "nodal", 1) > 1.5
+    assert growth("48x12", "nodal", 1) > 1.3
+    # the same film cells as tractions: the housing's edge layers (4.87, 1.84 mm) reach the
+    # 24 x 6 film's edge cell (1.15 mm across) and the responses settle: +4.7 % (2.898 ->
+    # 3.033 nm/N) and +4.6 % (0.2222 -> 0.2325 um); on 48 x 12 the patch +12.5 % (0.1443 ->
+    # 0.1624 um), the main job's 96 x 24 cells (0.33 mm) are finer than either housing
+    # (6.04 -> 8.76 nm/N, x 1.45 against the nodal x 1.73; the patch 0.141 -> 0.168 um)
+    assert growth("24x6", "distributed", 0) < 1.07 and growth("24x6", "distributed", 1) < 1.07
+    assert growth("48x12", "distributed", 1) < 1.2
+    assert growth("96x24", "distributed", 0) < growth("96x24", "nodal", 0) - 0.2
+    # the distributed edge is stiffer than the nodal one on the same housing (a traction
+    # over the cells instead of their nodal forces at points), never softer
+    for film in PROBE_FILMS:
+        for q in (0, 1):
+            assert b[film, "distributed"][q] < b[film, "nodal"][q]
+
+
+@pytest.mark.slow
+def test_edge_compliance_converges_with_the_distributed_transfer():
+    """rod_graded_3, _6, _12: the third level's change against the second's (about 2 min:
+    rod_graded_12's factorisation, 86 325 dofs, took 81 s beside other work)."""
+    levels = [_edge_probe(n) for n in ("rod_graded_3", "rod_graded_6", "rod_graded_12")]
+
+    def ratio(film, lt, q):  # (v12 - v6) / (v6 - v3): < 1 converging, > 1 diverging
+        v3, v6, v12 = (lv[film, lt][q] for lv in levels)
+        return (v12 - v6) / (v6 - v3)
+
+    # nodal: the point force's compliance grows by more at every level (7.24, 12.53, 19.47
+    # nm/N: ratio 1.31), so does the patch's on the films coarser than the housing (48 x 12:
+    # 0.200, 0.281, 0.385 um, ratio 1.29; 24 x 6: 0.555, 0.961, 1.492 um, ratio 1.31)
+    assert ratio("96x24", "nodal", 0) > 1.1
+    assert ratio("48x12", "nodal", 1) > 1.1 and ratio("24x6", "nodal", 1) > 1.1
+    # distributed: every response converges. Measured ratios: 96 x 24 point 0.57 (6.04,
+    # 8.76, 10.32 nm/N; observed order 0.8, its cells of 0.33 mm still finer than the edge
+    # layer of 0.75 mm), patch 0.28 (0.1412, 0.1678, 0.1753 um); 48 x 12 point 0.34
+    # (4.51, 5.45, 5.77 nm/N), patch 0.25; 24 x 6 point 0.35 (2.898, 3.033, 3.080 nm/N),
+    # patch 0.35 (0.2222, 0.2325, 0.2361 um)
+    for film in PROBE_FILMS:
+        for q in (0, 1):
+            assert 0.0 < ratio(film, "distributed", q) < 0.65, (film, q)
+    # and is close to its limit where the housing resolves the film's cells: on 24 x 6 the
+    # geometric extrapolation v12 + (v12 - v6) r / (1 - r) lies within 1 % of rod_graded_12
+    # (measured 0.8 % for both)
+    for q in (0, 1):
+        r = ratio("24x6", "distributed", q)
+        v6, v12 = levels[1]["24x6", "distributed"][q], levels[2]["24x6", "distributed"][q]
+        assert (v12 - v6) * r / (1 - r) < 0.01 * v12
