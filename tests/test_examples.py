@@ -180,3 +180,17 @@ def test_ex16_memory_estimate():
     assert ex.issue["direct"].total > 10.6e9 and ex.issue["amg"].total > 0.5 * 10.6e9
     assert ex.estimate.total == pytest.approx(sum(ex.estimate.parts.values()))
     assert ex.small.load > 0
+
+
+def test_ex17_load_transfer():
+    ex = load("ex17_load_transfer")
+    assert max(ex.force_error.values()) < 1e-12  # rows of both transfers sum to 1
+    # both transfers of the fine film, and the distributed one of the coarse film, give the
+    # same mid-plane deflection (measured within 0.7 %); the nodal one of the coarse film
+    # does not (+3.5 %, +1.8 %)
+    for name in ("rod_coarse", "rod_graded_3"):
+        ref = ex.fine_mid_um[name, "distributed"]
+        assert ex.fine_mid_um[name, "nodal"] == pytest.approx(ref, rel=0.005)
+        assert ex.mid_um[name, "distributed"] == pytest.approx(ref, rel=0.01)
+    # the edge compliance under housing refinement: x 1.37 nodal, x 1.08 distributed
+    assert ex.growth["nodal"] > 1.3 and ex.growth["distributed"] < 1.12
