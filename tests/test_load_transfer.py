@@ -13,11 +13,11 @@ nodal one. "Measured" numbers are those of the shipped meshes.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 from skfem.quadrature import get_quadrature
 from skfem.refdom import RefTri
 
