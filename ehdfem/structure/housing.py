@@ -53,8 +53,8 @@ from ..linalg.ordering import OrderedLU, nested_dissection
 logger = logging.getLogger(__name__)
 
 __all__ = [
-    "STEEL",
     "LOAD_TRANSFERS",
+    "STEEL",
     "ElasticMaterial",
     "Housing",
     "StaticSolver",
