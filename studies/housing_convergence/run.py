@@ -15,6 +15,11 @@ full housing compliance, Roelands oil, flow factors, Greenwood-Tripp contact) wi
 * the wall time of one 24-step load cycle from that start (meshes up to
   ``--cycle-max-modes`` modes).
 
+``--load-transfer distributed`` runs the same with ``[housing] load_transfer =
+"distributed"`` (the film pressure as a traction on the bore, docs/structures.md, "The
+load transfer"); its defaults for ``--work`` and ``--out`` are ``output_distributed/``
+and ``results_distributed/``.
+
 Each mesh's numbers are kept in ``--work`` (default ``studies/housing_convergence/output/``,
 not committed; a killed study started again reuses them). The analysis (Richardson
 extrapolation on the graded family, ``ehdfem.validation.convergence.richardson``) writes
@@ -69,11 +74,12 @@ SCALE = {"um": 1e6, "MPa": 1e-6, "-": 1.0}
 REL_TOL, GAP_TOL = 0.05, 0.05e-6
 
 
-def _case(mesh_name: str):
+def _case(mesh_name: str, load_transfer: str = "nodal"):
     from ehdfem.cases.kinds import load_case
 
     case = load_case(CASE)
-    housing = replace(case.sections["housing"], mesh=str(MESH_DIR / f"{mesh_name}.msh"))
+    housing = replace(case.sections["housing"], mesh=str(MESH_DIR / f"{mesh_name}.msh"),
+                      load_transfer=load_transfer)
     return replace(case, sections={**case.sections, "housing": housing})
 
 
@@ -90,7 +96,7 @@ def _axial_profile(mesh, u, mid) -> dict:
             "profile_z": z.tolist(), "profile_deflection": w.tolist()}
 
 
-def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
+def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal") -> dict:
     """Every number of one housing mesh (SI), see the module docstring."""
     from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
     from ehdfem.cases.kinds import case_path
@@ -100,7 +106,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     from ehdfem.film.results import film_metrics
     from ehdfem.structure.compliance import compliance_key, default_cache_dir
 
-    case = _case(mesh_name)
+    case = _case(mesh_name, load_transfer)
     geom, oil, mesh = bearing_from_case(case)
     sec = case.sections["housing"]
     # no cached matrix: the build is timed (the probe reads the one this build writes)
@@ -128,6 +134,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     mid = np.isclose(z, z_mid, atol=1e-12)
     rec = {
         "mesh": mesh_name,
+        "load_transfer": load_transfer,
         "modes": int(info["housing_modes"]),
         "compliance_build_time": float(info["housing_compliance_time"]),
         "elastic_setup_time": t_build,
@@ -155,7 +162,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int) -> dict:
     return rec
 
 
-def probe(mesh_name: str) -> dict:
+def probe(mesh_name: str, load_transfer: str = "nodal") -> dict:
     """The compliance's response to three loads on the main job's film at the loaded angle
     phi = 90 deg (the compliance read from the cache :func:`measure` filled), m: the
     mid-plane deflection under a smooth half-cosine pressure of 10 MPa peak; the edge
@@ -166,7 +173,7 @@ def probe(mesh_name: str) -> dict:
     from ehdfem.cases.kinds import case_path
     from ehdfem.structure.compliance import compliance_matrix
 
-    case = _case(mesh_name)
+    case = _case(mesh_name, load_transfer)
     _, _, fm = bearing_from_case(case)
     sec = case.sections["housing"]
     C = compliance_matrix(sec.build(case_path(case, sec.mesh)), fm)
@@ -214,11 +221,15 @@ def _fmt(v, unit):
     return "-" if v is None or not math.isfinite(v) else f"{v * SCALE[unit]:.4g}"
 
 
-def report(records: dict, table: dict) -> str:
+def report(records: dict, table: dict, load_transfer: str = "nodal") -> str:
     names = [n for n in MESHES if n in records]
+    run = ("`python studies/housing_convergence/run.py`" if load_transfer == "nodal" else
+           f"`python studies/housing_convergence/run.py --load-transfer {load_transfer}`")
+    changed = ("only `housing.mesh` changed" if load_transfer == "nodal" else
+               f"`housing.mesh` changed and `housing.load_transfer = \"{load_transfer}\"`")
     lines = ["# Convergence of the connecting-rod mesh", "",
-             "From `python studies/housing_convergence/run.py`: the main job",
-             "(`studies/testrig/running_in.toml`, 96 x 24 film) with only `housing.mesh` changed;",
+             f"From {run}: the main job",
+             f"(`studies/testrig/running_in.toml`, 96 x 24 film) with {changed};",
              "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
              "3000 rpm, on the new shell.", "", "## Cost", "",
              "Wall times on a shared 2-core machine (up to two of these runs at once beside",
@@ -321,12 +332,20 @@ def plot(records: dict, table: dict, path: Path) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--meshes", default=",".join(MESHES), help="comma-separated rod meshes")
-    ap.add_argument("--out", type=Path, default=HERE / "results")
-    ap.add_argument("--work", type=Path, default=HERE / "output")
+    ap.add_argument("--load-transfer", choices=("nodal", "distributed"), default="nodal",
+                    help="[housing] load_transfer of every run (default: the case's, nodal)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="default results/ (nodal), results_distributed/ (distributed)")
+    ap.add_argument("--work", type=Path, default=None,
+                    help="default output/ (nodal), output_distributed/ (distributed)")
     ap.add_argument("--cycle-max-modes", type=int, default=1500,
                     help="time one load cycle for meshes with at most this many modes")
     ap.add_argument("--analyse-only", action="store_true")
     args = ap.parse_args(argv)
+    lt = args.load_transfer
+    suffix = "" if lt == "nodal" else f"_{lt}"
+    args.out = HERE / f"results{suffix}" if args.out is None else args.out
+    args.work = HERE / f"output{suffix}" if args.work is None else args.work
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ["EHDFEM_CACHE"] = str(args.work / "cache")  # a fresh cache: the build is timed
@@ -334,7 +353,7 @@ def main(argv=None) -> int:
         path = args.work / f"{name}.json"
         if path.is_file() or args.analyse_only:
             continue
-        rec = measure(name, cycle_max_modes=args.cycle_max_modes)
+        rec = measure(name, cycle_max_modes=args.cycle_max_modes, load_transfer=lt)
         path.write_text(json.dumps(rec, indent=1) + "\n")
         print(f"{name}: {rec['modes']} modes, edge gaps {rec['gap_min_edge_z0'] * 1e6:.3f} / "
               f"{rec['gap_min_edge_z1'] * 1e6:.3f} um, p_c {rec['peak_asperity_pressure'] / 1e6:.3g}"
@@ -342,15 +361,16 @@ def main(argv=None) -> int:
     for path in sorted(args.work.glob("*.json")):
         rec = json.loads(path.read_text())
         if "patch_edge" not in rec:  # records of before the probe: the compliance is cached
-            path.write_text(json.dumps(rec | probe(rec["mesh"]), indent=1) + "\n")
+            path.write_text(json.dumps(rec | probe(rec["mesh"], lt), indent=1) + "\n")
     records = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))}
     records = {n: records[n] for n in MESHES if n in records}
     table = analyse(records)
     args.out.mkdir(parents=True, exist_ok=True)
-    doc = {"case": str(CASE.relative_to(ROOT)), "sequence": list(SEQUENCE), "ratio": RATIO,
+    doc = {"case": str(CASE.relative_to(ROOT)), "load_transfer": lt,
+           "sequence": list(SEQUENCE), "ratio": RATIO,
            "formal_order": FORMAL_ORDER, "records": records, "analysis": table}
     (args.out / "housing_convergence.json").write_text(json.dumps(doc, indent=1) + "\n")
-    (args.out / "report.md").write_text(report(records, table))
+    (args.out / "report.md").write_text(report(records, table, lt))
     plot(records, table, args.out / "housing_convergence.png")
     return 0
 
