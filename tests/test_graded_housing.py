@@ -78,16 +78,20 @@ def _responses(name):
     h = load_housing(MESHES / f"{name}.msh", MATERIALS, supports=(Support("shank_end"),), order=2)
     fm = ef.film_mesh(GEOM, 96, 24, axial_grading=0.6)
     C = compliance_matrix(h, fm, use_cache=False)
-    A = fm.lumped_mass()
-    dphi = np.mod(fm.phi - np.pi / 2 + np.pi, 2 * np.pi) - np.pi
-    on = np.isclose(dphi, 0.0, atol=1e-9)
-    k_mid = np.flatnonzero(on)[np.argmin(np.abs(fm.z[on]))]
-    k_edge = np.flatnonzero(on)[np.argmin(fm.z[on])]
-    smooth = C.apply(10e6 * np.maximum(np.cos(dphi), 0.0) * A)
-    half = np.radians(15.0)
-    bump = np.where(np.abs(dphi) < half, 0.5 * (1 + np.cos(np.pi * dphi / half)), 0.0)
-    patch = C.apply(10e6 * bump * np.clip(1 - (fm.z - fm.z_min) / 1e-3, 0.0, None) * A)
-    return smooth[k_mid], patch[k_edge], C.matrix[k_edge, k_edge]
+    r = _study().responses(C, fm)
+    return r["smooth_mid"], r["patch_edge"], r["point_edge"]
+
+
+def _study():
+    """studies/housing_convergence/run.py, whose probe loads these responses are (loaded by
+    path under its own name: other studies have a run.py too)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "studies" / "housing_convergence" / "run.py"
+    spec = importlib.util.spec_from_file_location("housing_convergence_study", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.mark.slow

@@ -176,7 +176,12 @@ def probe(mesh_name: str, load_transfer: str = "nodal") -> dict:
     case = _case(mesh_name, load_transfer)
     _, _, fm = bearing_from_case(case)
     sec = case.sections["housing"]
-    C = compliance_matrix(sec.build(case_path(case, sec.mesh)), fm)
+    return responses(compliance_matrix(sec.build(case_path(case, sec.mesh)), fm), fm)
+
+
+def responses(C, fm) -> dict:
+    """The three probe loads of :func:`probe` on the film ``fm`` through the compliance
+    ``C`` (a :class:`ehdfem.structure.compliance.Compliance` on ``fm``), m and m/N."""
     A = fm.lumped_mass()
     dphi = np.mod(fm.phi - np.pi / 2 + np.pi, 2 * np.pi) - np.pi
     on = np.isclose(dphi, 0.0, atol=1e-9)
