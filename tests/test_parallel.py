@@ -1,6 +1,8 @@
 """ehdfem.cases.parallel: the task runner shared by the sweep and the studies, and the LPT
 speed-up (the dask path itself: tests/test_sweep.py and tests/test_study_testrig_running_in.py)."""
 
+import os
+
 import pytest
 
 from ehdfem.cases.parallel import SERIAL, dask_client, ideal_speedup, lpt_makespan, run_tasks
@@ -44,3 +46,21 @@ def test_bad_scheduler_and_workers():
         pass
     with pytest.raises(ValueError, match="n_workers"):
         run_tasks(pow, [("a", (2, 3))], lambda *a: None, scheduler=SERIAL, n_workers=0)
+
+
+def test_local_cluster_workers_keep_the_process_allocator(monkeypatch):
+    """dask's nanny would start the workers with MALLOC_TRIM_THRESHOLD_=65536 (every freed
+    block above 64 KB back to the kernel): a rig load cycle then ran 2.4 times slower on a
+    worker (89 000 minor page faults per second). The workers of dask_client's LocalCluster
+    get the starting process's allocator settings: none here, the value given there."""
+    pytest.importorskip("distributed")
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    seen = []
+    run_tasks(os.getenv, [("trim", ("MALLOC_TRIM_THRESHOLD_",)), ("blas", ("OMP_NUM_THREADS",))],
+              lambda i, r, e: seen.append((i, r, e)), n_workers=1)
+    assert sorted(seen) == [("blas", "1", None), ("trim", None, None)]  # one BLAS thread kept
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "268435456")
+    seen.clear()
+    run_tasks(os.getenv, [("trim", ("MALLOC_TRIM_THRESHOLD_",))],
+              lambda i, r, e: seen.append((i, r, e)), n_workers=1)
+    assert seen == [("trim", "268435456", None)]

@@ -29,6 +29,10 @@ logger = logging.getLogger(__name__)
 #: the ``scheduler`` that runs the tasks in this process, one after the other, without dask
 SERIAL = "serial"
 
+#: variables of dask's worker environment (``distributed.nanny.pre-spawn-environ``) that a
+#: ``LocalCluster`` of :func:`dask_client` leaves out (see there)
+WORKER_ENVIRON_DROPPED = ("MALLOC_TRIM_THRESHOLD_",)
+
 
 def cores() -> int:
     """The processor cores this process may run on."""
@@ -73,10 +77,21 @@ def dask_client(scheduler=None, *, n_workers: int | None = None, n_tasks: int | 
         For ``n_workers`` not an integer >= 1.
     """
     check_workers(n_workers)
+    import dask
     from distributed import Client, LocalCluster
 
     with ExitStack() as stack:
         if scheduler is None:
+            # dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536: glibc then hands
+            # every freed block above 64 KB back to the kernel and faults it in again on the
+            # next allocation. A load cycle of the rig's film allocates such arrays at every
+            # Newton step: measured 89 000 minor page faults per second and 40 % system time
+            # per worker, each cycle 2.4 times slower than in a plain process. The workers
+            # get the allocator of the process that starts them instead.
+            environ = {k: v for k, v in
+                       dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k not in WORKER_ENVIRON_DROPPED}
+            stack.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": environ}))
             n = n_workers or max(1, min(cores(), n_tasks or cores()))
             options = {"dashboard_address": None, **(cluster_options or {})}
             if options["dashboard_address"] is None:
