@@ -195,3 +195,25 @@ def test_a_creeping_first_attempt_of_a_nonlinear_film_stops_early():
     assert not _stalled(film, falling)
     short = SimpleNamespace(monotone=False, n_start=1, steps=[1e-3] * 7, residuals=[1.0] * 8)
     assert not _stalled(film, short)
+
+
+def test_a_warm_start_at_the_solution_is_the_solution(rig):
+    """A Roelands film warm-started from its own solution: no Newton step.
+
+    The film's coefficients (viscosity, density, flow factors) must be those of the warm
+    start's pressure: evaluated at p = 0 the start's scaled residual is of order 1e-1
+    and the first Newton step is wasted (every time step of a load cycle paid for it).
+    """
+    from ehdfem.ehd.instant import solve_film
+
+    case, geom, oil, mesh = rig
+    options = film_options_from_case(case, mesh, contact_from_case(case))
+    e = (0.0, 0.9 * geom.radial_clearance)
+    sol = solve_film(mesh, geom, oil, e, case.operating.speed, options=options, tol=1e-9)
+    assert sol.p_max > 30e6  # measured 41 MPa: the viscosity there 1.6 times eta(0)
+    again = solve_film(mesh, geom, oil, e, case.operating.speed, options=options, tol=1e-9,
+                       initial=sol)
+    # the start is the converged iterate: its residual is the first solve's last (<= 1e-9)
+    assert again.history.iterations == 0
+    assert again.history.residuals[0] <= 1e-9
+    np.testing.assert_array_equal(again.pressure, sol.pressure)

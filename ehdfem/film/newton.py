@@ -893,6 +893,10 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                   krylov_maxiter=krylov_maxiter, settings=settings)
     blocks = _FreeBlocks(prob.K.shape[0], free, workspace, in_place=not solver.iterative)
     p, s, q, prob, warm = _start(prob, cavitation, free, solver, initial, q, coupling, jfo_kw, blocks)
+    if initial is not None and getattr(coupling, "pressure_dependent", False):
+        # the film's coefficients (viscosity, density, ...) at the warm start's pressure,
+        # not at p = 0: else the first Newton step linearises the wrong problem
+        prob = coupling.problem(q, p)
     film = _film(prob, cavitation, coupling, free, p, q, pressure_scale, tol, settings)
     it = _iterate(film, prob, p, s, q)
     residuals, steps = [it.norm()], []
