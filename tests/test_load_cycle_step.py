@@ -12,7 +12,7 @@ from test_housing_speed import smooth_compliance
 import ehdfem as ef
 from ehdfem.contact import ContactModel
 from ehdfem.ehd.instant import BearingFilm, FilmCoupling, ehd_equilibrium
-from ehdfem.ehd.load_cycle import LoadCycle, predict_state, run_load_cycle
+from ehdfem.ehd.load_cycle import LoadCycle, Orbit, periodic_prediction, predict_state, run_load_cycle
 from ehdfem.film import newton
 from ehdfem.linalg.settings import DirectSettings, SolverSettings
 from ehdfem.structure.coupling import ElasticModel
@@ -78,6 +78,70 @@ def test_predict_state_is_the_clipped_linear_extrapolation():
     assert np.allclose(g.fill_fraction, [1.0, 1.0])
     assert np.allclose(g.extras["eccentricity"], (1.5e-6, 1e-6))
     assert np.allclose(g.extras["structural"], [-0.1])
+
+
+class _S:
+    def __init__(self, p, f, e, y):
+        self.pressure, self.fill_fraction = np.array(p), np.array(f)
+        self.extras = {"eccentricity": e, "structural": np.array(y)}
+
+
+def test_periodic_prediction_shifts_the_cycle_before():
+    """y_(n+1) + (x_n - y_n), clipped as the linear extrapolation; at x_n = y_n it is
+    the cycle before's next state."""
+    y0 = _S([1.0, 2.0], [1.0, 0.5], (1e-6, 2e-6), [0.1])
+    y1 = _S([3.0, 0.5], [1.0, 0.1], (2e-6, 1e-6), [0.4])
+    x = _S([1.5, 1.0], [1.0, 0.6], (1.5e-6, 2e-6), [0.2])
+    g = periodic_prediction(x, y0, y1)
+    assert np.allclose(g.pressure, [3.5, 0.0])      # 0.5 - 1.0 clipped at 0
+    assert np.allclose(g.fill_fraction, [1.0, 0.2])  # 1.0 + 0 (clipped), 0.1 + 0.1
+    assert np.allclose(g.extras["eccentricity"], (2.5e-6, 1e-6))
+    assert np.allclose(g.extras["structural"], [0.5])
+    same = periodic_prediction(y0, y0, y1)
+    assert np.array_equal(same.pressure, y1.pressure)
+    assert np.array_equal(same.extras["structural"], y1.extras["structural"])
+
+
+def test_an_orbit_round_trips_and_checks_its_fit():
+    """Orbit.of / arrays / from_arrays keep every field; fits() refuses another step count,
+    another mesh and another structure."""
+    states = [_S([1.0 * k, 2.0], [1.0, 0.5], (k * 1e-6, 0.0), [0.1 * k]) for k in range(5)]
+    o = Orbit.of(states)
+    assert len(o) == 5 and o.structural.shape == (5, 1)
+    back = Orbit.from_arrays(o.arrays("w_"), "w_")
+    for k in Orbit.KEYS:
+        assert np.array_equal(getattr(back, k), getattr(o, k)), k
+    assert np.array_equal(back.point(3).pressure, [3.0, 2.0])
+    assert o.fits(4, states[0]) and not o.fits(5, states[0])
+    assert not o.fits(4, _S([1.0, 2.0, 3.0], [1.0, 1.0, 1.0], (0.0, 0.0), [0.0]))
+    assert not o.fits(4, _S([1.0, 2.0], [1.0, 1.0], (0.0, 0.0), [0.0, 0.0]))
+    assert Orbit.from_arrays({}, "w_") is None
+
+
+def test_the_cycle_before_starts_the_next_run(rig):
+    """A second run warm-started from a first (its orbit): the predictor starts every step
+    from the first run's orbit, shifted; the steps take at most 80 % of the Newton
+    iterations of the same run with the linear extrapolation only (measured 49 against
+    72: 2.0 against 3.0 per step), and the cycle is the same to the Newton tolerance (as
+    above: 1e-6 relative)."""
+    geom, oil, mesh, el, opts = rig
+    cyc = LoadCycle.pulsating(40e3, 4e3, 80.0, 3000 * np.pi / 30)
+    first = run_load_cycle(mesh, geom, oil, cyc, n_steps=24, max_cycles=2, require_periodic=False,
+                           elastic=el, options=opts)
+    assert first.orbit is not None and len(first.orbit) == 25
+
+    class Final:  # the first run's end without its orbit: the linear predictor only
+        def __init__(self, sol):
+            self.final = sol
+
+    kw = dict(n_steps=24, max_cycles=1, require_periodic=False, elastic=el, options=opts)
+    with_orbit = run_load_cycle(mesh, geom, oil, cyc, initial=first, **kw)
+    without = run_load_cycle(mesh, geom, oil, cyc, initial=Final(first.final), **kw)
+    n_with, n_without = int(with_orbit.newton_iterations.sum()), int(without.newton_iterations.sum())
+    assert n_with <= 0.8 * n_without, (n_with, n_without)
+    for key in ("p_max", "gap_min", "peak_asperity_pressure"):
+        a, b = np.asarray(getattr(with_orbit, key)), np.asarray(getattr(without, key))
+        assert np.allclose(a, b, rtol=1e-6, atol=1e-6 * np.abs(b).max()), key
 
 
 def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):

@@ -376,6 +376,11 @@ class CycleResult:
     asperity_sliding_integral : ndarray, shape (n_elements, n_quad), or None
         int over the cycle of ``p_c |U_slide| dt`` at the quadrature points, Pa m (the
         Archard wear depth over one cycle is k_w times this).
+    orbit : Orbit or None
+        The last cycle's states at its time levels (pressure, fill fraction, journal
+        position, structural unknowns): passed back as ``initial`` of a later
+        :func:`run_load_cycle` with the same steps, they start its Newton iterations
+        (:func:`periodic_prediction`).
     """
 
     time: np.ndarray
@@ -421,6 +426,7 @@ class CycleResult:
     gap_min_edge_z1_phi: np.ndarray | None = None
     side_flow_z0: np.ndarray | None = None
     side_flow_z1: np.ndarray | None = None
+    orbit: Orbit | None = field(default=None, repr=False)
 
     def summary(self) -> dict:
         """Cycle scalars and histories for summary.json.
@@ -638,7 +644,9 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         Periodicity tolerance on the orbit (relative to c) and the film content.
     initial : CycleResult or FilmSolution, optional
         Warm start (e.g. the previous cycle of a running-in step). Default: the
-        static equilibrium under the load at t = 0.
+        static equilibrium under the load at t = 0. A CycleResult (or any object
+        with an ``orbit``) of the same steps per cycle also lends its orbit to the
+        predictor of the first cycle.
     mass : float, optional
         Journal mass, kg (default: quasi-static). In a turning frame
         (``cycle.frame_speed``) the frame's inertial forces join the mass equation
@@ -664,12 +672,16 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         shell speed, which is the cycle's ``shell_speed(t)`` (``options.shell_speed``
         must stay 0).
     predictor : bool
-        True (default): each step's Newton starts from the linear extrapolation of the
-        two steps before it (pressure, fill fraction, journal position, structural
-        unknowns; :func:`predict_state`), and from the last step alone where that
-        start fails, no clean step precedes it, or the last step moved the journal by
-        more than ``PREDICTOR_MAX_MOVE`` (0.1) times the clearance. False: always from the last step.
-        The converged step is the same to the Newton tolerance either way.
+        True (default): each step's Newton starts from a prediction of its end state
+        (pressure, fill fraction, journal position, structural unknowns). Where the
+        cycle before is known and the journal is within ``PREDICTOR_MAX_MOVE`` (0.1)
+        times the clearance of where it was at the same instant then, from that
+        cycle's next state shifted by the present offset (:func:`periodic_prediction`);
+        else from the linear extrapolation of the two steps before
+        (:func:`predict_state`), unless no clean step precedes it or the last step
+        moved the journal by more than ``PREDICTOR_MAX_MOVE`` times the clearance; and
+        from the last step alone where the prediction fails. False: always from the
+        last step. The converged step is the same to the Newton tolerance either way.
 
     Returns
     -------
@@ -717,6 +729,9 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     bar = tqdm(total=n_steps, disable=not progress, desc="load cycle 1", unit="step", leave=False)
     residuals = []
     before = None  # the state one full step before `state` (for BDF2)
+    orbit_prev = getattr(initial, "orbit", None)  # the cycle before: Newton starts
+    if orbit_prev is not None and not orbit_prev.fits(n_steps, state):
+        orbit_prev = None
     try:
         for k in range(max_cycles):
             if k:
@@ -726,11 +741,15 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             start = state
             e_prev = np.asarray(state.extras["eccentricity"], dtype=float)
             snaps = {}
+            states = [_light(state)]
             for n in range(n_steps):
                 t1 = (n + 1) * dt0
                 prev2 = before if scheme == "bdf2" else None
-                guess = predict_state(state, before) if predictor and before is not None and \
-                    _smooth(state, before, c) else None
+                guess = None
+                if predictor and orbit_prev is not None and _near(state, orbit_prev.point(n), c):
+                    guess = periodic_prediction(state, orbit_prev.point(n), orbit_prev.point(n + 1))
+                elif predictor and before is not None and _smooth(state, before, c):
+                    guess = predict_state(state, before)
                 new, e_hist, its, clean = _advance(mesh, geom, oil, cycle, state, n * dt0, dt0, mass,
                                                    (e_prev, e_prev2), cavitation, max_halvings, tol,
                                                    options, prev2, elastic, guess)
@@ -738,6 +757,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 state = new
                 e_prev2, e_prev = e_hist
                 rec.add(state, cycle, t1, its)
+                states.append(_light(state))
                 for ts in snapshot_times:
                     if abs(ts - t1) <= 0.5 * dt0 + 1e-15 * T:
                         snaps[float(ts)] = state
@@ -749,9 +769,11 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             res = max(np.linalg.norm(e1 - e0) / c,
                       np.abs(content - content0).max() / max(np.abs(content0).max(), 1e-300))
             residuals.append(float(res))
+            orbit_prev = Orbit.of(states)
             logger.info("load cycle %d: periodicity residual %.3e", k + 1, res)
             if res < periodic_tol:
-                return rec.result(tuple(residuals), k + 1, state, snaps, start)
+                return replace(rec.result(tuple(residuals), k + 1, state, snaps, start),
+                               orbit=orbit_prev)
     finally:
         bar.close()
     if not require_periodic:
@@ -759,7 +781,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                        "periodic_tol=%g): returning the last cycle run", max_cycles,
                        ", ".join(f"{r:.2e}" for r in residuals), periodic_tol)
         out = rec.result(tuple(residuals), max_cycles, state, snaps, start)
-        return replace(out, periodic=False)
+        return replace(out, periodic=False, orbit=orbit_prev)
     raise ConvergenceError(
         f"load cycle not periodic after max_cycles={max_cycles}: residuals per cycle "
         f"{', '.join(f'{r:.2e}' for r in residuals)} (periodic_tol={periodic_tol:g})",
@@ -797,6 +819,104 @@ def _smooth(state, before, c) -> bool:
     """Whether the last step was short enough for the predictor (PREDICTOR_MAX_MOVE)."""
     move = np.subtract(state.extras["eccentricity"], before.extras["eccentricity"])
     return bool(np.linalg.norm(move) <= PREDICTOR_MAX_MOVE * c)
+
+
+class Orbit:
+    """A load cycle's states at its time levels: the next cycle's Newton starts.
+
+    Attributes
+    ----------
+    pressure, fill_fraction : ndarray, shape (n_steps + 1, n_dofs)
+        Pa and -, at t = 0, dt, ..., T.
+    eccentricity : ndarray, shape (n_steps + 1, 2)
+        m.
+    structural : ndarray, shape (n_steps + 1, n_structural), or None
+        The structural unknowns over the clearance (None without a structure).
+    """
+
+    KEYS = ("pressure", "fill_fraction", "eccentricity", "structural")
+
+    def __init__(self, pressure, fill_fraction, eccentricity, structural=None):
+        self.pressure = np.asarray(pressure, dtype=float)
+        self.fill_fraction = np.asarray(fill_fraction, dtype=float)
+        self.eccentricity = np.asarray(eccentricity, dtype=float)
+        self.structural = None if structural is None else np.asarray(structural, dtype=float)
+
+    @classmethod
+    def of(cls, states) -> Orbit | None:
+        """From the states of one cycle (None when the structure's size changes)."""
+        ys = [s.extras.get("structural") for s in states]
+        if any(y is None for y in ys):
+            ys = None
+        elif len({np.shape(y) for y in ys}) != 1:
+            return None
+        return cls([s.pressure for s in states], [s.fill_fraction for s in states],
+                   [s.extras["eccentricity"] for s in states], ys)
+
+    def __len__(self) -> int:
+        return self.pressure.shape[0]
+
+    def point(self, i: int) -> PredictedState:
+        extras = {"eccentricity": tuple(self.eccentricity[i])}
+        if self.structural is not None:
+            extras["structural"] = self.structural[i]
+        return PredictedState(self.pressure[i], self.fill_fraction[i], extras)
+
+    def fits(self, n_steps: int, state) -> bool:
+        """Whether this orbit can predict a cycle of ``n_steps`` from ``state``."""
+        y = state.extras.get("structural")
+        return (len(self) == n_steps + 1 and self.pressure.shape[1] == np.size(state.pressure)
+                and (self.structural is None) == (y is None)
+                and (y is None or self.structural.shape[1] == np.size(y)))
+
+    def arrays(self, prefix: str) -> dict:
+        return {prefix + k: getattr(self, k) for k in self.KEYS if getattr(self, k) is not None}
+
+    @classmethod
+    def from_arrays(cls, a, prefix: str) -> Orbit | None:
+        if prefix + "pressure" not in a:
+            return None
+        return cls(*(np.array(a[prefix + k]) if prefix + k in a else None for k in cls.KEYS))
+
+
+def _light(s) -> PredictedState:
+    """The fields of a state an orbit keeps (copies: no film solution held)."""
+    extras = {"eccentricity": tuple(float(v) for v in s.extras["eccentricity"])}
+    if s.extras.get("structural") is not None:
+        extras["structural"] = np.array(s.extras["structural"], dtype=float)
+    return PredictedState(np.array(s.pressure, dtype=float), np.array(s.fill_fraction, dtype=float),
+                          extras)
+
+
+def _near(state, point, c) -> bool:
+    """Whether ``state`` lies within PREDICTOR_MAX_MOVE c of the orbit point ``point``."""
+    d = np.subtract(state.extras["eccentricity"], point.extras["eccentricity"])
+    return bool(np.linalg.norm(d) <= PREDICTOR_MAX_MOVE * c)
+
+
+def periodic_prediction(state, now_before, next_before) -> PredictedState:
+    """The next step's Newton start from the cycle before: ``y_(n+1) + (x_n - y_n)``.
+
+    ``state`` is x_n, ``now_before`` and ``next_before`` the previous cycle's states at
+    the same instant and one step later (y_n, y_(n+1)); the fields as in
+    :func:`predict_state`, with the same clipping. Exact for a periodic orbit; a cycle
+    still converging to it carries its offset x_n - y_n along.
+    """
+    def shift(a, b, d):
+        return np.asarray(d, dtype=float) + (np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
+
+    extras = {"eccentricity": tuple(shift(state.extras["eccentricity"],
+                                          now_before.extras["eccentricity"],
+                                          next_before.extras["eccentricity"]))}
+    y = state.extras.get("structural")
+    if y is not None:
+        y0, y1 = now_before.extras.get("structural"), next_before.extras.get("structural")
+        extras["structural"] = shift(y, y0, y1) if y0 is not None and y1 is not None and \
+            np.shape(y0) == np.shape(y) else np.array(y, dtype=float)
+    return PredictedState(
+        np.maximum(shift(state.pressure, now_before.pressure, next_before.pressure), 0.0),
+        np.clip(shift(state.fill_fraction, now_before.fill_fraction, next_before.fill_fraction),
+                0.0, 1.0), extras)
 
 
 def predict_state(state, before) -> PredictedState:

@@ -23,7 +23,7 @@ from scipy.interpolate import LinearNDInterpolator
 from tqdm.auto import tqdm
 
 from .._validation import finite, positive
-from ..ehd.load_cycle import CycleSettings, LoadCycle, run_load_cycle
+from ..ehd.load_cycle import CycleSettings, LoadCycle, Orbit, run_load_cycle
 from ..ehd.options import FilmOptions, as_options
 from ..wear import WearModel, cycle_wear_rate, step_duration, worn_volume
 from .checkpoint import load_checkpoint, run_fingerprint, save_checkpoint
@@ -244,7 +244,8 @@ class _WarmState:
                "cavity_volume", "film_content", "peak_asperity_pressure", "asperity_load_share",
                "asperity_load")
 
-    def __init__(self, sol):
+    def __init__(self, sol, orbit: Orbit | None = None):
+        self.orbit = orbit  # the cycle's states: the next cycle's Newton starts
         self.pressure = np.array(sol.pressure)
         self.fill_fraction = np.array(sol.fill_fraction)
         self.film_content_nodal = np.array(sol.film_content_nodal)
@@ -263,6 +264,8 @@ class _WarmState:
                "warm_clearance": np.array(self.extras["clearance"])}
         if "structural" in self.extras:
             out["warm_structural"] = self.extras["structural"]
+        if self.orbit is not None:
+            out.update(self.orbit.arrays("warm_orbit_"))
         return out
 
     @classmethod
@@ -277,6 +280,7 @@ class _WarmState:
                        "clearance": float(a["warm_clearance"])}
         if "warm_structural" in a:
             self.extras["structural"] = np.array(a["warm_structural"])
+        self.orbit = Orbit.from_arrays(a, "warm_orbit_")
         return self
 
 
@@ -401,7 +405,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                 cycles=res.cycles, wear=profile - (0 if profile0 is None else profile0),
                 metrics=res.metrics())
             records.append(rec)
-            warm = _WarmState(res.final)
+            warm = _WarmState(res.final, res.orbit)
             logger.info("running-in step %d (%s): peak p_c %.3g MPa, share %.3g, max wear %.3g um",
                         rec.step, op.name, peak / 1e6, share, rec.max_wear_depth * 1e6)
             done_point = met or (op.duration is not None and t_point >= op.duration * (1 - 1e-12))
