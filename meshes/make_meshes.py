@@ -59,7 +59,16 @@ MESHES = {
                               "axial_grading": 0.6}),
     "rod_graded_6_fine": ("rod", {"size": 5.0e-3, "bore_size": 2.5e-3, "n_axial": 6,
                                   "axial_grading": 0.6}),
+    # edge-layer family (studies/housing_convergence, paired with the film's edge cell): the
+    # rod_coarse cross-section, the first layer at each bore edge 0.6, 0.3, 0.15 mm, each next
+    # layer 2.5 times thicker up to about 6 mm, the middle in equal layers (edge_layers)
+    "rod_edge_060": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "edge_layer": 0.6e-3}),
+    "rod_edge_030": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "edge_layer": 0.3e-3}),
+    "rod_edge_015": ("rod", {"size": 8.0e-3, "bore_size": 4.0e-3, "edge_layer": 0.15e-3}),
 }
+
+#: the edge-layer family's growth ratio and largest layer (:func:`edge_layers`)
+EDGE_RATIO, EDGE_MAX_LAYER = 2.5, 6.0e-3
 
 
 def _start(name: str):
@@ -99,13 +108,55 @@ def axial_layers(n_axial: int, axial_grading: float = 0.0) -> list[float]:
     return out
 
 
-def _extrude(gmsh, surfaces, width, n_axial, axial_grading=0.0):
+def edge_layers(first: float, *, width: float = WIDTH, ratio: float = EDGE_RATIO,
+                max_layer: float = EDGE_MAX_LAYER) -> list[float]:
+    """Cumulative layer heights (fractions of ``width``, last 1.0) with a given edge layer.
+
+    From each bore edge the layers grow geometrically, ``first``, ``first * ratio``, ...,
+    while a layer stays within ``max_layer`` and the middle left over is at least as thick
+    as the last graded layer; the middle is then split into ``ceil(middle / max_layer)``
+    equal layers (fewer, if that made them thinner than the last graded layer). The list is
+    symmetric about the mid-plane and the thicknesses never decrease towards it. All lengths
+    in m.
+    """
+    for name, v in (("first", first), ("width", width), ("max_layer", max_layer)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive length in m, got {v!r}")
+    if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio >= 1.0):
+        raise ValueError(f"ratio must be a number >= 1, got {ratio!r}")
+    if not first <= max_layer:
+        raise ValueError(f"first must not exceed max_layer = {max_layer!r}, got {first!r}")
+    if not 3.0 * first <= width:
+        raise ValueError(f"first must be at most width / 3 = {width / 3!r}, got {first!r}")
+    graded = [first]
+    while True:
+        nxt = graded[-1] * ratio
+        if nxt > max_layer or width - 2.0 * (sum(graded) + nxt) < nxt:
+            break
+        graded.append(nxt)
+    middle = width - 2.0 * sum(graded)
+    m = max(1, math.ceil(middle / max_layer - 1e-12))
+    if middle / m < graded[-1]:
+        m = max(1, math.floor(middle / graded[-1]))
+    heights = graded + [middle / m] * m + graded[::-1]
+    out, acc = [], 0.0
+    for h in heights:
+        acc += h
+        out.append(acc / width)
+    out[-1] = 1.0
+    return out
+
+
+def _extrude(gmsh, surfaces, width, n_axial, axial_grading=0.0, heights=None):
     """Extrude cross-section surfaces (dim 2 tags) along +Z; return {surface: volume}.
 
     Without grading, ``n_axial`` equal layers (the shipped meshes' original call); with it,
-    one element per layer at the cumulative heights of :func:`axial_layers`.
+    one element per layer at the cumulative heights of :func:`axial_layers`; with
+    ``heights`` (cumulative fractions, :func:`edge_layers`), one element per layer there.
     """
-    if axial_grading == 0.0:
+    if heights is not None:
+        layers = {"numElements": [1] * len(heights), "heights": list(heights)}
+    elif axial_grading == 0.0:
         layers = {"numElements": [n_axial]}
     else:
         layers = {"numElements": [1] * n_axial, "heights": axial_layers(n_axial, axial_grading)}
@@ -192,14 +243,18 @@ def ring(path: Path, *, radius: float = BORE_RADIUS, outer_radius: float = 40e-3
 def rod(path: Path, *, radius: float = BORE_RADIUS, width: float = WIDTH,
         lining: float = 0.3e-3, back: float = 1.5e-3, eye_radius: float = 40e-3,
         shank_width: float = 30e-3, shank_length: float = 40e-3, size: float = 5e-3,
-        bore_size: float = 3e-3, n_axial: int = 3, axial_grading: float = 0.0):
+        bore_size: float = 3e-3, n_axial: int = 3, axial_grading: float = 0.0,
+        edge_layer: float | None = None):
     """Connecting-rod big end with a two-layer shell (lining, steel back), shank along +Y.
 
     ``size`` is the element edge in the rod, ``bore_size`` along the bore and the
     shell (both m); the lining and the back are one element thick radially.
     ``n_axial`` layers across the width, clustered towards both edges by
-    ``axial_grading`` (:func:`axial_layers`; 0: equal layers).
+    ``axial_grading`` (:func:`axial_layers`; 0: equal layers); or, with ``edge_layer``
+    (m), the layers of :func:`edge_layers` with that first layer at each edge
+    (``n_axial`` and ``axial_grading`` then unused).
     """
+    heights = None if edge_layer is None else edge_layers(edge_layer, width=width)
     gmsh = _start(path.stem)
     occ = gmsh.model.occ
     z0 = -width / 2
@@ -246,7 +301,8 @@ def rod(path: Path, *, radius: float = BORE_RADIUS, width: float = WIDTH,
     gmsh.model.mesh.field.setNumber(thr, "DistMax", 4 * size)
     gmsh.model.mesh.field.setAsBackgroundMesh(thr)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    vols = _extrude(gmsh, rod_tags + back_tags + lin_tags, width, n_axial, axial_grading)
+    vols = _extrude(gmsh, rod_tags + back_tags + lin_tags, width, n_axial, axial_grading,
+                    heights)
     bore = [s for _, s in gmsh.model.getEntities(2) if _on_radius(gmsh, s, radius, 1e-3 * radius)]
     shank_end = _surfaces_where(
         gmsh, lambda bb: abs(bb[1] - y_end) < tol and abs(bb[4] - y_end) < tol)

@@ -112,3 +112,66 @@ def test_family_converges_globally_and_resolves_the_edge_compliance():
     # its compliance grows with each doubling (measured x 1.73, x 1.55), which is why the
     # film's nodal forces, applied as point forces, make the finest housings' bore wavy
     assert point[1] > 1.3 * point[0] and point[2] > 1.3 * point[1]
+
+
+EDGE_FAMILY = {"rod_edge_060": 0.6e-3, "rod_edge_030": 0.3e-3, "rod_edge_015": 0.15e-3}
+
+
+@pytest.mark.parametrize("first", [0.6e-3, 0.3e-3, 0.15e-3, 1e-3, 5e-3])
+def test_edge_layers_start_at_the_edge_layer_sum_to_the_width_and_grow(first, make_meshes):
+    cum = np.array(make_meshes.edge_layers(first))
+    h = np.diff([0.0, *cum]) * WIDTH
+    assert cum[-1] == 1.0
+    assert_allclose(h.sum(), WIDTH, rtol=1e-14)
+    # the first layer at each edge is the one asked for (to rounding)
+    assert_allclose([h[0], h[-1]], first, rtol=1e-12)
+    assert_allclose(h, h[::-1], rtol=1e-9, atol=1e-15)
+    half = h[: (len(h) + 1) // 2]
+    assert np.all(np.diff(half) >= -1e-15)  # never thinner towards the middle
+    # the graded layers grow by the ratio exactly; none beyond the largest layer asked for
+    # except the middle (never thinner than the last graded layer: at most its ratio-fold)
+    ratio = make_meshes.EDGE_RATIO
+    graded = half[np.isclose(half, first * ratio ** np.arange(len(half)), rtol=1e-12)]
+    assert len(graded) >= 1
+    assert np.all(h <= max(make_meshes.EDGE_MAX_LAYER, ratio * graded[-1]) * (1 + 1e-12))
+
+
+def test_edge_layers_name_bad_input(make_meshes):
+    with pytest.raises(ValueError, match="first"):
+        make_meshes.edge_layers(0.0)
+    with pytest.raises(ValueError, match="first"):
+        make_meshes.edge_layers(7e-3)  # beyond max_layer
+    with pytest.raises(ValueError, match="ratio"):
+        make_meshes.edge_layers(1e-3, ratio=0.5)
+    with pytest.raises(ValueError, match="max_layer"):
+        make_meshes.edge_layers(1e-3, max_layer=-1.0)
+
+
+@pytest.mark.parametrize("name", EDGE_FAMILY)
+def test_edge_layer_mesh_has_its_groups_and_stated_layers(name, make_meshes):
+    family, params = make_meshes.MESHES[name]
+    assert family == "rod" and params["edge_layer"] == EDGE_FAMILY[name]
+    m = meshio.read(MESHES / f"{name}.msh")
+    assert set(m.field_data) == {"bore", "shank_end", "lining", "back", "rod"}
+    z = np.unique(np.round(m.points[:, 2], 12))
+    expected = -WIDTH / 2 + WIDTH * np.array([0.0, *make_meshes.edge_layers(EDGE_FAMILY[name])])
+    assert_allclose(z, expected, rtol=0, atol=1e-12)
+    assert_allclose(z[1] - z[0], EDGE_FAMILY[name], rtol=1e-9)
+    # rod_coarse's cross-section: the same vertices in every layer plane as rod_coarse's
+    coarse = meshio.read(MESHES / "rod_coarse.msh").points
+    per_plane = len(coarse) // 3
+    assert len(m.points) == per_plane * len(z)
+
+
+def test_study_film_option_is_parsed_and_named():
+    study = _study()
+    assert study.parse_film("96x48:0.6") == (96, 48, 0.6)
+    assert study.run_name("rod_edge_030", "96x24:0.6") == "rod_edge_030"  # the main job's film
+    assert study.run_name("rod_edge_015", "96x48:0.6") == "rod_edge_015_film96x48g0.6"
+    with pytest.raises(ValueError, match="96x12"):
+        study.parse_film("96x12")
+    with pytest.raises(ValueError, match="1.0"):
+        study.parse_film("96x12:1.0")
+    # the paired family halves the film's edge cell and the housing's edge layer together
+    films = [study.parse_film(f)[1] for _, f in study.PAIRED]
+    assert films == [12, 24, 48]
