@@ -20,6 +20,13 @@ full housing compliance, Roelands oil, flow factors, Greenwood-Tripp contact) wi
 load transfer"); its defaults for ``--work`` and ``--out`` are ``output_distributed/``
 and ``results_distributed/``.
 
+``--film NCxNA:G`` changes the film mesh too (``[mesh] n_circumferential``, ``n_axial``,
+``axial_grading``; default the case's, ``96x24:0.6``). ``--paired`` runs the paired family
+:data:`PAIRED` instead, with the distributed load transfer: the film's axial intervals
+doubled (its edge cell about halved) together with the housing's edge layer halved
+(``meshes/rod_edge_*``), Richardson on the three pairs; defaults ``output_paired/`` and
+``results_paired/``.
+
 Each mesh's numbers are kept in ``--work`` (default ``studies/housing_convergence/output/``,
 not committed; a killed study started again reuses them). The analysis (Richardson
 extrapolation on the graded family, ``ehdfem.validation.convergence.richardson``) writes
@@ -56,6 +63,13 @@ MESHES = ("rod_coarse", "rod_graded_3", "rod_graded_6", "rod_graded_12", "rod_fi
 #: the refinement sequence for Richardson: axial layers 3, 6, 12 (ratio 2), formal order 2
 SEQUENCE = ("rod_graded_3", "rod_graded_6", "rod_graded_12")
 RATIO, FORMAL_ORDER = 2.0, 2.0
+#: the main job's film, ``NCxNA:G``
+MAIN_FILM = "96x24:0.6"
+#: the paired family: (rod mesh, film); the housing's edge layer 0.6, 0.3, 0.15 mm
+#: (meshes/make_meshes.py, ``edge_layers``) with the film's 12, 24, 48 axial intervals at
+#: grading 0.6 (edge cells 0.75, 0.33, 0.15 mm): both halved together, ratio 2
+PAIRED = (("rod_edge_060", "96x12:0.6"), ("rod_edge_030", "96x24:0.6"),
+          ("rod_edge_015", "96x48:0.6"))
 
 #: the quantities of a mesh's record: name -> (unit, what it is)
 QUANTITIES = {
@@ -74,13 +88,49 @@ SCALE = {"um": 1e6, "MPa": 1e-6, "-": 1.0}
 REL_TOL, GAP_TOL = 0.05, 0.05e-6
 
 
-def _case(mesh_name: str, load_transfer: str = "nodal"):
+def parse_film(text: str) -> tuple[int, int, float]:
+    """``"NCxNA:G"`` (e.g. ``"96x48:0.6"``) -> (n_circumferential, n_axial, axial_grading)."""
+    try:
+        cells, grading = text.split(":")
+        nc, na = (int(v) for v in cells.lower().split("x"))
+        g = float(grading)
+    except ValueError:
+        raise ValueError(f"film must read NCxNA:G, e.g. 96x48:0.6, got {text!r}") from None
+    if nc < 3 or na < 1 or not 0.0 <= g < 1.0:
+        raise ValueError(f"film needs NC >= 3, NA >= 1 and G in [0, 1), got {text!r}")
+    return nc, na, g
+
+
+def run_name(mesh_name: str, film: str | None = None) -> str:
+    """The record's key (and its file name in ``--work``): the mesh, and the film if not the
+    main job's."""
+    if film is None or parse_film(film) == parse_film(MAIN_FILM):
+        return mesh_name
+    nc, na, g = parse_film(film)
+    return f"{mesh_name}_film{nc}x{na}g{g:g}"
+
+
+def _case(mesh_name: str, load_transfer: str = "nodal", film: str | None = None):
     from ehdfem.cases.kinds import load_case
 
     case = load_case(CASE)
     housing = replace(case.sections["housing"], mesh=str(MESH_DIR / f"{mesh_name}.msh"),
                       load_transfer=load_transfer)
-    return replace(case, sections={**case.sections, "housing": housing})
+    sections = {**case.sections, "housing": housing}
+    if film is not None:
+        nc, na, g = parse_film(film)
+        sections["mesh"] = replace(case.sections["mesh"], n_circumferential=nc, n_axial=na,
+                                   axial_grading=g)
+    return replace(case, sections=sections)
+
+
+def _edge_sizes(mesh_name: str, fm) -> dict:
+    """The film's axial edge cell and the housing mesh's edge layer (both at z = -B/2), m."""
+    import meshio
+
+    zh = np.unique(np.round(meshio.read(MESH_DIR / f"{mesh_name}.msh").points[:, 2], 12))
+    zf = np.unique(np.round(fm.z, 12))
+    return {"film_edge_cell": float(zf[1] - zf[0]), "housing_edge_layer": float(zh[1] - zh[0])}
 
 
 def _axial_profile(mesh, u, mid) -> dict:
@@ -96,7 +146,8 @@ def _axial_profile(mesh, u, mid) -> dict:
             "profile_z": z.tolist(), "profile_deflection": w.tolist()}
 
 
-def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal") -> dict:
+def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal",
+            film: str | None = None) -> dict:
     """Every number of one housing mesh (SI), see the module docstring."""
     from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
     from ehdfem.cases.kinds import case_path
@@ -106,7 +157,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
     from ehdfem.film.results import film_metrics
     from ehdfem.structure.compliance import compliance_key, default_cache_dir
 
-    case = _case(mesh_name, load_transfer)
+    case = _case(mesh_name, load_transfer, film)
     geom, oil, mesh = bearing_from_case(case)
     sec = case.sections["housing"]
     # no cached matrix: the build is timed (the probe reads the one this build writes)
@@ -134,6 +185,9 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
     mid = np.isclose(z, z_mid, atol=1e-12)
     rec = {
         "mesh": mesh_name,
+        "film": film or MAIN_FILM,
+        "film_nodes": int(mesh.n_dofs),
+        **_edge_sizes(mesh_name, mesh),
         "load_transfer": load_transfer,
         "modes": int(info["housing_modes"]),
         "compliance_build_time": float(info["housing_compliance_time"]),
@@ -162,7 +216,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
     return rec
 
 
-def probe(mesh_name: str, load_transfer: str = "nodal") -> dict:
+def probe(mesh_name: str, load_transfer: str = "nodal", film: str | None = None) -> dict:
     """The compliance's response to three loads on the main job's film at the loaded angle
     phi = 90 deg (the compliance read from the cache :func:`measure` filled), m: the
     mid-plane deflection under a smooth half-cosine pressure of 10 MPa peak; the edge
@@ -173,7 +227,7 @@ def probe(mesh_name: str, load_transfer: str = "nodal") -> dict:
     from ehdfem.cases.kinds import case_path
     from ehdfem.structure.compliance import compliance_matrix
 
-    case = _case(mesh_name, load_transfer)
+    case = _case(mesh_name, load_transfer, film)
     _, _, fm = bearing_from_case(case)
     sec = case.sections["housing"]
     return responses(compliance_matrix(sec.build(case_path(case, sec.mesh)), fm), fm)
@@ -197,15 +251,16 @@ def responses(C, fm) -> dict:
             "point_edge": float(C.matrix[k_edge, k_edge])}
 
 
-def analyse(records: dict) -> dict:
-    """Richardson on :data:`SEQUENCE` per quantity; each mesh's deviation from the
-    extrapolated value and whether it meets the tolerance."""
+def analyse(records: dict, sequence=SEQUENCE) -> dict:
+    """Richardson on ``sequence`` (record keys, coarse to fine; default :data:`SEQUENCE`)
+    per quantity; each record's deviation from the extrapolated value and whether it meets
+    the tolerance."""
     from ehdfem.validation.convergence import richardson
 
     out = {}
     for q, (unit, _) in QUANTITIES.items():
-        seq = [records[n][q] for n in SEQUENCE if n in records]
-        entry = {"values": seq, "meshes": list(SEQUENCE[:len(seq)])}
+        seq = [records[n][q] for n in sequence if n in records]
+        entry = {"values": seq, "meshes": [n for n in sequence if n in records]}
         if len(seq) >= 2:
             est = richardson(seq, ratio=RATIO, formal_order=FORMAL_ORDER)
             x = est.extrapolated
@@ -226,28 +281,45 @@ def _fmt(v, unit):
     return "-" if v is None or not math.isfinite(v) else f"{v * SCALE[unit]:.4g}"
 
 
-def report(records: dict, table: dict, load_transfer: str = "nodal") -> str:
-    names = [n for n in MESHES if n in records]
-    run = ("`python studies/housing_convergence/run.py`" if load_transfer == "nodal" else
-           f"`python studies/housing_convergence/run.py --load-transfer {load_transfer}`")
+def _sizes(r: dict) -> str:
+    """The film, its edge cell and the housing's edge layer of a record (older records: -)."""
+    if "film_edge_cell" not in r:
+        return f"{r.get('film', MAIN_FILM)} | - | -"
+    return (f"{r['film']} | {r['film_edge_cell'] * 1e3:.3f} | "
+            f"{r['housing_edge_layer'] * 1e3:.3f}")
+
+
+def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SEQUENCE,
+           *, paired: bool = False) -> str:
+    names = list(records)
+    flags = (["--paired"] if paired else
+             ([] if load_transfer == "nodal" else [f"--load-transfer {load_transfer}"]))
+    run = "`" + " ".join(["python studies/housing_convergence/run.py", *flags]) + "`"
     changed = ("only `housing.mesh` changed" if load_transfer == "nodal" else
                f"`housing.mesh` changed and `housing.load_transfer = \"{load_transfer}\"`")
-    lines = ["# Convergence of the connecting-rod mesh", "",
+    if paired:
+        changed = ("`housing.load_transfer = \"distributed\"`, and `housing.mesh` and the film's "
+                   "`[mesh]` changed together (the film's axial intervals 12, 24, 48 at grading "
+                   "0.6 with the rod meshes of edge layer 0.6, 0.3, 0.15 mm)")
+    lines = ["# Convergence of the connecting-rod mesh" + (": film and housing edge refined "
+                                                           "together" if paired else ""), "",
              f"From {run}: the main job",
              f"(`studies/testrig/running_in.toml`, 96 x 24 film) with {changed};",
              "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
              "3000 rpm, on the new shell.", "", "## Cost", "",
              "Wall times on a shared 2-core machine (up to two of these runs at once beside",
-             "other work, load average 2-6): indicative to a factor of about 2.", "",
-             "| mesh | modes | compliance build (s) | steady solve (s) | one 24-step cycle (s) |",
-             "|---|---|---|---|---|"]
+             "other work, load average 2-6): indicative to a factor of about 2. Edge cell and",
+             "edge layer: the film's axial cell and the housing mesh's layer at z = -B/2.", "",
+             "| run | film | film edge cell (mm) | housing edge layer (mm) | modes | "
+             "compliance build (s) | steady solve (s) | one 24-step cycle (s) |",
+             "|---|---|---|---|---|---|---|---|"]
     for n in names:
         r = records[n]
         cyc = "-" if r["cycle_wall_time"] is None else f"{r['cycle_wall_time']:.0f}"
-        lines.append(f"| {n} | {r['modes']} | {r['compliance_build_time']:.1f} | "
+        lines.append(f"| {n} | {_sizes(r)} | {r['modes']} | {r['compliance_build_time']:.1f} | "
                      f"{r['steady_solve_time']:.1f} | {cyc} |")
     lines += ["", "## The compliance alone", "",
-              "Responses at the loaded angle phi = 90 deg on the 96 x 24 film: a smooth",
+              "Responses at the loaded angle phi = 90 deg on each run's film: a smooth",
               "half-cosine pressure (10 MPa peak) at the mid-plane and the edge less the",
               "mid-plane; an edge patch (10 MPa over 30 deg and the outer 1 mm) at the edge;",
               "a point force on the edge film node (the diagonal of C).", "",
@@ -272,7 +344,9 @@ def report(records: dict, table: dict, load_transfer: str = "nodal") -> str:
             order = f"{t['order']:.2f} f ({t['status']})"
         lines.append(f"| {what} ({unit}) | {vals} | {_fmt(t.get('extrapolated'), unit)} | "
                      f"{_fmt(t.get('gci'), unit)} | {order} |")
-    lines += ["", "Extrapolated: Richardson on " + ", ".join(SEQUENCE) + " (axial layers 3, 6, 12;",
+    what = ("the housing's edge layer and the film's axial intervals halved together" if paired
+            else "axial layers 3, 6, 12")
+    lines += ["", "Extrapolated: Richardson on " + ", ".join(sequence) + f" ({what};",
               "ratio 2; the observed order where the three levels give one in range, else the",
               "formal order 2, marked f). GCI: Roache's grid convergence index of the finest level.",
               "", "## Within tolerance of the extrapolated value", "",
@@ -293,21 +367,22 @@ def report(records: dict, table: dict, load_transfer: str = "nodal") -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(records: dict, table: dict, path: Path) -> Path:
-    """Each quantity against the modes of every mesh, the extrapolated value dashed."""
+def plot(records: dict, table: dict, path: Path, sequence=SEQUENCE) -> Path:
+    """Each quantity against the modes of every record, the extrapolated value dashed, the
+    Richardson ``sequence`` joined by a line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [n for n in MESHES if n in records]
+    names = list(records)
     fig, axes = plt.subplots(3, 4, figsize=(16, 9.5))
     for ax, (q, (unit, what)) in zip(axes.ravel(), QUANTITIES.items(), strict=False):
         for n in names:
             r = records[n]
-            mk = "o" if n in SEQUENCE else "s"
+            mk = "o" if n in sequence else "s"
             ax.plot(r["modes"], r[q] * SCALE[unit], mk, label=n)
-        seq = [n for n in SEQUENCE if n in records]
+        seq = [n for n in sequence if n in records]
         ax.plot([records[n]["modes"] for n in seq], [records[n][q] * SCALE[unit] for n in seq],
                 "k-", lw=0.8)
         x = table[q].get("extrapolated")
@@ -334,49 +409,76 @@ def plot(records: dict, table: dict, path: Path) -> Path:
     return path
 
 
+def _runs(args) -> tuple[list[tuple[str, str | None]], list[str]]:
+    """The (mesh, film) runs of the command line and the Richardson sequence (record keys)."""
+    if args.paired:
+        if args.film is not None or args.meshes is not None:
+            raise ValueError("--paired runs the family PAIRED: give neither --film nor --meshes")
+        runs = list(PAIRED)
+        return runs, [run_name(m, f) for m, f in runs]
+    if args.film is not None:
+        parse_film(args.film)  # a bad --film is named before any run
+    meshes = MESHES if args.meshes is None else [n.strip() for n in args.meshes.split(",")
+                                                 if n.strip()]
+    runs = [(n, args.film) for n in meshes]
+    return runs, [run_name(n, args.film) for n in SEQUENCE]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--meshes", default=",".join(MESHES), help="comma-separated rod meshes")
-    ap.add_argument("--load-transfer", choices=("nodal", "distributed"), default="nodal",
-                    help="[housing] load_transfer of every run (default: the case's, nodal)")
+    ap.add_argument("--meshes", default=None,
+                    help="comma-separated rod meshes (default: " + ",".join(MESHES) + ")")
+    ap.add_argument("--film", default=None,
+                    help=f"the film mesh NCxNA:G of every run (default: the case's, {MAIN_FILM})")
+    ap.add_argument("--paired", action="store_true",
+                    help="run the paired family PAIRED (film and housing edge refined together)")
+    ap.add_argument("--load-transfer", choices=("nodal", "distributed"), default=None,
+                    help="[housing] load_transfer of every run (default: the case's, nodal; "
+                         "distributed with --paired)")
     ap.add_argument("--out", type=Path, default=None,
-                    help="default results/ (nodal), results_distributed/ (distributed)")
+                    help="default results/ (nodal), results_distributed/ (distributed), "
+                         "results_paired/ (--paired)")
     ap.add_argument("--work", type=Path, default=None,
-                    help="default output/ (nodal), output_distributed/ (distributed)")
+                    help="default output/, output_distributed/, output_paired/ as --out")
     ap.add_argument("--cycle-max-modes", type=int, default=1500,
                     help="time one load cycle for meshes with at most this many modes")
     ap.add_argument("--analyse-only", action="store_true")
     args = ap.parse_args(argv)
-    lt = args.load_transfer
-    suffix = "" if lt == "nodal" else f"_{lt}"
+    lt = args.load_transfer or ("distributed" if args.paired else "nodal")
+    suffix = "_paired" if args.paired else ("" if lt == "nodal" else f"_{lt}")
     args.out = HERE / f"results{suffix}" if args.out is None else args.out
     args.work = HERE / f"output{suffix}" if args.work is None else args.work
+    runs, sequence = _runs(args)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ["EHDFEM_CACHE"] = str(args.work / "cache")  # a fresh cache: the build is timed
-    for name in [n.strip() for n in args.meshes.split(",") if n.strip()]:
-        path = args.work / f"{name}.json"
+    for name, film in runs:
+        path = args.work / f"{run_name(name, film)}.json"
         if path.is_file() or args.analyse_only:
             continue
-        rec = measure(name, cycle_max_modes=args.cycle_max_modes, load_transfer=lt)
+        rec = measure(name, cycle_max_modes=args.cycle_max_modes, load_transfer=lt, film=film)
+        rec |= probe(name, lt, film)
         path.write_text(json.dumps(rec, indent=1) + "\n")
-        print(f"{name}: {rec['modes']} modes, edge gaps {rec['gap_min_edge_z0'] * 1e6:.3f} / "
-              f"{rec['gap_min_edge_z1'] * 1e6:.3f} um, p_c {rec['peak_asperity_pressure'] / 1e6:.3g}"
-              f" MPa", flush=True)
+        print(f"{run_name(name, film)}: {rec['modes']} modes, edge gaps "
+              f"{rec['gap_min_edge_z0'] * 1e6:.3f} / {rec['gap_min_edge_z1'] * 1e6:.3f} um, p_c "
+              f"{rec['peak_asperity_pressure'] / 1e6:.3g} MPa", flush=True)
     for path in sorted(args.work.glob("*.json")):
         rec = json.loads(path.read_text())
         if "patch_edge" not in rec:  # records of before the probe: the compliance is cached
-            path.write_text(json.dumps(rec | probe(rec["mesh"], lt), indent=1) + "\n")
-    records = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))}
-    records = {n: records[n] for n in MESHES if n in records}
-    table = analyse(records)
+            path.write_text(json.dumps(rec | probe(rec["mesh"], lt, rec.get("film")), indent=1)
+                            + "\n")
+    found = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))}
+    order = [run_name(n, f) for n, f in runs] + [k for k in sorted(found)
+                                                 if k not in {run_name(n, f) for n, f in runs}]
+    records = {k: found[k] for k in order if k in found}
+    table = analyse(records, sequence)
     args.out.mkdir(parents=True, exist_ok=True)
     doc = {"case": str(CASE.relative_to(ROOT)), "load_transfer": lt,
-           "sequence": list(SEQUENCE), "ratio": RATIO,
+           "sequence": list(sequence), "ratio": RATIO,
            "formal_order": FORMAL_ORDER, "records": records, "analysis": table}
     (args.out / "housing_convergence.json").write_text(json.dumps(doc, indent=1) + "\n")
-    (args.out / "report.md").write_text(report(records, table, lt))
-    plot(records, table, args.out / "housing_convergence.png")
+    (args.out / "report.md").write_text(report(records, table, lt, sequence, paired=args.paired))
+    plot(records, table, args.out / "housing_convergence.png", sequence)
     return 0
 
 
