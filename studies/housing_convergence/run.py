@@ -168,12 +168,12 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
     t_build = time.perf_counter() - t0
     op = case.operating
     point = case.programme.build(op.temperature_C)[0]
-    film = FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure,
+    options = FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure,
                        contact=contact_from_case(case), profile=np.zeros(mesh.n_dofs))
     t_peak = 0.5 * point.cycle.period
     t0 = time.perf_counter()
     eq = ehd_equilibrium(mesh, geom, oil, point.cycle.load(t_peak), point.cycle.speed(t_peak),
-                         elastic, cavitation=op.cavitation, options=film)
+                         elastic, cavitation=op.cavitation, options=options)
     t_solve = time.perf_counter() - t0
     sol = eq.solution
     m = film_metrics(sol)
@@ -211,7 +211,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
         run_load_cycle(mesh, geom, oil, point.cycle, n_steps=ri.n_steps, initial=sol,
                        elastic=elastic, max_cycles=1, require_periodic=False,
                        periodic_tol=ri.periodic_tol, scheme=ri.scheme, cavitation=op.cavitation,
-                       options=film)
+                       options=options)
         rec["cycle_wall_time"] = time.perf_counter() - t0
     return rec
 
