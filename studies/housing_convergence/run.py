@@ -70,6 +70,18 @@ MAIN_FILM = "96x24:0.6"
 #: grading 0.6 (edge cells 0.75, 0.33, 0.15 mm): both halved together, ratio 2
 PAIRED = (("rod_edge_060", "96x12:0.6"), ("rod_edge_030", "96x24:0.6"),
           ("rod_edge_015", "96x48:0.6"))
+#: ``--paired --decompose``: the runs that, with PAIRED's, refine one side alone
+DECOMPOSE = (("rod_edge_060", MAIN_FILM), ("rod_edge_015", MAIN_FILM),
+             ("rod_edge_030", "96x12:0.6"), ("rod_edge_030", "96x48:0.6"))
+#: the families of the paired study, (mesh, film) coarse to fine, ratio 2
+FAMILIES = {
+    "paired": PAIRED,
+    "housing edge alone (film 96x24:0.6)": tuple((m, MAIN_FILM) for m, _ in PAIRED),
+    "film alone (rod_edge_030)": tuple(("rod_edge_030", f) for _, f in PAIRED),
+}
+#: the quantities the family table reports
+FAMILY_QUANTITIES = ("gap_min_edge_z0", "gap_min_edge_z1", "peak_asperity_pressure",
+                     "asperity_load_share", "p_max", "deflection_edge_minus_mid")
 
 #: the quantities of a mesh's record: name -> (unit, what it is)
 QUANTITIES = {
@@ -277,6 +289,47 @@ def analyse(records: dict, sequence=SEQUENCE) -> dict:
     return out
 
 
+def analyse_families(records: dict) -> dict:
+    """Richardson (:func:`analyse`) on each family of :data:`FAMILIES` whose three runs are
+    all in ``records``: family -> {"runs": keys, "analysis": analyse's table}."""
+    out = {}
+    for fam, runs in FAMILIES.items():
+        keys = [run_name(m, f) for m, f in runs]
+        if all(k in records for k in keys):
+            sub = {k: records[k] for k in keys}
+            out[fam] = {"runs": keys, "analysis": analyse(sub, keys)}
+    return out
+
+
+def _order(t: dict) -> str:
+    order = t.get("status", "-")
+    if t.get("order") is not None and t.get("status") == "asymptotic":
+        order = f"{t['order']:.2f}"
+    elif t.get("order") is not None:
+        order = f"{t['order']:.2f} f ({t['status']})"
+    return order
+
+
+def family_report(families: dict) -> list[str]:
+    """The lines of the report's table of the families (:func:`analyse_families`)."""
+    if not families:
+        return []
+    lines = ["", "## Each side alone and both together", "",
+             "Richardson on each family of three runs (ratio 2): the paired family, the",
+             "housing's edge layer alone at the main job's film, the film's axial intervals",
+             "alone on `rod_edge_030`.", "",
+             "| family | quantity | coarse | medium | fine | extrapolated | GCI | order |",
+             "|---|---|---|---|---|---|---|---|"]
+    for fam, entry in families.items():
+        for q in FAMILY_QUANTITIES:
+            unit, what = QUANTITIES[q]
+            t = entry["analysis"][q]
+            vals = " | ".join(_fmt(v, unit) for v in t["values"])
+            lines.append(f"| {fam} | {what} ({unit}) | {vals} | {_fmt(t.get('extrapolated'), unit)}"
+                         f" | {_fmt(t.get('gci'), unit)} | {_order(t)} |")
+    return lines
+
+
 def _fmt(v, unit):
     return "-" if v is None or not math.isfinite(v) else f"{v * SCALE[unit]:.4g}"
 
@@ -290,7 +343,7 @@ def _sizes(r: dict) -> str:
 
 
 def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SEQUENCE,
-           *, paired: bool = False) -> str:
+           *, paired: bool = False, families: dict | None = None) -> str:
     names = list(records)
     flags = (["--paired"] if paired else
              ([] if load_transfer == "nodal" else [f"--load-transfer {load_transfer}"]))
@@ -337,11 +390,7 @@ def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SE
     for q, (unit, what) in QUANTITIES.items():
         t = table[q]
         vals = " | ".join(_fmt(records[n][q], unit) for n in names)
-        order = t.get("status", "-")
-        if t.get("order") is not None and t.get("status") == "asymptotic":
-            order = f"{t['order']:.2f}"
-        elif t.get("order") is not None:
-            order = f"{t['order']:.2f} f ({t['status']})"
+        order = _order(t)
         lines.append(f"| {what} ({unit}) | {vals} | {_fmt(t.get('extrapolated'), unit)} | "
                      f"{_fmt(t.get('gci'), unit)} | {order} |")
     what = ("the housing's edge layer and the film's axial intervals halved together" if paired
@@ -364,6 +413,7 @@ def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SE
                    else f"{100 * d['relative']:+.1f} %")
             cells.append(("ok " if d["ok"] else "NO ") + err)
         lines.append(f"| {n} | {records[n]['modes']} | " + " | ".join(cells) + " |")
+    lines += family_report(families or {})
     return "\n".join(lines) + "\n"
 
 
@@ -414,8 +464,10 @@ def _runs(args) -> tuple[list[tuple[str, str | None]], list[str]]:
     if args.paired:
         if args.film is not None or args.meshes is not None:
             raise ValueError("--paired runs the family PAIRED: give neither --film nor --meshes")
-        runs = list(PAIRED)
-        return runs, [run_name(m, f) for m, f in runs]
+        runs = list(PAIRED) + (list(DECOMPOSE) if args.decompose else [])
+        return runs, [run_name(m, f) for m, f in PAIRED]
+    if args.decompose:
+        raise ValueError("--decompose needs --paired")
     if args.film is not None:
         parse_film(args.film)  # a bad --film is named before any run
     meshes = MESHES if args.meshes is None else [n.strip() for n in args.meshes.split(",")
@@ -432,6 +484,8 @@ def main(argv=None) -> int:
                     help=f"the film mesh NCxNA:G of every run (default: the case's, {MAIN_FILM})")
     ap.add_argument("--paired", action="store_true",
                     help="run the paired family PAIRED (film and housing edge refined together)")
+    ap.add_argument("--decompose", action="store_true",
+                    help="with --paired, also DECOMPOSE: each side refined alone")
     ap.add_argument("--load-transfer", choices=("nodal", "distributed"), default=None,
                     help="[housing] load_transfer of every run (default: the case's, nodal; "
                          "distributed with --paired)")
@@ -472,12 +526,15 @@ def main(argv=None) -> int:
                                                  if k not in {run_name(n, f) for n, f in runs}]
     records = {k: found[k] for k in order if k in found}
     table = analyse(records, sequence)
+    families = analyse_families(records) if args.paired else {}
     args.out.mkdir(parents=True, exist_ok=True)
     doc = {"case": str(CASE.relative_to(ROOT)), "load_transfer": lt,
            "sequence": list(sequence), "ratio": RATIO,
-           "formal_order": FORMAL_ORDER, "records": records, "analysis": table}
+           "formal_order": FORMAL_ORDER, "records": records, "analysis": table,
+           "families": families}
     (args.out / "housing_convergence.json").write_text(json.dumps(doc, indent=1) + "\n")
-    (args.out / "report.md").write_text(report(records, table, lt, sequence, paired=args.paired))
+    (args.out / "report.md").write_text(report(records, table, lt, sequence, paired=args.paired,
+                                               families=families))
     plot(records, table, args.out / "housing_convergence.png", sequence)
     return 0
 
