@@ -71,8 +71,8 @@ MAIN_FILM = "96x24:0.6"
 PAIRED = (("rod_edge_060", "96x12:0.6"), ("rod_edge_030", "96x24:0.6"),
           ("rod_edge_015", "96x48:0.6"))
 #: ``--paired --decompose``: the runs that, with PAIRED's, refine one side alone
-DECOMPOSE = (("rod_edge_060", MAIN_FILM), ("rod_edge_015", MAIN_FILM),
-             ("rod_edge_030", "96x12:0.6"), ("rod_edge_030", "96x48:0.6"))
+DECOMPOSE = (("rod_edge_060", MAIN_FILM), ("rod_edge_030", "96x12:0.6"),
+             ("rod_edge_030", "96x48:0.6"), ("rod_edge_015", MAIN_FILM))
 #: the families of the paired study, (mesh, film) coarse to fine, ratio 2
 FAMILIES = {
     "paired": PAIRED,
