@@ -334,6 +334,14 @@ def _fmt(v, unit):
     return "-" if v is None or not math.isfinite(v) else f"{v * SCALE[unit]:.4g}"
 
 
+#: the machine the wall times of each report were measured on
+CONDITIONS = ("Wall times on a shared 2-core machine (up to two of these runs at once beside",
+              "other work, load average 2-6): indicative to a factor of about 2.")
+CONDITIONS_PAIRED = ("Wall times on a shared 2-core machine (one of these runs at a time, beside",
+                     "another user's load-cycle runs, load average 2-3; OMP/OpenBLAS one",
+                     "thread): indicative to a factor of about 2.")
+
+
 def _sizes(r: dict) -> str:
     """The film, its edge cell and the housing's edge layer of a record (older records: -)."""
     if "film_edge_cell" not in r:
@@ -360,9 +368,9 @@ def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SE
              f"(`studies/testrig/running_in.toml`, 96 x 24 film) with {changed};",
              "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
              "3000 rpm, on the new shell.", "", "## Cost", "",
-             "Wall times on a shared 2-core machine (up to two of these runs at once beside",
-             "other work, load average 2-6): indicative to a factor of about 2. Edge cell and",
-             "edge layer: the film's axial cell and the housing mesh's layer at z = -B/2.", "",
+             *(CONDITIONS_PAIRED if paired else CONDITIONS),
+             "Edge cell and edge layer: the film's axial cell and the housing mesh's layer at",
+             "z = -B/2.", "",
              "| run | film | film edge cell (mm) | housing edge layer (mm) | modes | "
              "compliance build (s) | steady solve (s) | one 24-step cycle (s) |",
              "|---|---|---|---|---|---|---|---|"]
