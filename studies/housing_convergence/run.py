@@ -70,14 +70,18 @@ MAIN_FILM = "96x24:0.6"
 #: grading 0.6 (edge cells 0.75, 0.33, 0.15 mm): both halved together, ratio 2
 PAIRED = (("rod_edge_060", "96x12:0.6"), ("rod_edge_030", "96x24:0.6"),
           ("rod_edge_015", "96x48:0.6"))
-#: ``--paired --decompose``: the runs that, with PAIRED's, refine one side alone
+#: ``--paired --decompose``: the runs that, with PAIRED's, refine one side alone (the film
+#: to 96 x 96 on rod_edge_030: a fourth film level)
 DECOMPOSE = (("rod_edge_060", MAIN_FILM), ("rod_edge_030", "96x12:0.6"),
-             ("rod_edge_030", "96x48:0.6"), ("rod_edge_015", MAIN_FILM))
+             ("rod_edge_030", "96x48:0.6"), ("rod_edge_015", MAIN_FILM),
+             ("rod_edge_030", "96x96:0.6"))
 #: the families of the paired study, (mesh, film) coarse to fine, ratio 2
 FAMILIES = {
     "paired": PAIRED,
     "housing edge alone (film 96x24:0.6)": tuple((m, MAIN_FILM) for m, _ in PAIRED),
     "film alone (rod_edge_030)": tuple(("rod_edge_030", f) for _, f in PAIRED),
+    "film alone, one level finer (rod_edge_030)": tuple(
+        ("rod_edge_030", f) for f in ("96x24:0.6", "96x48:0.6", "96x96:0.6")),
 }
 #: the quantities the family table reports
 FAMILY_QUANTITIES = ("gap_min_edge_z0", "gap_min_edge_z1", "peak_asperity_pressure",
@@ -317,7 +321,7 @@ def family_report(families: dict) -> list[str]:
     lines = ["", "## Each side alone and both together", "",
              "Richardson on each family of three runs (ratio 2): the paired family, the",
              "housing's edge layer alone at the main job's film, the film's axial intervals",
-             "alone on `rod_edge_030`.", "",
+             "alone on `rod_edge_030` (12, 24, 48; and 24, 48, 96).", "",
              "| family | quantity | coarse | medium | fine | extrapolated | GCI | order |",
              "|---|---|---|---|---|---|---|---|"]
     for fam, entry in families.items():
