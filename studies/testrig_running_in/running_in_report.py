@@ -13,7 +13,43 @@ EXPECTED = {
     "temperature": ("rises", "hotter oil: lower viscosity (Vogel), a thinner film, more contact"),
     "roughness": ("rises", "rougher surfaces: the asperities touch at a larger gap, more contact"),
 }
-_GAP_EXPECTED = {"speed": "rises", "temperature": "falls", "roughness": "constant or falls"}
+#: the smallest nominal gap: it sits at an edge in mixed lubrication (h / sigma about 1), where
+#: a rougher surface carries more of the load at a given gap (Greenwood-Tripp is a function of
+#: h / sigma) and lowers the pressure flow (Patir-Cheng phi_x < 1 for isotropic roughness below
+#: h / sigma of about 3): both raise the gap under the same load
+_GAP_EXPECTED = {"speed": "rises", "temperature": "falls", "roughness": "rises"}
+
+
+def _resolution_word(n_circumferential: int) -> str:
+    """What the film's resolution is, against the main job's 96 around."""
+    if n_circumferential <= 48:
+        return "coarse"
+    if n_circumferential <= 96:
+        return "the main job's resolution, whose discretisation error the convergence study estimates"
+    return "twice the main job's resolution in space and time"
+
+
+def _resolution_note(n_circumferential: int) -> str:
+    """The discussion's line on how far the run is from converged."""
+    if n_circumferential <= 48:
+        return ("- The film mesh is coarse: the first step's peak asperity pressure changes by a "
+                "factor of several with the mesh (`studies/testrig/README.md`); the trends, the edge "
+                "location and the fall over the running-in steps are robust, the absolute peaks are "
+                "not.")
+    if n_circumferential <= 96:
+        return ("- The resolution is the README's main job's (96 x 24 film, 24 steps per cycle, "
+                "`rod_coarse.msh`). Its discretisation error (`docs/running_in_convergence.md`): the "
+                "friction power within 5 % of its extrapolation; the new shell's edge contact, the "
+                "sharpest feature, is not converged: at the peak load the edge gap is about 0.1 um "
+                "larger than on a film with twice the axial intervals and a housing with 0.6 mm "
+                "edge layers, so the absolute peak asperity pressures and wear depths are low; the "
+                "trends, the edge location and the fall over the running-in steps do not depend on "
+                "the resolution.")
+    return ("- The film mesh has twice the main job's resolution in both directions and in time: "
+            "the new shell's edge contact, the sharpest feature, still changes with it (compare "
+            "the first step's peak asperity pressure with the default run's `results/report.md`), "
+            "so the absolute peaks are not converged; the trends, the edge location and the fall "
+            "over the running-in steps do not depend on the grid.")
 
 
 def _f(v, scale=1.0, digits=3) -> str:
@@ -62,8 +98,7 @@ def _setup(results: dict, settings) -> list[str]:
                                 " (no criterion on the asperity share)")),
         ("resolution", f"{c['mesh']['n_circumferential']} x {c['mesh']['n_axial']} film (axial "
                        f"grading {c['mesh']['axial_grading']:g}), {settings.n_steps} steps per "
-                       "load cycle: " + ("coarse" if c['mesh']['n_circumferential'] <= 48 else
-                                         "twice the default's resolution in space and time")),
+                       "load cycle: " + _resolution_word(c['mesh']['n_circumferential'])),
     ]
     out = ["| item | value |", "|---|---|"]
     out += [f"| {a} | {b} |" for a, b in rows]
@@ -259,7 +294,7 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
         "roughness",
         "",
         "Written by `python studies/testrig_running_in/run.py"
-        + (" --fine" if settings.n_circumferential > 48 else "")
+        + (" --fine" if settings.n_circumferential > 96 else "")  # the default: 96 around
         + (" --rigid" if not settings.housing else "") + "` (settings "
         f"`{settings.label}`); every number below comes from that run. The study after Sander "
         "et al. (2016), *Edge loading and running-in wear in dynamically loaded journal "
@@ -516,15 +551,7 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
         "roughness; a rougher shell would run in to a different profile.",
         "- The wear coefficient (1e-17 m^2/N) is assumed: the wear depths per hour scale with "
         "it, the profiles after running-in do not (with no fixed durations).",
-        ("- The film mesh is coarse: the first step's peak asperity pressure changes by a factor "
-         "of several with the mesh (`studies/testrig/README.md`); the trends, the edge location "
-         "and the fall over the running-in steps are robust, the absolute peaks are not."
-         if settings.n_circumferential <= 48 else
-         "- The film mesh has twice the default's resolution in both directions and in time: "
-         "the new shell's edge contact, the sharpest feature, still changes with it (compare the "
-         "first step's peak asperity pressure with the default run's `results/report.md`), so "
-         "the absolute peaks are not converged; the trends, the edge location and the fall over "
-         "the running-in steps do not depend on the grid."),
+        _resolution_note(settings.n_circumferential),
         "- The paper's text available to this project (abstract, introduction and test method) "
         "gives the findings qualitatively; its figures of the worn profile and of the parameter "
         "study are not in it, so the comparison here is of trends and locations, not numbers.",
