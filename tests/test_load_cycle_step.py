@@ -144,6 +144,21 @@ def test_the_cycle_before_starts_the_next_run(rig):
         assert np.allclose(a, b, rtol=1e-6, atol=1e-6 * np.abs(b).max()), key
 
 
+def test_no_orbit_is_kept_above_its_memory_bound(rig, monkeypatch):
+    """Above ORBIT_MAX_VALUES the cycle keeps no orbit (the linear extrapolation only) and
+    gives the same cycle as with one: the orbit changes the starts, not the answer."""
+    import ehdfem.ehd.load_cycle as lc
+
+    geom, oil, mesh, el, opts = rig
+    cyc = LoadCycle.pulsating(40e3, 4e3, 80.0, 3000 * np.pi / 30)
+    kw = dict(n_steps=12, max_cycles=2, require_periodic=False, elastic=el, options=opts)
+    kept = run_load_cycle(mesh, geom, oil, cyc, **kw)
+    monkeypatch.setattr(lc, "ORBIT_MAX_VALUES", 2 * 13 * mesh.n_dofs - 1)
+    none = run_load_cycle(mesh, geom, oil, cyc, **kw)
+    assert kept.orbit is not None and none.orbit is None
+    np.testing.assert_allclose(none.p_max, kept.p_max, rtol=1e-6)
+
+
 def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):
     """A coupled film solve whose border Schur systems go by GMRES on the kept factors of an
     earlier solve (one sparse solve per iteration) gives the solve with every Schur

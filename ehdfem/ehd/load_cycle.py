@@ -730,6 +730,11 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     residuals = []
     before = None  # the state one full step before `state` (for BDF2)
     orbit_prev = getattr(initial, "orbit", None)  # the cycle before: Newton starts
+    keep_orbit = 2 * (n_steps + 1) * np.size(state.pressure) <= ORBIT_MAX_VALUES
+    if not keep_orbit:
+        logger.info("load cycle of %d steps on %d dofs: no orbit kept (above ORBIT_MAX_VALUES=%g "
+                    "values); the steps start from the linear extrapolation", n_steps,
+                    np.size(state.pressure), ORBIT_MAX_VALUES)
     if orbit_prev is not None and not orbit_prev.fits(n_steps, state):
         orbit_prev = None
     try:
@@ -741,7 +746,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             start = state
             e_prev = np.asarray(state.extras["eccentricity"], dtype=float)
             snaps = {}
-            states = [_light(state)]
+            states = [_light(state)] if keep_orbit else None
             for n in range(n_steps):
                 t1 = (n + 1) * dt0
                 prev2 = before if scheme == "bdf2" else None
@@ -757,7 +762,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 state = new
                 e_prev2, e_prev = e_hist
                 rec.add(state, cycle, t1, its)
-                states.append(_light(state))
+                if keep_orbit:
+                    states.append(_light(state))
                 for ts in snapshot_times:
                     if abs(ts - t1) <= 0.5 * dt0 + 1e-15 * T:
                         snaps[float(ts)] = state
@@ -769,7 +775,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             res = max(np.linalg.norm(e1 - e0) / c,
                       np.abs(content - content0).max() / max(np.abs(content0).max(), 1e-300))
             residuals.append(float(res))
-            orbit_prev = Orbit.of(states)
+            orbit_prev = Orbit.of(states) if keep_orbit else None
             logger.info("load cycle %d: periodicity residual %.3e", k + 1, res)
             if res < periodic_tol:
                 return replace(rec.result(tuple(residuals), k + 1, state, snaps, start),
@@ -819,6 +825,12 @@ def _smooth(state, before, c) -> bool:
     """Whether the last step was short enough for the predictor (PREDICTOR_MAX_MOVE)."""
     move = np.subtract(state.extras["eccentricity"], before.extras["eccentricity"])
     return bool(np.linalg.norm(move) <= PREDICTOR_MAX_MOVE * c)
+
+
+#: the most values (pressure and fill fraction at every time level) an orbit may hold,
+#: 200 MB: the main job's 24 steps on 2 425 dofs hold 1.2e5; a 180-step cycle on 7e4
+#: dofs is the largest that keeps one
+ORBIT_MAX_VALUES = 2.5e7
 
 
 class Orbit:
