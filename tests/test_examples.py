@@ -194,3 +194,13 @@ def test_ex17_load_transfer():
         assert ex.mid_um[name, "distributed"] == pytest.approx(ref, rel=0.01)
     # the edge compliance under housing refinement: x 1.37 nodal, x 1.08 distributed
     assert ex.growth["nodal"] > 1.3 and ex.growth["distributed"] < 1.12
+
+
+def test_ex18_periodic_start():
+    ex = load("ex18_periodic_start")
+    # measured 1.92 against 3.12 Newton iterations per step (0.62): the orbit's start is
+    # as good as the cycle is periodic; 2/3 leaves room for another machine's round-off
+    assert ex.its_orbit <= 2.0 / 3.0 * ex.its_final
+    # the same cycle from either start, to the Newton tolerance (measured 8e-10)
+    assert ex.p_diff < 1e-6
+    assert ex.with_orbit.orbit is not None and len(ex.with_orbit.orbit) == 25
