@@ -822,14 +822,14 @@ def _write_wear_files(name: str, s: _RunningInSetup, records: list, results: dic
         [(f"step {r.step}, {r.operating_time / 3600:.3g} h", r.wear) for r in shown],
         phi_k,
         out_dir / "wear_axial_profile.png",
-        title=f"{name}: axial wear profile at phi = {np.degrees(phi_k):.1f} deg "
+        title=f"{name}\naxial wear profile at phi = {np.degrees(phi_k):.1f} deg "
         "(the deepest wear)",
     )
     files["wear_circumferential_profile"] = plot.plot_circumferential_wear_profile(
         mesh,
         wear,
         out_dir / "wear_circumferential_profile.png",
-        title=f"{name}: circumferential wear profile at the axial edges",
+        title=f"{name}\ncircumferential wear profile at the axial edges",
     )
     files["history_plot"] = plot.plot_running_in_history(
         history,
