@@ -306,11 +306,17 @@ def _fmt(v, unit: str) -> str:
     return f"{v * SCALE[unit]:.4g}"
 
 
-def report(rs, table, verdict_, edge, wall_times, families) -> str:
+def report(rs, table, verdict_, edge, wall_times, families, case_path: Path = CASE) -> str:
     """report.md: the runs, each headline's values, orders and extrapolation, the verdict."""
+    case_path = Path(case_path).resolve()
+    try:
+        shown = case_path.relative_to(HERE.parents[1]).as_posix()
+    except ValueError:
+        shown = case_path.as_posix()
+    main = " (the README's main job)" if case_path == Path(CASE).resolve() else ""
     lines = ["# Convergence of the running-in outcome", "",
              "Every number from the runs of `python studies/running_in_convergence/run.py`; the",
-             "base is `studies/testrig/running_in.toml` (the README's main job). One resolution",
+             f"base is `{shown}`{main}. One resolution",
              "is refined at a time.", "", "## Runs", "",
              "| run | refined | value | wall time (s) |", "|---|---|---|---|"]
     for r, w in zip(rs, wall_times, strict=True):
@@ -378,6 +384,6 @@ def run(families=tuple(FAMILIES), n_levels=3, out: Path | None = None,
            "headlines": table, "verdict": v,
            "edge_cell": edge, "families": list(families), "n_levels": n_levels}
     (out / "convergence.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
-    (out / "report.md").write_text(report(rs, table, v, edge, walls, families))
+    (out / "report.md").write_text(report(rs, table, v, edge, walls, families, case_path))
     plot(rs, table, families, out / "convergence.png")
     return doc
