@@ -751,7 +751,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 t1 = (n + 1) * dt0
                 prev2 = before if scheme == "bdf2" else None
                 guess = None
-                if predictor and orbit_prev is not None and _near(state, orbit_prev.point(n), c):
+                if predictor and orbit_prev is not None and _smooth(state, orbit_prev.point(n), c):
                     guess = periodic_prediction(state, orbit_prev.point(n), orbit_prev.point(n + 1))
                 elif predictor and before is not None and _smooth(state, before, c):
                     guess = predict_state(state, before)
@@ -822,7 +822,9 @@ PREDICTOR_MAX_MOVE = 0.1
 
 
 def _smooth(state, before, c) -> bool:
-    """Whether the last step was short enough for the predictor (PREDICTOR_MAX_MOVE)."""
+    """Whether the journal of ``state`` is within PREDICTOR_MAX_MOVE c of ``before``'s: the
+    last step (the linear extrapolation) or the same instant of the cycle before (the
+    periodic prediction)."""
     move = np.subtract(state.extras["eccentricity"], before.extras["eccentricity"])
     return bool(np.linalg.norm(move) <= PREDICTOR_MAX_MOVE * c)
 
@@ -900,12 +902,6 @@ def _light(s) -> PredictedState:
                           extras)
 
 
-def _near(state, point, c) -> bool:
-    """Whether ``state`` lies within PREDICTOR_MAX_MOVE c of the orbit point ``point``."""
-    d = np.subtract(state.extras["eccentricity"], point.extras["eccentricity"])
-    return bool(np.linalg.norm(d) <= PREDICTOR_MAX_MOVE * c)
-
-
 def periodic_prediction(state, now_before, next_before) -> PredictedState:
     """The next step's Newton start from the cycle before: ``y_(n+1) + (x_n - y_n)``.
 
@@ -940,16 +936,8 @@ def predict_state(state, before) -> PredictedState:
     (the complementarity's bounds). Its error is O(dt^2) where the solution is smooth
     in time; where the cavitation boundary jumps it is as far off as the last step.
     """
-    def lin(a, b):
-        return 2.0 * np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-
-    extras = {"eccentricity": tuple(lin(state.extras["eccentricity"], before.extras["eccentricity"]))}
-    y1, y0 = state.extras.get("structural"), before.extras.get("structural")
-    if y1 is not None:
-        extras["structural"] = lin(y1, y0) if y0 is not None and np.shape(y0) == np.shape(y1) \
-            else np.array(y1, dtype=float)
-    return PredictedState(np.maximum(lin(state.pressure, before.pressure), 0.0),
-                          np.clip(lin(state.fill_fraction, before.fill_fraction), 0.0, 1.0), extras)
+    # x_n + (x_n - x_(n-1)): the shift of the cycle before, with x_n as its "next" state
+    return periodic_prediction(state, before, state)
 
 
 def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, max_halvings, tol,
