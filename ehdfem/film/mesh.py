@@ -644,21 +644,14 @@ def _build(x, z, intorder, periodic, radius=None, with_basis=True):
     mesh = _tensor_triangles(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
     basis = p1_basis(mesh, intorder) if with_basis else None
     n = mesh.p.shape[1]
-    L = x[-1] - x[0]
     if periodic:
-        px = mesh.p[0]
-        right = np.flatnonzero(np.isclose(px, x[-1], rtol=0.0, atol=1e-12 * L))
-        left = np.flatnonzero(np.isclose(px, x[0], rtol=0.0, atol=1e-12 * L))
-        # match by z coordinate
-        left = left[np.argsort(mesh.p[1, left])]
-        right = right[np.argsort(mesh.p[1, right])]
-        target = np.arange(n)
-        target[right] = left
-        keep = np.setdiff1d(np.arange(n), right)
-        renum = -np.ones(n, dtype=int)
-        renum[keep] = np.arange(keep.size)
-        cols = renum[target]
-        T = sp.csr_matrix((np.ones(n), (np.arange(n), cols)), shape=(n, keep.size))
+        # the tensor grid numbers node (i, j) i nz + j (_tensor_triangles): the last column of
+        # nodes (x = x[-1]) is the first one (x = x[0]) at the same z, the others keep their
+        # numbers as dofs, so dof k sits on node k
+        nz = len(z)
+        cols = np.arange(n)
+        cols[n - nz:] -= n - nz
+        T = sp.csr_matrix((np.ones(n), cols, np.arange(n + 1)), shape=(n, n - nz))
     else:
         T = sp.identity(n, format="csr")
     return mesh, basis, T
