@@ -20,7 +20,7 @@ from ..film.mesh import FilmMesh
 from ..film.newton import NewtonHistory, solve_film_problem
 from ..film.prolong import prolongate
 from ..film.results import FilmSolution, RoughFilm, film_solution
-from ..film.reynolds import CAVITATION_MODELS, assemble, gap_jacobian_matrix
+from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS
@@ -392,7 +392,11 @@ class FilmCoupling:
                 if film.contact is not None:
                     raise ValueError("a diagonal (Winkler) compliance with asperity contact is not "
                                      "supported: use a low-rank housing compliance")
-                self.diag = self.struct.diagonal * film.mesh.lumped_mass()
+                self.diag = sp.diags(self.struct.diagonal * film.mesh.lumped_mass()).tocsr()
+            if self.struct.residual_operator is not None:
+                # the truncated modes' residual compliance: u_r = diag(r) Mc p, local
+                R = self.struct.residual_operator
+                self.diag = R if self.diag is None else (self.diag + R).tocsr()
         self.ms = ms
         self.nj = 2 if self.solve_position else 0
         y0 = np.zeros(ms) if y0 is None else (self.struct.reduce(y0) if self.struct is not None
@@ -434,7 +438,7 @@ class FilmCoupling:
             extra = self.fixed_gap if extra is None else (extra[0] + self.fixed_gap[0],
                                                           extra[1] + self.fixed_gap[1])
         if self.diag is not None and p is not None:
-            un = self.diag * p
+            un = self.diag @ p
             uq = self.film.mesh.ops.interpolate(un)
             extra = (un, uq) if extra is None else (extra[0] + un, extra[1] + uq)
         st = self.film.state(self.eccentricity(q), p, extra)
@@ -450,10 +454,11 @@ class FilmCoupling:
         st = self.state_of(prob)
         J = self.film.pressure_jacobian(st, p)
         if self.diag is not None:
-            # u = d M p changes the gap node by node: dR/dp += (dR/dgap) diag(d M)
-            Jg = gap_jacobian_matrix(self.film.mesh, prob, p, s, self.film.u_sum, st.eta_q, st.gap_q,
-                                     density=st.density_q)
-            Jd = (Jg @ sp.diags(self.diag)).tocsr()
+            # u = D p (D = diag(d M), or diag(r) Mc for a residual compliance) changes the
+            # gap locally: dR/dp += (dR/dgap) D
+            # (the coupling's own gap Jacobian: flow factors and shear thinning included)
+            element, Jn = self._gap_jacobian(st, prob, p, s)
+            Jd = ((element(np.ones_like(self.film.phi_q)) + Jn) @ self.diag).tocsr()
             J = Jd if J is None else J + Jd
         return J
 
@@ -1151,7 +1156,8 @@ def _scaled(elastic, kappa):
         housing_modes=elastic.housing_modes,
         housing_values=None if elastic.housing_values is None else kappa * elastic.housing_values,
         housing_diagonal=None if elastic.housing_diagonal is None else kappa * elastic.housing_diagonal,
-        mode_rtol=elastic.mode_rtol)
+        mode_rtol=elastic.mode_rtol,
+        housing_residual=None if elastic.housing_residual is None else kappa * elastic.housing_residual)
 
 
 def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float, elastic, *,
@@ -1221,6 +1227,9 @@ def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, 
     if struct.diagonal is not None and struct.m == 0:
         raise ValueError("the fixed point needs a shaft or a low-rank housing (the Winkler liner "
                          "is local: use the Newton)")
+    if struct.residual_operator is not None:
+        raise ValueError("the fixed point does not carry a residual compliance "
+                         "(housing_residual): use the Newton")
     init_sol = None if initial is None else getattr(initial, "solution", initial)
     y = np.zeros(struct.m) if init_sol is None or init_sol.extras.get("structural") is None \
         else struct.reduce(init_sol.extras["structural"])
@@ -1320,8 +1329,10 @@ def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_i
     y_full = cpl.structural_full(q)
     sol.extras["shaft_stations"] = zs
     sol.extras["structural"] = np.array(y_full)
+    if st is not None and st.residual_operator is not None:
+        sol.extras["residual_asperity_bound"] = st.residual_asperity_bound(sol.extras.get("asperity_q"))
     warn_contact_range(sol, "ehd_equilibrium")
     return EHDSolution(solution=sol, eccentricity=cpl.eccentricity(q),
                        deflection=None if st is None else st.deflection(y), z_stations=zs,
-                       displacement=None if st is None else st.displacement(y),
+                       displacement=None if st is None else st.displacement(y, sol.pressure),
                        structural_unknowns=y_full, continuation=tuple(factors))

@@ -167,7 +167,7 @@ def run_fingerprint(mesh, programme, wear, n_steps, profile0, *, geom=None, oil=
         "elastic": None if elastic is None else {
             name: getattr(elastic, name)
             for name in ("shaft_compliance", "housing_modes", "housing_values",
-                         "housing_diagonal")
+                         "housing_diagonal", "housing_residual")
             if getattr(elastic, name) is not None},
         "profile0": None if profile0 is None else np.asarray(profile0, dtype=float),
     }

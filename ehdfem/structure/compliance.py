@@ -27,6 +27,9 @@ The models here, all with ``apply(f)`` and ``matrix``:
                               applied by FFT
 :class:`DiagonalCompliance`   thin-liner Winkler model, u = k p
 ============================  ==================================================
+
+:func:`residual_compliance` is the local (diagonal) compliance a truncated
+eigen-decomposition leaves out, carried next to the modes.
 """
 
 from __future__ import annotations
@@ -62,7 +65,9 @@ __all__ = [
     "compliance_matrix",
     "default_cache_dir",
     "diagonal_compliance",
+    "RESIDUALS",
     "randomized_low_rank",
+    "residual_compliance",
     "ring_compliance",
     "winkler_stiffness",
 ]
@@ -280,6 +285,60 @@ def diagonal_compliance(film_mesh, thickness: float, E: float, nu: float) -> Dia
     """
     k = winkler_stiffness(thickness, E, nu)
     return DiagonalCompliance(diagonal=k / np.asarray(film_mesh.lumped_mass(), dtype=float))
+
+
+#: the residual compliances of truncated modes (:func:`residual_compliance`)
+RESIDUALS = ("none", "diagonal", "lumped")
+
+
+def residual_compliance(C, low: LowRankCompliance, kind: str, areas=None) -> np.ndarray | None:
+    """The local compliance the truncated modes leave out, as a diagonal, m/N.
+
+    The residual R = C - V_k diag(lam_k) V_k^T is what the ``k`` kept eigen-modes
+    (``low``, from ``C.low_rank(k)``) miss: the high-index modes, short-wave and local.
+    Carried as a diagonal loaded by the nodal forces f (u_r,i = r_i f_i):
+
+    * ``"diagonal"``: r_i = R_ii = C_ii - sum_k lam_k V_ik^2, the response at a node to
+      its own point force;
+    * ``"lumped"``: r_i = (R A)_i / A_i, the response to a locally uniform pressure per
+      unit nodal force (A the nodal areas ``areas``; on a uniform mesh, or without
+      ``areas``, the row sums sum_j R_ij), clipped at 0: the film pressure is smooth at
+      the residual modes' wavelengths, so the whole row answers it, not its diagonal alone;
+    * ``"none"``: None.
+
+    Parameters
+    ----------
+    C : Compliance
+        The dense compliance.
+    low : LowRankCompliance
+        Its truncation (orthonormal modes, eigenvalues).
+    kind : str
+        One of :data:`RESIDUALS`.
+    areas : ndarray, shape (n,), optional
+        The nodal areas (``film_mesh.lumped_mass()``), m^2, for ``"lumped"``.
+    """
+    if kind not in RESIDUALS:
+        raise ValueError(f"kind must be one of {RESIDUALS}, got {kind!r}")
+    if kind == "none":
+        return None
+    A = np.asarray(C.matrix, dtype=float)
+    V, lam = np.asarray(low.modes, dtype=float), np.asarray(low.values, dtype=float)
+    if V.shape[0] != A.shape[0]:
+        raise ValueError(f"low has {V.shape[0]} rows, C {A.shape[0]}")
+    if kind == "diagonal":
+        r = np.diagonal(A) - np.einsum("ik,k,ik->i", V, lam, V)
+    else:
+        w = np.ones(A.shape[0]) if areas is None else _positive_array("areas", areas, A.shape[0])
+        r = (A @ w - V @ (lam * (V.T @ w))) / w
+    return np.maximum(r, 0.0)
+
+
+def _positive_array(name: str, value, n: int) -> np.ndarray:
+    """``value`` as a float vector of ``n`` positive entries, else ValueError naming ``name``."""
+    a = np.asarray(value, dtype=float)
+    if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"{name} must be {n} positive finite values, got shape {a.shape}")
+    return a
 
 
 # ----------------------------------------------------------------------------- cache

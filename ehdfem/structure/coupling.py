@@ -57,7 +57,14 @@ class ElasticModel:
     housing_values : ndarray, shape (k,), optional
         Its eigenvalues lambda, m/N.
     housing_diagonal : ndarray, shape (n_dofs,), optional
-        A diagonal (Winkler) compliance, m/N.
+        A diagonal (Winkler) compliance, m/N, loaded by the lumped nodal film forces
+        (the film pressure times the nodal area); not with asperity contact.
+    housing_residual : ndarray, shape (n_dofs,), optional
+        The residual compliance of truncated housing modes, m/N: a diagonal loaded by the
+        consistent nodal film forces ``M p`` (the forces the modes see), u_r = diag(r) M p
+        (:func:`ehdfem.structure.compliance.residual_compliance`). It carries the film
+        pressure only: the asperity load's share of it is left out (bounded by
+        :meth:`StructureBlock.residual_asperity_bound`).
     mode_rtol : float
         Housing modes with an eigenvalue at or below ``mode_rtol`` times the largest are
         left out of the unknowns: round-off of the eigen-decomposition (about n eps),
@@ -69,6 +76,7 @@ class ElasticModel:
     housing_values: np.ndarray | None = None
     housing_diagonal: np.ndarray | None = None
     mode_rtol: float = 1e-12
+    housing_residual: np.ndarray | None = None
     #: the model's StructureBlocks, keyed by (id(mesh), clearance): built once per film
     #: mesh by StructureBlock.cached and dropped with the model
     _blocks: dict = field(default_factory=dict, init=False, repr=False, compare=False)
@@ -94,12 +102,22 @@ class ElasticModel:
             d = finite_array("housing_diagonal", self.housing_diagonal)
             if np.any(d < 0):
                 raise ValueError("housing_diagonal must be non-negative")
+        if self.housing_residual is not None:
+            r = finite_array("housing_residual", self.housing_residual)
+            if r.ndim != 1 or np.any(r < 0):
+                raise ValueError(f"housing_residual must be a non-negative vector, got shape {r.shape}"
+                                 f" and smallest value {r.min(initial=0.0)!r} m/N")
+            if self.housing_modes is not None and r.size != self.housing_modes.shape[0]:
+                raise ValueError(f"housing_residual has {r.size} entries, the housing modes "
+                                 f"{self.housing_modes.shape[0]} rows")
 
     @classmethod
-    def from_compliance(cls, compliance=None, shaft_compliance=None) -> ElasticModel:
+    def from_compliance(cls, compliance=None, shaft_compliance=None,
+                        residual=None) -> ElasticModel:
         """From a housing compliance object of ``ehdfem.structure.compliance``
-        (LowRankCompliance or DiagonalCompliance) and a shaft compliance."""
-        kw = {"shaft_compliance": shaft_compliance}
+        (LowRankCompliance or DiagonalCompliance), a shaft compliance and the residual
+        compliance of truncated modes (``housing_residual``, m/N)."""
+        kw = {"shaft_compliance": shaft_compliance, "housing_residual": residual}
         if compliance is not None:
             if hasattr(compliance, "modes"):
                 kw.update(housing_modes=compliance.modes, housing_values=compliance.values)
@@ -173,6 +191,14 @@ class StructureBlock:
         self.m = self.n_shaft + self.n_modes
         self.n_full = self.n_shaft + self.n_modes_model
         self.diagonal = None if model.housing_diagonal is None else np.asarray(model.housing_diagonal)
+        # the residual compliance of truncated modes: u_r = diag(r) Mc p (sparse, local)
+        self.residual_operator = None
+        if model.housing_residual is not None:
+            r = np.asarray(model.housing_residual, dtype=float)
+            if r.size != n:
+                raise ValueError(f"housing_residual has {r.size} entries, the film has {n} dofs")
+            self.residual_diag = r
+            self.residual_operator = (sp.diags(r) @ self.Mc).tocsr()
         # dense p-coefficient of the structural residual rows (scaled by 1/c)
         blocks = []
         if self.n_shaft:
@@ -352,6 +378,20 @@ class StructureBlock:
             J[:, cols] = np.vstack(rows)
         return J
 
+    def residual_displacement(self, p):
+        """The residual compliance's radial displacement under the film pressure ``p``, m
+        (None without one)."""
+        if self.residual_operator is None:
+            return None
+        return self.residual_operator @ np.asarray(p, dtype=float)
+
+    def residual_asperity_bound(self, pc_q):
+        """The largest displacement the residual compliance would add under the asperity
+        load (which it does not carry), m: max_i r_i (int p_c phi_i). 0 without one."""
+        if self.residual_operator is None or pc_q is None:
+            return 0.0
+        return float(np.max(self.residual_diag * self.contact_loads(pc_q)[2], initial=0.0))
+
     def deflection(self, y):
         """(wX, wY) at the stations, m (zeros without a shaft)."""
         if not self.n_shaft:
@@ -359,16 +399,22 @@ class StructureBlock:
         ns = self.n_shaft // 2
         return self.c * y[:ns], self.c * y[ns:self.n_shaft]
 
-    def displacement(self, y):
-        """Housing radial displacement at the dofs, m (None without housing modes)."""
+    def displacement(self, y, p=None):
+        """Housing radial displacement at the dofs, m (None without housing modes): the
+        modes' under the unknowns ``y``, and with the film pressure ``p`` the residual
+        compliance's too (:meth:`residual_displacement`)."""
         if not self.n_modes_model:
             return None
         if not self.n_modes:
-            return np.zeros(self.mesh.n_dofs)
-        return self.c * self.V @ np.asarray(y)[self.n_shaft:self.m]
+            u = np.zeros(self.mesh.n_dofs)
+        else:
+            u = self.c * self.V @ np.asarray(y)[self.n_shaft:self.m]
+        if p is not None and self.residual_operator is not None:
+            u = u + self.residual_displacement(p)
+        return u
 
 
-def shaft_elastic(mesh: FilmMesh, shaft, housing=None) -> ElasticModel:
+def shaft_elastic(mesh: FilmMesh, shaft, housing=None, residual=None) -> ElasticModel:
     """The ElasticModel of a Timoshenko shaft (and optionally a housing compliance) on a film.
 
     Parameters
@@ -376,9 +422,11 @@ def shaft_elastic(mesh: FilmMesh, shaft, housing=None) -> ElasticModel:
     shaft : ehdfem.structure.shaft.Shaft
         With its z origin at the bearing mid-plane.
     housing : LowRankCompliance or DiagonalCompliance, optional
+    residual : ndarray, shape (n_dofs,), optional
+        The residual compliance of truncated housing modes, m/N (``housing_residual``).
     """
     zs, _ = axial_stations(mesh)
     Cs = shaft.with_stations(zs).compliance(zs) if hasattr(shaft, "with_stations") else \
         shaft.compliance(zs)
-    base = ElasticModel.from_compliance(housing, shaft_compliance=Cs)
+    base = ElasticModel.from_compliance(housing, shaft_compliance=Cs, residual=residual)
     return base
