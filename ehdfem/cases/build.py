@@ -14,7 +14,7 @@ import time
 from ..ehd.options import FilmOptions
 from ..linalg.memory import MemoryEstimate, check_memory, estimate_memory
 from ..running_in.loop import load_profile
-from ..structure.compliance import compliance_matrix
+from ..structure.compliance import compliance_matrix, residual_compliance
 from ..structure.coupling import ElasticModel, shaft_elastic
 from .kinds import Case, case_path
 from .schema import CaseError
@@ -128,14 +128,16 @@ def elastic_from_case(case: Case, mesh) -> tuple:
 
     The housing's compliance on ``mesh`` is computed (or read from its disk cache) and
     truncated to ``housing.n_modes`` modes (omitted: its numerical rank, every mode above
-    :data:`FULL_RANK_RTOL` of the largest); a missing or unreadable housing mesh raises
+    :data:`FULL_RANK_RTOL` of the largest), with the residual compliance of the dropped
+    modes ``housing.residual`` (:func:`ehdfem.structure.compliance.residual_compliance`,
+    on the film's nodal areas) next to them; a missing or unreadable housing mesh raises
     CaseError at key ``housing.mesh`` / ``housing``."""
     shaft_sec = case.sections.get("shaft")
     housing_sec = case.sections.get("housing")
     if shaft_sec is None and housing_sec is None:
         return None, {}
     info = {}
-    low = None
+    low = residual = None
     if housing_sec is not None:
         path = case_path(case, housing_sec.mesh)
         if not path.is_file():
@@ -160,13 +162,15 @@ def elastic_from_case(case: Case, mesh) -> tuple:
                 "housing.n_modes", f"exceeds the {C.n} film dofs of this mesh", housing_sec.n_modes
             )
         low = C.low_rank(n)
+        residual = residual_compliance(C, low, housing_sec.residual, areas=mesh.lumped_mass())
         info = {
             "housing_modes": n,
+            "housing_residual": housing_sec.residual,
             "housing_compliance_error": float(low.error),
             "housing_compliance_time": time.perf_counter() - t0,
         }
     if shaft_sec is not None:
-        elastic = shaft_elastic(mesh, shaft_sec.build(), housing=low)
+        elastic = shaft_elastic(mesh, shaft_sec.build(), housing=low, residual=residual)
     else:
-        elastic = ElasticModel.from_compliance(low)
+        elastic = ElasticModel.from_compliance(low, residual=residual)
     return elastic, info

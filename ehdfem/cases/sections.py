@@ -24,6 +24,7 @@ from ..geometry import HOLE_FRAMES, BearingGeometry, SupplyGroove, SupplyHole
 from ..linalg.settings import MemorySettings
 from ..lubricant import DENSITY_LAWS, PRESSURE_LAWS, Lubricant
 from ..running_in.loop import Criteria, OperatingPoint, rig_programme
+from ..structure.compliance import RESIDUALS
 from ..structure.housing import LOAD_TRANSFERS, ElasticMaterial, Support, load_housing
 from ..structure.shaft import Shaft, ShaftMaterial, ShaftSection, ShaftSupport
 from ..thermal import HeatBalance
@@ -1207,12 +1208,23 @@ class HousingSection:
         "on the bore, interpolation) or distributed (the pressure as a traction, integrated "
         "against the bore's shape functions: an edge compliance with a mesh limit)",
     )
+    residual: str = key(
+        "none",
+        Choice(RESIDUALS),
+        "-",
+        "the local compliance the n_modes kept modes leave out, carried as a diagonal next to "
+        "them: none, diagonal (each node's residual point compliance) or lumped (its "
+        "residual's response to a locally uniform pressure); needs n_modes",
+    )
 
     def validate(self, k: str) -> None:
         if not self.mesh.strip():
             raise CaseError(f"{k}.mesh", "must name a mesh file", self.mesh)
         if self.order not in (1, 2):
             raise CaseError(f"{k}.order", "must be 1 or 2", self.order)
+        if self.residual != "none" and self.n_modes is None:
+            raise CaseError(f"{k}.residual", "needs n_modes: the full compliance (n_modes "
+                            "omitted) leaves no residual", self.residual)
 
     def build(self, path):
         """The :class:`ehdfem.structure.housing.Housing` from the mesh at ``path`` (resolved)."""

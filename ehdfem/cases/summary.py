@@ -90,6 +90,7 @@ RESULT_UNITS = {
     "housing_displacement_max": "m",
     "housing_displacement_min": "m",
     "housing_modes": "-",
+    "housing_residual": "-",
     "housing_compliance_error": "-",
     "housing_compliance_time": "s",
     "continuation": "-",
