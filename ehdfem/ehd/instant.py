@@ -1208,6 +1208,8 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
                            max_iter=max_iter, initial=initial, previous=previous, dt=dt,
                            previous2=previous2, options=options)
     except ConvergenceError as err:
+        if getattr(elastic, "housing_residual", None) is not None:
+            raise  # the fixed point does not carry a residual compliance: no fallback
         logger.warning("coupled EHD Newton failed (%s); falling back to the Aitken fixed point", err)
         return _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, cavitation=cavitation,
                                 tol=tol, max_iter=max_iter, initial=initial, previous=previous, dt=dt,
