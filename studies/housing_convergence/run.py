@@ -126,12 +126,13 @@ def run_name(mesh_name: str, film: str | None = None) -> str:
     return f"{mesh_name}_film{nc}x{na}g{g:g}"
 
 
-def _case(mesh_name: str, load_transfer: str = "nodal", film: str | None = None):
+def _case(mesh_name: str, load_transfer: str = "nodal", film: str | None = None,
+          modes: int | None = None, residual: str = "none"):
     from ehdfem.cases.kinds import load_case
 
     case = load_case(CASE)
     housing = replace(case.sections["housing"], mesh=str(MESH_DIR / f"{mesh_name}.msh"),
-                      load_transfer=load_transfer)
+                      load_transfer=load_transfer, n_modes=modes, residual=residual)
     sections = {**case.sections, "housing": housing}
     if film is not None:
         nc, na, g = parse_film(film)
@@ -163,8 +164,10 @@ def _axial_profile(mesh, u, mid) -> dict:
 
 
 def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal",
-            film: str | None = None) -> dict:
-    """Every number of one housing mesh (SI), see the module docstring."""
+            film: str | None = None, modes: int | None = None, residual: str = "none") -> dict:
+    """Every number of one housing mesh (SI), see the module docstring. ``modes`` and
+    ``residual``: ``[housing] n_modes`` and ``residual`` (default the full compliance);
+    with ``modes`` the cached compliance is kept (the build is timed by the full run)."""
     from ehdfem.cases.build import bearing_from_case, contact_from_case, elastic_from_case
     from ehdfem.cases.kinds import case_path
     from ehdfem.ehd.instant import ehd_equilibrium
@@ -172,13 +175,15 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
     from ehdfem.ehd.options import FilmOptions
     from ehdfem.film.results import film_metrics
     from ehdfem.structure.compliance import compliance_key, default_cache_dir
+    from ehdfem.structure.coupling import ElasticModel, StructureBlock
 
-    case = _case(mesh_name, load_transfer, film)
+    case = _case(mesh_name, load_transfer, film, modes, residual)
     geom, oil, mesh = bearing_from_case(case)
     sec = case.sections["housing"]
-    # no cached matrix: the build is timed (the probe reads the one this build writes)
-    key = compliance_key(sec.build(case_path(case, sec.mesh)), mesh)
-    (default_cache_dir() / f"compliance-{key}.npz").unlink(missing_ok=True)
+    if modes is None:
+        # no cached matrix: the build is timed (the probe reads the one this build writes)
+        key = compliance_key(sec.build(case_path(case, sec.mesh)), mesh)
+        (default_cache_dir() / f"compliance-{key}.npz").unlink(missing_ok=True)
     t0 = time.perf_counter()
     elastic, info = elastic_from_case(case, mesh)
     t_build = time.perf_counter() - t0
@@ -206,6 +211,9 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
         **_edge_sizes(mesh_name, mesh),
         "load_transfer": load_transfer,
         "modes": int(info["housing_modes"]),
+        "residual": residual,
+        "residual_asperity_bound": float(sol.extras.get("residual_asperity_bound", 0.0)),
+        "newton_iterations": len(getattr(sol.history, "steps", ())),
         "compliance_build_time": float(info["housing_compliance_time"]),
         "elastic_setup_time": t_build,
         "steady_solve_time": t_solve,
@@ -220,6 +228,11 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
         **_axial_profile(mesh, u, mid),
         "eccentricity_ratio": eq.eccentricity_ratio,
         "cycle_wall_time": None,
+        # the fields, for a look at the compliance alone (not written to the json)
+        "_fields": {"pressure": np.asarray(sol.pressure), "displacement": u,
+                    "asperity_force": StructureBlock(mesh, ElasticModel(), 1.0).contact_loads(
+                        sol.extras["asperity_q"])[2] if sol.extras.get("asperity_q") is not None
+                    else np.zeros(mesh.n_dofs)},
     }
     if rec["modes"] <= cycle_max_modes:
         ri = case.running_in
@@ -488,6 +501,224 @@ def _runs(args) -> tuple[list[tuple[str, str | None]], list[str]]:
     return runs, [run_name(n, args.film) for n in SEQUENCE]
 
 
+#: ``--modes``: the truncated study's default mesh and film (the edge-resolved running-in's)
+TRUNCATED_MESH, TRUNCATED_FILM = "rod_edge_060", "96x48:0.6"
+#: what the truncated study reports per run, with the full compliance's as the reference
+TRUNCATED_QUANTITIES = ("gap_min_edge_z0", "gap_min_edge_z1", "gap_min_mid_plane",
+                        "peak_asperity_pressure", "p_max")
+#: a truncation matches the full compliance within 0.01 um on gaps and 1 % on pressures
+MATCH_GAP, MATCH_REL = 0.01e-6, 0.01
+
+
+def truncated_name(mesh_name: str, film: str, modes: int | None, residual: str) -> str:
+    """The record key of one truncated run (``full`` for the full compliance)."""
+    return run_name(mesh_name, film) + ("_full" if modes is None else f"_k{modes}_{residual}")
+
+
+def parse_modes(text: str) -> list[int | None]:
+    """``"full,600,300"`` -> [None, 600, 300] (None: the full compliance)."""
+    out = []
+    for v in (t.strip() for t in text.split(",") if t.strip()):
+        if v == "full":
+            out.append(None)
+            continue
+        try:
+            k = int(v)
+        except ValueError:
+            raise ValueError(f"--modes takes integers or 'full', got {v!r}") from None
+        if k < 1:
+            raise ValueError(f"--modes must be >= 1, got {k}")
+        out.append(k)
+    return out
+
+
+def truncated_deviations(records: dict, ref: str) -> dict:
+    """Each record's deviation from the full compliance's record ``ref`` per quantity of
+    :data:`TRUNCATED_QUANTITIES`: error (SI), relative error and whether it matches
+    (0.01 um on gaps, 1 % on pressures)."""
+    out = {}
+    for n, r in records.items():
+        row = {}
+        for q in TRUNCATED_QUANTITIES:
+            x = records[ref][q]
+            d = r[q] - x
+            gapish = QUANTITIES[q][0] == "um"
+            row[q] = {"error": d, "relative": d / x if x else float("nan"),
+                      "ok": bool(abs(d) <= (MATCH_GAP if gapish else MATCH_REL * abs(x)))}
+        row["all_ok"] = all(v["ok"] for v in row.values())
+        out[n] = row
+    return out
+
+
+def frozen_load_errors(mesh_name: str, film: str, lt: str, work: Path, ks) -> dict:
+    """The compliance alone under the full compliance's solution (its film pressure p and
+    asperity forces, ``work``'s npz of the full run): the largest error, at the edge
+    nodes and anywhere, of the displacement of k modes (+ the diagonal or the lumped
+    residual on the film forces M p, as the coupling carries them) against C's, m; and of
+    a static correction with that load, the Galerkin projection of C on the k modes and
+    (C - C_k) F (not a model of the package: what a load-dependent vector would restore)."""
+    from ehdfem.cases.build import bearing_from_case
+    from ehdfem.cases.kinds import case_path
+    from ehdfem.structure.compliance import compliance_matrix, residual_compliance
+    from ehdfem.structure.coupling import ElasticModel, StructureBlock
+
+    case = _case(mesh_name, lt, film)
+    _, _, fm = bearing_from_case(case)
+    sec = case.sections["housing"]
+    C = compliance_matrix(sec.build(case_path(case, sec.mesh)), fm)
+    fields = np.load(work / f"{truncated_name(mesh_name, film, None, 'none')}.npz")
+    Mc = StructureBlock(fm, ElasticModel(), 1.0).Mc
+    fp = Mc @ fields["pressure"]
+    F = fp + fields["asperity_force"]
+    u = C.apply(F)
+    edge = np.isclose(np.abs(fm.z - (fm.z_min + 0.5 * fm.width)), 0.5 * fm.width, atol=1e-9)
+    out = {}
+    for k in ks:
+        low = C.low_rank(k)
+        um = low.apply(F)
+        row = {}
+        for kind in ("none", "diagonal", "lumped"):
+            r = residual_compliance(C, low, kind, areas=fm.lumped_mass())
+            e = um - u if r is None else um + r * fp - u
+            row[kind] = {"edge": float(np.abs(e[edge]).max()), "all": float(np.abs(e).max())}
+        Rf = F @ C.matrix - ((low.modes.T @ F) * low.values) @ low.modes.T  # (C - C_k) F
+        Q, _ = np.linalg.qr(np.column_stack([low.modes, Rf]))
+        e = Q @ ((Q.T @ C.matrix @ Q) @ (Q.T @ F)) - u
+        row["static_correction"] = {"edge": float(np.abs(e[edge]).max()),
+                                    "all": float(np.abs(e).max())}
+        out[str(k)] = row
+    return out
+
+
+def frozen_report(frozen: dict) -> list[str]:
+    """The report's lines of :func:`frozen_load_errors`."""
+    if not frozen:
+        return []
+    lines = ["", "## The compliance alone, under the full compliance's load", "",
+             "The film pressure and asperity forces of the full compliance's solution, held",
+             "fixed: the largest displacement error (um) against the full compliance at the",
+             "edge nodes / anywhere, of the k modes alone, with each residual, and of a",
+             "static correction by that load (the Galerkin projection of C on the k modes",
+             "and (C - C_k) F: one load-dependent vector more; not a model of the package).",
+             "", "| modes | none | diagonal | lumped | static correction (k + 1 vectors) |",
+             "|---|---|---|---|---|"]
+    for k, row in frozen.items():
+        cells = " | ".join(f"{row[c]['edge'] * 1e6:.4f} / {row[c]['all'] * 1e6:.4f}"
+                           for c in ("none", "diagonal", "lumped", "static_correction"))
+        lines.append(f"| {k} | {cells} |")
+    return lines
+
+
+CONDITIONS_TRUNCATED = ("Wall times on a shared 2-core machine (one of these runs at a time, beside",
+                        "another engineer's benchmark suite on the other core; OMP/OpenBLAS one",
+                        "thread): indicative to a factor of about 2.")
+
+
+def truncated_report(records: dict, dev: dict, ref: str, frozen: dict | None = None) -> str:
+    """The truncated study's report: per (modes, residual) the edge and mid-plane gaps, the
+    peak pressures, the deviations from the full compliance and the costs."""
+    r0 = records[ref]
+    lines = ["# Truncated housing modes with a residual compliance", "",
+             f"From `python studies/housing_convergence/run.py --modes ...`: the main job with",
+             f"`housing.mesh = {r0['mesh']}`, the {r0['film']} film and",
+             "`housing.load_transfer = \"distributed\"` (the edge-resolved running-in's",
+             "resolution), the housing's compliance truncated to `n_modes` eigen-modes with",
+             "`residual` none, diagonal or lumped (docs/structures.md); one coupled steady EHD",
+             "solve at the rig's peak load, 80 kN towards the upper shell, 3000 rpm, new shell.",
+             "", *CONDITIONS_TRUNCATED, "",
+             "## The numbers at 80 kN", "",
+             "| modes | residual | edge gap z=-B/2 (um) | edge gap z=+B/2 (um) | mid-plane gap (um) "
+             "| peak asperity p (MPa) | peak film p (MPa) | residual under p_c, bound (um) "
+             "| steady solve (s) | one 24-step cycle (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for n, r in records.items():
+        cyc = "-" if r["cycle_wall_time"] is None else f"{r['cycle_wall_time']:.0f}"
+        vals = " | ".join(f"{r[q] * SCALE[QUANTITIES[q][0]]:.4f}" for q in TRUNCATED_QUANTITIES)
+        lines.append(f"| {r['modes']} | {r['residual']} | {vals} | "
+                     f"{r['residual_asperity_bound'] * 1e6:.4f} | {r['steady_solve_time']:.1f} | {cyc} |")
+    lines += ["", "## Deviation from the full compliance", "",
+              f"Against `{ref}` ({r0['modes']} modes); match: within 0.01 um on the gaps and",
+              "1 % on the peak pressures.", "",
+              "| modes | residual | " + " | ".join(TRUNCATED_QUANTITIES) + " | match |",
+              "|---|---|" + "---|" * (len(TRUNCATED_QUANTITIES) + 1)]
+    for n, r in records.items():
+        cells = []
+        for q in TRUNCATED_QUANTITIES:
+            d = dev[n][q]
+            err = (f"{d['error'] * 1e6:+.4f} um" if QUANTITIES[q][0] == "um"
+                   else f"{100 * d['relative']:+.2f} %")
+            cells.append(("ok " if d["ok"] else "NO ") + err)
+        lines.append(f"| {r['modes']} | {r['residual']} | " + " | ".join(cells) +
+                     f" | {'yes' if dev[n]['all_ok'] else 'no'} |")
+    timed = [(n, r) for n, r in records.items() if r["cycle_wall_time"] is not None]
+    if timed:
+        lines += ["", "## The cost of one load cycle", "",
+                  "One 24-step load cycle (`run_load_cycle`, the case's BDF2, one cycle from the",
+                  "steady solution), timed in a second run with its own steady solve:", "",
+                  "| modes | residual | steady solve, first run (s) | steady solve, second run (s) "
+                  "| one 24-step cycle (s) |", "|---|---|---|---|---|"]
+        for _n, r in timed:
+            again = r.get("cycle_run_steady_check", {}).get("steady_solve_time")
+            lines.append(f"| {r['modes']} | {r['residual']} | {r['steady_solve_time']:.1f} | "
+                         f"{'-' if again is None else f'{again:.1f}'} | "
+                         f"{r['cycle_wall_time']:.0f} |")
+    lines += frozen_report(frozen or {})
+    return "\n".join(lines) + "\n"
+
+
+def main_truncated(args) -> int:
+    """``--modes``: the truncated study (records in ``--work``, report into ``--out``)."""
+    mesh_name = TRUNCATED_MESH if args.meshes is None else args.meshes.split(",")[0].strip()
+    film = args.film or TRUNCATED_FILM
+    parse_film(film)
+    modes = parse_modes(args.modes)
+    residuals = [r.strip() for r in args.residual.split(",") if r.strip()]
+    for r in residuals:
+        if r not in ("none", "diagonal", "lumped"):
+            raise ValueError(f"--residual takes none, diagonal, lumped; got {r!r}")
+    lt = args.load_transfer or "distributed"
+    args.out = HERE / "results_truncated" if args.out is None else args.out
+    args.work = HERE / "output_truncated" if args.work is None else args.work
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args.work.mkdir(parents=True, exist_ok=True)
+    os.environ["EHDFEM_CACHE"] = str(args.work / "cache")
+    runs = [(k, r) for k in modes for r in (["none"] if k is None else residuals)]
+    for k, res in runs:
+        path = args.work / f"{truncated_name(mesh_name, film, k, res)}.json"
+        if path.is_file() or args.analyse_only:
+            continue
+        rec = measure(mesh_name, cycle_max_modes=args.cycle_max_modes, load_transfer=lt,
+                      film=film, modes=k, residual=res)
+        np.savez(path.with_suffix(".npz"), **rec.pop("_fields"))
+        path.write_text(json.dumps(rec, indent=1) + "\n")
+        print(f"{path.stem}: edge gaps {rec['gap_min_edge_z0'] * 1e6:.4f} / "
+              f"{rec['gap_min_edge_z1'] * 1e6:.4f} um, p_c {rec['peak_asperity_pressure'] / 1e6:.4g}"
+              f" MPa, {rec['steady_solve_time']:.0f} s", flush=True)
+    found = {p.stem: json.loads(p.read_text()) for p in sorted(args.work.glob("*.json"))
+             if p.stem != "frozen_load_errors"}
+    ref = truncated_name(mesh_name, film, None, "none")
+    if ref not in found:
+        raise SystemExit(f"the full compliance's record {ref} is missing: run --modes full first")
+    records = dict(sorted(found.items(), key=lambda kv: (-kv[1]["modes"],
+                                                         ("none", "diagonal", "lumped").index(
+                                                             kv[1].get("residual", "none")))))
+    dev = truncated_deviations(records, ref)
+    ks = sorted({r["modes"] for n, r in records.items() if n != ref}, reverse=True)
+    frozen_path = args.work / "frozen_load_errors.json"
+    if not frozen_path.is_file() and (args.work / f"{ref}.npz").is_file():
+        frozen_path.write_text(json.dumps(frozen_load_errors(mesh_name, film, lt, args.work, ks),
+                                          indent=1) + "\n")
+    frozen = json.loads(frozen_path.read_text()) if frozen_path.is_file() else {}
+    args.out.mkdir(parents=True, exist_ok=True)
+    doc = {"case": str(CASE.relative_to(ROOT)), "mesh": mesh_name, "film": film,
+           "load_transfer": lt, "reference": ref, "match_gap": MATCH_GAP,
+           "match_relative": MATCH_REL, "records": records, "deviations": dev,
+           "frozen_load_errors": frozen}
+    (args.out / "truncated.json").write_text(json.dumps(doc, indent=1) + "\n")
+    (args.out / "report.md").write_text(truncated_report(records, dev, ref, frozen))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--meshes", default=None,
@@ -509,7 +740,17 @@ def main(argv=None) -> int:
     ap.add_argument("--cycle-max-modes", type=int, default=1500,
                     help="time one load cycle for meshes with at most this many modes")
     ap.add_argument("--analyse-only", action="store_true")
+    ap.add_argument("--modes", default=None,
+                    help="the truncated study: comma-separated [housing] n_modes, 'full' the full "
+                         "compliance (on --meshes' first, default rod_edge_060, and --film, default "
+                         "96x48:0.6, distributed; into results_truncated/)")
+    ap.add_argument("--residual", default="none,diagonal,lumped",
+                    help="with --modes: comma-separated [housing] residual of each truncation")
     args = ap.parse_args(argv)
+    if args.modes is not None:
+        if args.paired or args.decompose:
+            raise ValueError("--modes runs its own study: give neither --paired nor --decompose")
+        return main_truncated(args)
     lt = args.load_transfer or ("distributed" if args.paired else "nodal")
     suffix = "_paired" if args.paired else ("" if lt == "nodal" else f"_{lt}")
     args.out = HERE / f"results{suffix}" if args.out is None else args.out
@@ -523,6 +764,7 @@ def main(argv=None) -> int:
         if path.is_file() or args.analyse_only:
             continue
         rec = measure(name, cycle_max_modes=args.cycle_max_modes, load_transfer=lt, film=film)
+        rec.pop("_fields")
         rec |= probe(name, lt, film)
         path.write_text(json.dumps(rec, indent=1) + "\n")
         print(f"{run_name(name, film)}: {rec['modes']} modes, edge gaps "
