@@ -175,3 +175,25 @@ def test_study_film_option_is_parsed_and_named():
     # the paired family halves the film's edge cell and the housing's edge layer together
     films = [study.parse_film(f)[1] for _, f in study.PAIRED]
     assert films == [12, 24, 48]
+
+
+def test_study_modes_option_is_parsed_named_and_judged():
+    study = _study()
+    assert study.parse_modes("full, 600,80") == [None, 600, 80]
+    with pytest.raises(ValueError, match="'six'"):
+        study.parse_modes("full,six")
+    with pytest.raises(ValueError, match="0"):
+        study.parse_modes("0")
+    assert study.truncated_name("rod_edge_060", "96x48:0.6", None, "none") == \
+        "rod_edge_060_film96x48g0.6_full"
+    assert study.truncated_name("rod_edge_060", "96x48:0.6", 300, "lumped") == \
+        "rod_edge_060_film96x48g0.6_k300_lumped"
+    # the match: 0.01 um on the gaps, 1 % on the peak pressures, against the full record
+    full = {"gap_min_edge_z0": 0.128e-6, "gap_min_edge_z1": 0.147e-6, "gap_min_mid_plane": 2.0e-6,
+            "peak_asperity_pressure": 5.9e6, "p_max": 282e6}
+    near = full | {"gap_min_edge_z0": 0.137e-6, "p_max": 284e6}  # +0.009 um, +0.7 %
+    off = full | {"peak_asperity_pressure": 5.8e6}  # -1.7 %
+    dev = study.truncated_deviations({"full": full, "near": near, "off": off}, "full")
+    assert dev["full"]["all_ok"] and dev["near"]["all_ok"]
+    assert not dev["off"]["all_ok"] and not dev["off"]["peak_asperity_pressure"]["ok"]
+    assert dev["near"]["gap_min_edge_z0"]["error"] == pytest.approx(0.009e-6)
