@@ -108,6 +108,14 @@ def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_fact
     np.testing.assert_allclose(dQdp, rQdp, rtol=0, atol=1e-13 * np.abs(rQdp).max())
     np.testing.assert_allclose(dQdq, rQdq, rtol=0, atol=1e-11 * np.abs(rQdq).max())
     assert not np.any(dQds)
+    # the border as products (what the Newton steps on kept Schur factors use): the same
+    # matrix, and its products with vectors those of the dense matrix, to round-off
+    lazy = cpl.jacobians(prob, p, s, q, lazy=True)[0]
+    np.testing.assert_allclose(lazy.toarray(), dR, rtol=0, atol=1e-13 * np.abs(dR).max())
+    V = rng.standard_normal((dR.shape[1], 3))
+    np.testing.assert_allclose(lazy @ V, dR @ V, rtol=0, atol=1e-12 * np.abs(dR @ V).max())
+    np.testing.assert_allclose(lazy @ V[:, 0], dR @ V[:, 0], rtol=0,
+                               atol=1e-12 * np.abs(dR @ V[:, 0]).max())
 
 
 def test_round_off_modes_are_dropped_and_the_answer_is_unchanged(bearing):

@@ -16,7 +16,7 @@ import ehdfem as ef
 from ehdfem.linalg import ordering, solvers
 from ehdfem.linalg.ordering import OrderedLU, PermutedPattern, permuted
 from ehdfem.linalg.settings import DirectSettings, NestedSettings, NewtonSettings, SolverSettings
-from ehdfem.linalg.sparse import ColumnScaledSum
+from ehdfem.linalg.sparse import ColumnScaled, ColumnScaledSum, GeneratedColumns, RowScaled
 
 #: the ROSS comparison's bearing (studies/benchmarks/bench_ross.py): L/D = 1, c = 0.1 mm,
 #: eps = 0.6, 100 rad/s, a supply line of zero gauge pressure at h_max
@@ -70,6 +70,38 @@ def test_column_scaled_sum_is_scipys_sum(seed):
     assert not cs.matches(other, B2)
     with pytest.raises(ValueError, match="B2"):
         ColumnScaledSum(B1, B2[:-1])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_border_operators_are_their_dense_matrices(seed):
+    """The border's blocks kept as factors (GeneratedColumns: sparse J_g times dense G_g in
+    the columns of each group, a column in no group zero; RowScaled: diag(w) A[rows];
+    ColumnScaled: sum D_i diag(s_i)) give the dense matrices' products with vectors and
+    with blocks of columns, and those matrices by toarray(), to round-off (1e-13 of the
+    largest entry: a few additions per entry in another order)."""
+    rng = np.random.default_rng(seed)
+    n, m = 40, 9
+    groups = [np.array([0, 4, 5]), np.array([1, 2]), np.array([6, 8])]  # column 3, 7: none
+    terms = [(sp.random(n, n, density=0.1, random_state=seed + k, format="csr"), cols,
+              rng.standard_normal((n, cols.size))) for k, cols in enumerate(groups)]
+    dense = np.zeros((n, m))
+    for J, cols, G in terms:
+        dense[:, cols] = J.toarray() @ G
+    op = GeneratedColumns(n, m, terms)
+    rows, w = np.sort(rng.choice(n, 25, replace=False)), rng.standard_normal(25)
+    D1, D2, s1, s2 = (rng.standard_normal((m, n)), rng.standard_normal((m, n)),
+                      rng.standard_normal(n), rng.standard_normal(n))
+    cases = [(op, dense), (RowScaled(op, rows, w), w[:, None] * dense[rows]),
+             (RowScaled(dense, rows, w), w[:, None] * dense[rows]),
+             (ColumnScaled([(D1, s1), (D2, s2)]), D1 * s1 + D2 * s2)]
+    for A, ref in cases:
+        tol = 1e-13 * np.abs(ref).max() * ref.shape[1]
+        assert A.shape == ref.shape
+        assert np.abs(A.toarray() - ref).max() <= tol
+        v, V = rng.standard_normal(ref.shape[1]), rng.standard_normal((ref.shape[1], 4))
+        assert np.abs(A @ v - ref @ v).max() <= tol * np.abs(v).max()
+        assert np.abs(A @ V - ref @ V).max() <= tol * np.abs(V).max()
+    assert not np.any(op.toarray()[:, [3, 7]])
 
 
 @pytest.mark.parametrize("seed", range(4))

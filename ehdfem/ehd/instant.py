@@ -23,6 +23,7 @@ from ..film.results import FilmSolution, RoughFilm, film_solution
 from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
+from ..linalg.sparse import GeneratedColumns
 from ..linalg.solvers import LINEAR_SOLVERS
 from ..structure.coupling import ElasticModel, StructureBlock, axial_stations
 from .options import FilmOptions, as_options
@@ -540,16 +541,23 @@ class FilmCoupling:
             Jn = Jn - sp.diags(prob.M * nodal / prob.dt)
         return element, Jn.tocsr()
 
-    def jacobians(self, prob, p, s, q):
+    def jacobians(self, prob, p, s, q, lazy: bool = False):
+        """(dR/dq, dQ/dp, dQ/ds, dQ/dq) at one iterate; ``lazy``: dR/dq as a
+        :class:`~ehdfem.linalg.sparse.GeneratedColumns` (the groups' sparse gap Jacobians
+        times their dense generators, kept as factors: a product costs n m + nnz per group,
+        the dense n x m matrix is formed only by ``toarray()``), else the dense matrix."""
         st = self.state_of(prob)
         ops = self.film.mesh.ops
         m = self.nj + self.ms
         element, Jn = self._gap_jacobian(st, prob, p, s)
-        dR = np.empty((p.size, m))
+        terms = []
         for name, cols, G in self._groups:
             a_q, a_n = self._weights(name)
-            # one sparse product with the group's dense generators (Jn diag(a_n) in the matrix)
-            dR[:, cols] = (element(a_q) + Jn.multiply(a_n[None, :]).tocsr()) @ G
+            # the group's sparse gap Jacobian (Jn diag(a_n) in the matrix) and its generators
+            terms.append(((element(a_q) + Jn.multiply(a_n[None, :])).tocsr(), cols, G))
+        dR = GeneratedColumns(p.size, m, terms)
+        if not lazy:
+            dR = dR.toarray()
         if self._dQdp is None:  # constant: built once per coupling
             rows_p = []
             if self.solve_position:

@@ -25,7 +25,8 @@ import scipy.sparse.linalg as spla
 from .._validation import ConvergenceError
 from ..linalg.settings import KrylovSettings, SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS, LinearSolver, free_order, free_position, linear_solve
-from ..linalg.sparse import ColumnScaledSum, col_scaled_csc, principal_block, rings
+from ..linalg.sparse import (ColumnScaled, ColumnScaledSum, RowScaled, col_scaled_csc, principal_block,
+                             rings)
 from .cavitation import complementarity, eliminate_complementarity, fischer_burmeister, min_function
 
 logger = logging.getLogger(__name__)
@@ -444,21 +445,24 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     1e-2 the Schur complement is too inexact and Newton stalls. Returns (y, dq)."""
     Da, ca, Ds, cs = elim
     free, P, solver = film.free, film.P, state.solver
-    dRdq, dQdp, dQds, dQdq = film.coupling.jacobians(it.prob, it.p, it.s, it.q)
-    B = dRdq[free]
-    B /= film.D[free, None]
+    # the border's blocks as products (no n x m matrix written unless S is formed afresh):
+    # B = diag(w) dR/dq[free], Cq = dQdp_f diag(P Da) + dQds_f diag(Ds)
+    dRdq, dQdp, dQds, dQdq = film.coupling.jacobians(it.prob, it.p, it.s, it.q, lazy=True)
+    w = 1.0 / film.D[free]
     if not (film.jfo or film.linear):
-        B *= it.db[:, None]
+        w = w * it.db
+    B = RowScaled(dRdq, free, w)
     # global rows in y: dQ/dp dp + dQ/ds ds = (dQdp P Da + dQds Ds) y + const
     dQdp_f, dQds_f = _free_columns(state, dQdp, free), _free_columns(state, dQds, free)
-    Cq = dQdp_f * (P * Da)
+    parts = [(dQdp_f, P * Da)]
     rq = -it.Q - dQdp_f @ (P * ca)
     if dQds_f is not None:
-        Cq += dQds_f * Ds
+        parts.append((dQds_f, Ds))
         rq = rq - dQds_f @ cs
+    Cq = ColumnScaled(parts)
     if solver.iterative:
         Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
-        YB, its_b = solver.solve(A, B, rtol=min(rtol, 1e-8), pattern=pattern)
+        YB, its_b = solver.solve(A, B.toarray(), rtol=min(rtol, 1e-8), pattern=pattern)
         state.krylov.append(its + its_b)
         S = dQdq - Cq @ YB
         dq = np.linalg.solve(S, rq - Cq @ Y0)
@@ -467,7 +471,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq, it.norm())
     if out is not None:
         return out
-    Y = inv(np.column_stack([rhs, B]))
+    Y = inv(np.column_stack([rhs, B.toarray()]))
     y0, YB = Y[:, 0], Y[:, 1:]
     S = dQdq - Cq @ YB
     with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)

@@ -1,5 +1,6 @@
 """Sparse helpers: graph rings, row gathers and principal blocks (the local active-set rounds),
-and fixed-pattern sums of column-scaled matrices (the Newton matrices)."""
+fixed-pattern sums of column-scaled matrices (the Newton matrices), and the border's dense
+blocks as products (:class:`GeneratedColumns`, :class:`RowScaled`, :class:`ColumnScaled`)."""
 
 from __future__ import annotations
 
@@ -118,4 +119,94 @@ class ColumnScaledSum:
         if out is None:
             out = self.new_matrix()
         out.data = data
+        return out
+
+
+class GeneratedColumns:
+    """An n x m dense matrix kept as the sum of products ``J_g G_g`` placed in the columns
+    ``cols_g``: sparse n x n matrices ``J_g`` times dense n x k_g generators ``G_g``.
+
+    The coupled film's border ``dR/dq`` is this: per group of global unknowns (journal and
+    shaft in X, in Y, housing modes), the sparse Jacobian of the film residual with respect to
+    a gap field of the group's weight, times the unknowns' nodal gap fields. A product with a
+    vector, ``J_g (G_g v_g)``, costs n k_g + nnz(J_g) operations; forming the matrix costs
+    nnz(J_g) k_g and writes n m values. Newton steps that solve their Schur system on kept
+    factors need only products.
+
+    Parameters
+    ----------
+    n, m : int
+        The shape.
+    terms : sequence of (sparse matrix, ndarray of int, ndarray)
+        ``(J_g, cols_g, G_g)``; columns in no term are zero.
+    """
+
+    def __init__(self, n: int, m: int, terms):
+        self.shape = (int(n), int(m))
+        self.terms = tuple(terms)
+
+    def __matmul__(self, v):
+        v = np.asarray(v, dtype=float)
+        n = self.shape[0]
+        out = np.zeros((n,) + v.shape[1:])
+        for J, cols, G in self.terms:
+            out += J @ (G @ v[cols])
+        return out
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix."""
+        out = np.zeros(self.shape)
+        for J, cols, G in self.terms:
+            out[:, cols] = J @ G
+        return out
+
+
+class RowScaled:
+    """``diag(w) A[rows]`` of a matrix ``A`` given as an operator with ``@`` and ``toarray()``
+    (or a dense array): the border's columns on the free rows of a Newton system, scaled."""
+
+    def __init__(self, A, rows: np.ndarray, w: np.ndarray):
+        self.A, self.rows, self.w = A, rows, np.asarray(w, dtype=float)
+        self.shape = (rows.size, A.shape[1])
+
+    def __matmul__(self, v):
+        v = np.asarray(v, dtype=float)
+        out = (self.A @ v)[self.rows]
+        return out * (self.w if v.ndim == 1 else self.w[:, None])
+
+    def toarray(self) -> np.ndarray:
+        A = self.A if isinstance(self.A, np.ndarray) else self.A.toarray()
+        return A[self.rows] * self.w[:, None]
+
+
+class ColumnScaled:
+    """``sum_i D_i diag(s_i)`` of dense matrices ``D_i`` and vectors ``s_i``, kept as its
+    factors: a product costs what a product with the ``D_i`` costs, and no m x n matrix is
+    written (the border's rows in the eliminated unknowns, whose scaling changes with the
+    active set at every Newton step while the ``D_i`` stay).
+
+    Parameters
+    ----------
+    parts : sequence of (ndarray, ndarray)
+        ``(D_i, s_i)`` with ``D_i`` of shape (m, n) and ``s_i`` of shape (n,).
+    """
+
+    def __init__(self, parts):
+        self.parts = tuple((D, np.asarray(sc, dtype=float)) for D, sc in parts)
+        self.shape = self.parts[0][0].shape
+
+    def __matmul__(self, X):
+        X = np.asarray(X, dtype=float)
+        out = None
+        for D, sc in self.parts:
+            term = D @ (sc * X if X.ndim == 1 else sc[:, None] * X)
+            out = term if out is None else out + term
+        return out
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix."""
+        out = None
+        for D, sc in self.parts:
+            term = D * sc
+            out = term if out is None else out + term
         return out
