@@ -638,7 +638,7 @@ def p1_basis(mesh: MeshTri1, intorder: int) -> CellBasis:
         return Basis(mesh, ElementTriP1(), intorder=intorder)
 
 
-def _build(x, z, intorder, periodic, radius=None, with_basis=True):
+def _build(x, z, intorder, periodic, with_basis=True):
     """(mesh, basis, T); ``with_basis=False`` leaves the basis (None) to the caller, who
     moves nodes first (building a basis is the costly part of a mesh)."""
     mesh = _tensor_triangles(np.asarray(x, dtype=float), np.asarray(z, dtype=float))
@@ -785,7 +785,7 @@ def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,
     holes = [s for s in geom.supply if isinstance(s, SupplyHole) and not s.rotating]
     with setup_phase(logger, "film mesh", (x.size - 1) * z.size, "nodes"):
         # with a hole the nodes move before the basis is built (once)
-        mesh, basis, T = _build(x, z, intorder, periodic=True, radius=R, with_basis=not holes)
+        mesh, basis, T = _build(x, z, intorder, periodic=True, with_basis=not holes)
         if holes:
             mesh = _snap_to_holes(mesh, holes, x, z, R)
             basis = p1_basis(mesh, intorder)  # the only basis of this mesh

@@ -49,7 +49,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, eigsh
 
-from .._validation import positive
+from .._validation import choice, finite_array, positive
 from ..linalg.memory import check_memory, compliance_memory, setup_phase
 from ..linalg.settings import MemorySettings
 from .housing import Housing, blas_threads
@@ -317,8 +317,7 @@ def residual_compliance(C, low: LowRankCompliance, kind: str, areas=None) -> np.
     areas : ndarray, shape (n,), optional
         The nodal areas (``film_mesh.lumped_mass()``), m^2, for ``"lumped"``.
     """
-    if kind not in RESIDUALS:
-        raise ValueError(f"kind must be one of {RESIDUALS}, got {kind!r}")
+    choice("kind", kind, RESIDUALS)
     if kind == "none":
         return None
     A = np.asarray(C.matrix, dtype=float)
@@ -328,17 +327,11 @@ def residual_compliance(C, low: LowRankCompliance, kind: str, areas=None) -> np.
     if kind == "diagonal":
         r = np.diagonal(A) - np.einsum("ik,k,ik->i", V, lam, V)
     else:
-        w = np.ones(A.shape[0]) if areas is None else _positive_array("areas", areas, A.shape[0])
+        w = np.ones(A.shape[0]) if areas is None else finite_array("areas", areas, (A.shape[0],))
+        if np.any(w <= 0):
+            raise ValueError(f"areas must be positive, smallest {w.min()!r} m^2")
         r = (A @ w - V @ (lam * (V.T @ w))) / w
     return np.maximum(r, 0.0)
-
-
-def _positive_array(name: str, value, n: int) -> np.ndarray:
-    """``value`` as a float vector of ``n`` positive entries, else ValueError naming ``name``."""
-    a = np.asarray(value, dtype=float)
-    if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise ValueError(f"{name} must be {n} positive finite values, got shape {a.shape}")
-    return a
 
 
 # ----------------------------------------------------------------------------- cache
