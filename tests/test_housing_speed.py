@@ -116,6 +116,13 @@ def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_fact
     np.testing.assert_allclose(lazy @ V, dR @ V, rtol=0, atol=1e-12 * np.abs(dR @ V).max())
     np.testing.assert_allclose(lazy @ V[:, 0], dR @ V[:, 0], rtol=0,
                                atol=1e-12 * np.abs(dR @ V[:, 0]).max())
+    # dQ/dq with the contact rows as products on the dofs in contact: the same matrix
+    lazy_q = cpl.jacobians(prob, p, s, q, lazy=True)[3]
+    assert lazy_q.terms  # the contact rows are kept as products here
+    np.testing.assert_allclose(lazy_q.toarray(), dQdq, rtol=0, atol=1e-13 * np.abs(dQdq).max())
+    np.testing.assert_allclose(lazy_q @ V, dQdq @ V, rtol=0, atol=1e-12 * np.abs(dQdq @ V).max())
+    np.testing.assert_allclose(lazy_q @ V[:, 0], dQdq @ V[:, 0], rtol=0,
+                               atol=1e-12 * np.abs(dQdq @ V[:, 0]).max())
 
 
 def test_round_off_modes_are_dropped_and_the_answer_is_unchanged(bearing):

@@ -16,7 +16,7 @@ import ehdfem as ef
 from ehdfem.linalg import ordering, solvers
 from ehdfem.linalg.ordering import OrderedLU, PermutedPattern, permuted
 from ehdfem.linalg.settings import DirectSettings, NestedSettings, NewtonSettings, SolverSettings
-from ehdfem.linalg.sparse import ColumnScaled, ColumnScaledSum, GeneratedColumns, RowScaled
+from ehdfem.linalg.sparse import ColumnScaled, ColumnScaledSum, GeneratedColumns, ProductTerms, RowScaled
 
 #: the ROSS comparison's bearing (studies/benchmarks/bench_ross.py): L/D = 1, c = 0.1 mm,
 #: eps = 0.6, 100 rad/s, a supply line of zero gauge pressure at h_max
@@ -76,7 +76,8 @@ def test_column_scaled_sum_is_scipys_sum(seed):
 def test_border_operators_are_their_dense_matrices(seed):
     """The border's blocks kept as factors (GeneratedColumns: sparse J_g times dense G_g in
     the columns of each group, a column in no group zero; RowScaled: diag(w) A[rows];
-    ColumnScaled: sum D_i diag(s_i)) give the dense matrices' products with vectors and
+    ColumnScaled: sum D_i diag(s_i); ProductTerms: a sparse base plus U_t (M_t W_t) in some
+    rows and columns) give the dense matrices' products with vectors and
     with blocks of columns, and those matrices by toarray(), to round-off (1e-13 of the
     largest entry: a few additions per entry in another order)."""
     rng = np.random.default_rng(seed)
@@ -91,9 +92,20 @@ def test_border_operators_are_their_dense_matrices(seed):
     rows, w = np.sort(rng.choice(n, 25, replace=False)), rng.standard_normal(25)
     D1, D2, s1, s2 = (rng.standard_normal((m, n)), rng.standard_normal((m, n)),
                       rng.standard_normal(n), rng.standard_normal(n))
+    # ProductTerms: a sparse m x m base plus U_t (M_t W_t) in rows_t x cols_t (d = 7 dofs)
+    base = sp.random(m, m, density=0.2, random_state=seed, format="csr") + sp.eye(m)
+    pterms = [(np.array([0, 1, 2]), rng.standard_normal((3, 7)),
+               sp.random(7, 7, density=0.4, random_state=seed + 5, format="csr"), cols,
+               rng.standard_normal((7, cols.size))) for cols in groups[:2]]
+    pterms.append((np.array([5, 6, 7, 8]), rng.standard_normal((4, 7)), sp.eye(7, format="csr"),
+                   groups[2], rng.standard_normal((7, 2))))
+    pdense = base.toarray()
+    for r, U, M, cols, W in pterms:
+        pdense[np.ix_(r, cols)] += U @ M.toarray() @ W
     cases = [(op, dense), (RowScaled(op, rows, w), w[:, None] * dense[rows]),
              (RowScaled(dense, rows, w), w[:, None] * dense[rows]),
-             (ColumnScaled([(D1, s1), (D2, s2)]), D1 * s1 + D2 * s2)]
+             (ColumnScaled([(D1, s1), (D2, s2)]), D1 * s1 + D2 * s2),
+             (ProductTerms(base, pterms), pdense), (ProductTerms(base), base.toarray())]
     for A, ref in cases:
         tol = 1e-13 * np.abs(ref).max() * ref.shape[1]
         assert A.shape == ref.shape

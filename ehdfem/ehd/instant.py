@@ -23,7 +23,7 @@ from ..film.results import FilmSolution, RoughFilm, film_solution
 from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
-from ..linalg.sparse import GeneratedColumns
+from ..linalg.sparse import GeneratedColumns, ProductTerms
 from ..linalg.solvers import LINEAR_SOLVERS
 from ..structure.coupling import ElasticModel, StructureBlock, axial_stations
 from .options import FilmOptions, as_options
@@ -545,7 +545,9 @@ class FilmCoupling:
         """(dR/dq, dQ/dp, dQ/ds, dQ/dq) at one iterate; ``lazy``: dR/dq as a
         :class:`~ehdfem.linalg.sparse.GeneratedColumns` (the groups' sparse gap Jacobians
         times their dense generators, kept as factors: a product costs n m + nnz per group,
-        the dense n x m matrix is formed only by ``toarray()``), else the dense matrix."""
+        the dense n x m matrix is formed only by ``toarray()``) and dQ/dq as a
+        :class:`~ehdfem.linalg.sparse.ProductTerms` (the asperity contact's rows kept as
+        products on the dofs in contact), else the dense matrices."""
         st = self.state_of(prob)
         ops = self.film.mesh.ops
         m = self.nj + self.ms
@@ -567,19 +569,24 @@ class FilmCoupling:
             self._dQdp = np.vstack(rows_p)
             self._dQds = np.zeros_like(self._dQdp)
         dQdp, dQds = self._dQdp, self._dQds
-        dQdq = np.zeros((m, m))
-        if self.struct is not None and self.struct.m:
-            dQdq[self.nj:, self.nj:] = np.eye(self.struct.m)
-        if st.dpc_q is not None:
-            if self.solve_position:
-                for r, nr in enumerate(self.film.n_q):
-                    for name, cols, G in self._groups:
-                        a_q, _ = self._weights(name)
-                        dQdq[r, cols] -= (ops.load(st.dpc_q * nr * a_q) @ G) / self.scale
-            if self.struct is not None and self.struct.m:
-                dQdq[self.nj:, :] += self.struct.contact_jacobian(st.dpc_q, self._groups, m)
+        # dQ/dq: the structure's identity, the journal's dense rows and the contact's rows
+        # of the structure as products on the dofs in contact (ProductTerms; dense unless lazy)
+        top = np.zeros((self.nj, m))
+        if st.dpc_q is not None and self.solve_position:
+            for r, nr in enumerate(self.film.n_q):
+                for name, cols, G in self._groups:
+                    a_q, _ = self._weights(name)
+                    top[r, cols] -= (ops.load(st.dpc_q * nr * a_q) @ G) / self.scale
         if self.mass is not None:
-            dQdq[:2, :2] -= self.mass * self.c / self.film.dt**2 * np.eye(2) / self.scale
+            top[:2, :2] -= self.mass * self.c / self.film.dt**2 * np.eye(2) / self.scale
+        base = sp.vstack([sp.csr_matrix(top), sp.csr_matrix((self.ms, m))]).tocsr()
+        base = base + sp.diags(np.r_[np.zeros(self.nj), np.ones(self.ms)])
+        terms = []
+        if st.dpc_q is not None and self.struct is not None and self.struct.m:
+            terms = self.struct.contact_jacobian(st.dpc_q, self._groups, m, offset=self.nj, lazy=True)
+        dQdq = ProductTerms(base, terms)
+        if not lazy:
+            dQdq = dQdq.toarray()
         return dR, dQdp, dQds, dQdq
 
 

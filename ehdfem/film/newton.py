@@ -446,7 +446,8 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     Da, ca, Ds, cs = elim
     free, P, solver = film.free, film.P, state.solver
     # the border's blocks as products (no n x m matrix written unless S is formed afresh):
-    # B = diag(w) dR/dq[free], Cq = dQdp_f diag(P Da) + dQds_f diag(Ds)
+    # B = diag(w) dR/dq[free], Cq = dQdp_f diag(P Da) + dQds_f diag(Ds), and dQ/dq with its
+    # asperity rows as products on the dofs in contact
     dRdq, dQdp, dQds, dQdq = film.coupling.jacobians(it.prob, it.p, it.s, it.q, lazy=True)
     w = 1.0 / film.D[free]
     if not (film.jfo or film.linear):
@@ -464,7 +465,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
         YB, its_b = solver.solve(A, B.toarray(), rtol=min(rtol, 1e-8), pattern=pattern)
         state.krylov.append(its + its_b)
-        S = dQdq - Cq @ YB
+        S = _dense(dQdq) - Cq @ YB
         dq = np.linalg.solve(S, rq - Cq @ Y0)
         return Y0 - YB @ dq, dq
     inv = solver.inverse(A)
@@ -473,7 +474,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         return out
     Y = inv(np.column_stack([rhs, B.toarray()]))
     y0, YB = Y[:, 0], Y[:, 1:]
-    S = dQdq - Cq @ YB
+    S = _dense(dQdq) - Cq @ YB
     with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)
         warnings.simplefilter("ignore", sla.LinAlgWarning)
         lu = sla.lu_factor(S, check_finite=False)
@@ -484,6 +485,11 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     state.schur_fresh += 1
     dq = sla.lu_solve(lu, rq - Cq @ y0, check_finite=False)
     return y0 - YB @ dq, dq
+
+
+def _dense(X) -> np.ndarray:
+    """A border block as an array (the blocks kept as products form it by ``toarray()``)."""
+    return X if isinstance(X, np.ndarray) else X.toarray()
 
 
 def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.ndarray | None:

@@ -1,6 +1,7 @@
 """Sparse helpers: graph rings, row gathers and principal blocks (the local active-set rounds),
 fixed-pattern sums of column-scaled matrices (the Newton matrices), and the border's dense
-blocks as products (:class:`GeneratedColumns`, :class:`RowScaled`, :class:`ColumnScaled`)."""
+blocks as products (:class:`GeneratedColumns`, :class:`RowScaled`, :class:`ColumnScaled`,
+:class:`ProductTerms`)."""
 
 from __future__ import annotations
 
@@ -209,4 +210,43 @@ class ColumnScaled:
         for D, sc in self.parts:
             term = D * sc
             out = term if out is None else out + term
+        return out
+
+
+class ProductTerms:
+    """An m x k matrix kept as a sparse base plus products ``U_t (M_t W_t)`` added in the
+    rows ``rows_t`` and columns ``cols_t``: dense U_t (r_t x d_t), sparse M_t (d_t x d_t),
+    dense W_t (d_t x c_t).
+
+    The coupled film's global rows in the global unknowns, ``dQ/dq``, are this: the identity of
+    the structure's rows (and the journal's few dense rows) plus the asperity contact's
+    rows, which are the structure's load functionals on the d dofs in contact (U), the
+    contact's weighted mass matrix there (M) and the unknowns' gap fields on those dofs (W).
+    A product with a vector costs nnz(base) + sum (r_t + c_t) d_t + nnz(M_t) operations
+    instead of the dense m k; forming the matrix costs the gemms ``U_t (M_t W_t)``.
+
+    Parameters
+    ----------
+    base : scipy sparse matrix, shape (m, k)
+    terms : sequence of (ndarray of int, ndarray, sparse matrix, ndarray of int, ndarray)
+        ``(rows_t, U_t, M_t, cols_t, W_t)``.
+    """
+
+    def __init__(self, base, terms=()):
+        self.base = sp.csr_matrix(base)
+        self.shape = self.base.shape
+        self.terms = tuple(terms)
+
+    def __matmul__(self, v):
+        v = np.asarray(v, dtype=float)
+        out = np.asarray(self.base @ v, dtype=float)
+        for rows, U, M, cols, W in self.terms:
+            out[rows] += U @ (M @ (W @ v[cols]))
+        return out
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix."""
+        out = self.base.toarray()
+        for rows, U, M, cols, W in self.terms:
+            out[np.ix_(rows, cols)] += U @ (M @ W)
         return out

@@ -309,7 +309,7 @@ class StructureBlock:
         hq = np.array([ops.interpolate(h) for h in self.H.T]).reshape((-1,) + self.cq.shape)
         return np.concatenate([hq * self.cq, hq * self.sq])
 
-    def contact_jacobian(self, dpc_q, groups, n_columns):
+    def contact_jacobian(self, dpc_q, groups, n_columns, offset: int = 0, lazy: bool = False):
         """d(structural rows)/d(unknowns) through p_c, shape (m, n_columns).
 
         Parameters
@@ -321,6 +321,14 @@ class StructureBlock:
             :meth:`column_groups` (the coupling adds the journal position's).
         n_columns : int
             All the coupling's unknowns.
+        offset : int
+            Row of the first structural row in the terms of ``lazy`` (ignored otherwise).
+        lazy : bool
+            Return the block's terms ``(rows, U, M, cols, W)`` for
+            :class:`~ehdfem.linalg.sparse.ProductTerms` (rows shifted by ``offset``) instead
+            of the dense matrix: U the rows' load functionals on the dofs in contact, M the
+            contact's weighted mass matrix there, W the generators on those dofs. A product
+            with a vector then costs (m + n_columns) d instead of m n_columns.
 
         Notes
         -----
@@ -331,11 +339,20 @@ class StructureBlock:
         its peak are left out (a relative change of the Newton matrix at round-off
         level; the residual is exact).
         """
-        ops = self.mesh.ops
+        terms = self._contact_terms(dpc_q, groups, offset if lazy else 0)
+        if lazy:
+            return terms
         J = np.zeros((self.m, n_columns))
+        for rows, U, M, cols, W in terms:
+            J[rows[0]:rows[-1] + 1, cols] = U @ (M @ W)
+        return J
+
+    def _contact_terms(self, dpc_q, groups, offset: int) -> list:
+        """The contact block's (rows, U, M, cols, W) of :meth:`contact_jacobian`."""
+        ops = self.mesh.ops
         amax = float(np.abs(dpc_q).max(initial=0.0))
         if amax == 0.0 or self.m == 0:
-            return J
+            return []
         # the mass matrices of the elements in contact only, assembled on their dofs (not
         # over the whole film and then sliced): 1.56 -> 0.72 ms on a 48 x 12 film in edge
         # contact with 28 unknowns, 6.3 -> 3.4 ms at 96 x 24 with 222
@@ -353,7 +370,6 @@ class StructureBlock:
         indptr = np.concatenate(([0], np.cumsum(np.bincount(rows_u, minlength=nd))))
         wq = dpc_q[te] * ops.dx[te]
         dirs = {"cos": self.cq[te], "sin": self.sq[te], "one": None}
-        Ss = self.S[:, dofs] if self.n_shaft else None
         masses = {}
 
         def mass(a, b):  # int phi_i d p_c a b phi_j on the dofs in contact (symmetric in a, b)
@@ -367,16 +383,22 @@ class StructureBlock:
                 masses[key] = sp.csr_matrix((vals, cols_u, indptr), shape=(nd, nd))
             return masses[key]
 
+        # the rows' load functionals on the contact dofs: the shaft's X and Y rows
+        # Cs S F / c, the modes' -lam V^T F / c
+        row_ops = []
+        ns = self.n_shaft // 2
+        if self.n_shaft:
+            Us = np.asarray((self.S[:, dofs].T @ self.Cs.T).T) / self.c
+            row_ops += [(offset + np.arange(ns), Us, "cos"), (offset + ns + np.arange(ns), Us, "sin")]
+        if self.n_modes:
+            row_ops.append((offset + self.n_shaft + np.arange(self.n_modes),
+                            -(self.lam[:, None] / self.c) * self.V[dofs].T, "one"))
+        terms = []
         for name, cols, G in groups:
             Gs = G[dofs]
-            fx, fy, fr = ((mass(name, n) @ Gs) for n in ("cos", "sin", "one"))
-            rows = []
-            if self.n_shaft:
-                rows += [self.Cs @ (Ss @ fx) / self.c, self.Cs @ (Ss @ fy) / self.c]
-            if self.n_modes:
-                rows.append(-(self.lam[:, None] / self.c) * (self.V[dofs].T @ fr))
-            J[:, cols] = np.vstack(rows)
-        return J
+            for rows, U, direction in row_ops:
+                terms.append((rows, U, mass(name, direction), cols, Gs))
+        return terms
 
     def residual_displacement(self, p):
         """The residual compliance's radial displacement under the film pressure ``p``, m
