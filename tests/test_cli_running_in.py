@@ -402,6 +402,30 @@ def test_running_in_resumes_from_the_checkpoint(running_in_runs):
         assert s2["history"][k][0] == v[0], k
 
 
+def test_the_final_state_starts_from_the_last_cycle(running_in_runs):
+    """The quasi-static film at peak load on the worn shell (the final maps): Newton from
+    the last load cycle's state nearest the peak load (the orbit the checkpoint keeps) is
+    the cold start's state (load continuation) to the Newton tolerance: 1e-7 relative on
+    every scalar (the two Newton runs stop at different residuals below 1e-10)."""
+    from ehdfem.cases import runners
+    from ehdfem.running_in.loop import _WarmState
+
+    folder, out, _, s2, _ = running_in_runs
+    case = load_case(folder / "case.toml")
+    setup = runners._set_up_running_in(case, out)
+    with np.load(out / CHECKPOINT_NAME) as a:
+        orbit = _WarmState.from_arrays(a).orbit
+    assert orbit is not None and len(orbit) == case.running_in.n_steps + 1
+    profile = np.load(out / "worn_profile.npz")["profile"]
+    args = (setup.mesh, setup.geom, setup.oil, setup.points[0], case.operating, profile,
+            setup.contact, setup.elastic)
+    warm, cold = runners._final_state(*args, orbit), runners._final_state(*args)
+    for key in ("p_max", "gap_min", "peak_asperity_pressure", "friction_power"):
+        assert getattr(warm[0], key) == pytest.approx(getattr(cold[0], key), rel=1e-7), key
+        assert s2["final_peak_load"][key] == pytest.approx(getattr(cold[0], key), rel=1e-7), key
+    np.testing.assert_allclose(warm[1], cold[1], rtol=0, atol=1e-7 * case.geometry.radial_clearance)
+
+
 def test_a_changed_case_refuses_the_checkpoint(running_in_runs):
     folder, out, *_ = running_in_runs
     text = _edit(RUNNING_IN.format(max_steps=2), "coefficient = 1e-17", "coefficient = 3e-17")

@@ -104,19 +104,35 @@ def test_running_in_of_a_misaligned_bearing(small_misaligned):
 def test_checkpoint_resume_gives_the_same_profile(small_misaligned, tmp_path):
     geom, oil, mesh, op, wm, kw = small_misaligned
     kw = dict(kw, max_steps=4)
-    full = run_running_in(mesh, geom, oil, op, wm, **kw)
+    seen = []
+    full = run_running_in(mesh, geom, oil, op, wm, on_step=lambda r, o: seen.append((r, o)), **kw)
+    # on_step sees each record with the orbit of the cycle it ran on (n_steps + 1 states)
+    assert [r.step for r, _ in seen] == [0, 1, 2, 3]
+    assert all(o is not None and len(o) == kw["n_steps"] + 1 for _, o in seen)
     ck = tmp_path / "ck.npz"
     gen = running_in(mesh, geom, oil, op, wm, checkpoint=ck, **kw)
     next(gen)
     next(gen)
     gen.close()  # "killed" after two finished steps
     assert ck.exists()
-    resumed = run_running_in(mesh, geom, oil, op, wm, checkpoint=ck, **kw)
+    again = []
+    resumed = run_running_in(mesh, geom, oil, op, wm, checkpoint=ck,
+                             on_step=lambda r, o: again.append((r, o)), **kw)
     assert len(resumed.records) == 4
-    # bit-for-bit: the warm start is restored exactly from the checkpoint
-    np.testing.assert_array_equal(resumed.profile, full.profile)
+    # resumed: the earlier finished step has no orbit, the last finished one the checkpoint's
+    # (the states of the uninterrupted run, to round-off: 1e-12 of the peak pressure), the
+    # new steps their own
+    assert again[0][1] is None and all(o is not None for _, o in again[1:])
+    for k in (1, 3):
+        np.testing.assert_allclose(again[k][1].pressure, seen[k][1].pressure, rtol=0,
+                                   atol=1e-12 * seen[k][1].pressure.max())
+    # the same run to round-off (1e-12 of the deepest wear and of each peak): the warm start
+    # is restored exactly from the checkpoint, but the solver state kept with the mesh
+    # (orders, factorisations reused across solves) depends on what ran before in this
+    # process (with or without the module's earlier test), which moves the last digits
+    np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-12 * full.profile.max())
     assert [r.peak_asperity_pressure for r in resumed.records] == \
-        [r.peak_asperity_pressure for r in full.records]
+        pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-12)
     # a checkpoint of another case is refused
     with pytest.raises(ValueError, match="different case"):
         list(running_in(mesh, geom, oil, op, WearModel(2e-16, 0.3e-6), checkpoint=ck, **kw))

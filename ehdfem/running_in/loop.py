@@ -296,7 +296,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                n_steps: int = 60, criteria: Criteria | None = None, checkpoint=None,
                profile0=None, max_steps: int = 100, progress: bool = False,
                cycle: CycleSettings | None = None, cycle_progress: bool = False,
-               options: FilmOptions | None = None) -> Iterator[RunningInRecord]:
+               options: FilmOptions | None = None, on_step=None) -> Iterator[RunningInRecord]:
     """Generate running-in steps.
 
     Parameters
@@ -329,6 +329,12 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
         :func:`ehdfem.ehd.instant.solve_film`; the contact model is ``contact``, the
         profile ``profile0`` plus the wear, and an operating point's temperature
         replaces ``options.temperature``.
+    on_step : callable, optional
+        ``on_step(record, orbit)``, called before each record is yielded, with the
+        :class:`~ehdfem.ehd.load_cycle.Orbit` of the load cycle the step was computed on
+        (its states at the cycle's time levels, e.g. to warm-start a later solve on the
+        worn shell); None where it is not kept: the earlier steps of a resumed run (the
+        checkpoint keeps the last one's), or a film too large for an orbit.
 
     Yields
     ------
@@ -360,7 +366,10 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
     if path is not None and path.exists():
         records, profile, warm, point, t_point = _resume(path, fp)
         logger.info("resuming running-in from %s after step %d", path, len(records))
-        yield from records
+        for k, rec in enumerate(records):
+            if on_step is not None:
+                on_step(rec, warm.orbit if warm is not None and k == len(records) - 1 else None)
+            yield rec
     op_time = records[-1].operating_time if records else 0.0
     bar = tqdm(total=max_steps, initial=len(records), disable=not progress, desc="running-in",
                unit="step")
@@ -415,6 +424,8 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                 save_checkpoint(path, records=records, profile=profile, warm=warm, point=point,
                                  time_in_point=t_point, fingerprint=fp)
             bar.update(1)
+            if on_step is not None:
+                on_step(rec, res.orbit)
             yield rec
     finally:
         bar.close()
@@ -424,7 +435,7 @@ def run_running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elas
                    n_steps: int = 60, criteria: Criteria | None = None, checkpoint=None,
                    profile0=None, max_steps: int = 100, progress: bool = False,
                    cycle: CycleSettings | None = None, cycle_progress: bool = False,
-                   options: FilmOptions | None = None) -> RunningInResult:
+                   options: FilmOptions | None = None, on_step=None) -> RunningInResult:
     """Consume :func:`running_in` and return all its records and the final profile.
 
     The parameters are those of :func:`running_in`.
@@ -432,7 +443,8 @@ def run_running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elas
     records = list(running_in(mesh, geom, oil, programme, wear, contact=contact, elastic=elastic,
                               n_steps=n_steps, criteria=criteria, checkpoint=checkpoint,
                               profile0=profile0, max_steps=max_steps, progress=progress,
-                              cycle=cycle, cycle_progress=cycle_progress, options=options))
+                              cycle=cycle, cycle_progress=cycle_progress, options=options,
+                              on_step=on_step))
     prof = (records[-1].wear if records else np.zeros(mesh.n_dofs)) + (0 if profile0 is None
                                                                       else np.asarray(profile0))
     return RunningInResult(records=tuple(records), profile=prof, final_cycle=None)
