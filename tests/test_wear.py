@@ -127,9 +127,9 @@ def test_checkpoint_resume_gives_the_same_profile(small_misaligned, tmp_path):
         np.testing.assert_allclose(again[k][1].pressure, seen[k][1].pressure, rtol=0,
                                    atol=1e-12 * seen[k][1].pressure.max())
     # the same run to round-off (1e-12 of the deepest wear and of each peak): the warm start
-    # is restored exactly from the checkpoint, but the solver state kept with the mesh
-    # (orders, factorisations reused across solves) depends on what ran before in this
-    # process (with or without the module's earlier test), which moves the last digits
+    # is restored exactly from the checkpoint, but the solver workspace kept with the mesh
+    # between solves (its caches) depends on what ran before in this process (with or
+    # without the module's earlier test), which moves the last digits
     np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-12 * full.profile.max())
     assert [r.peak_asperity_pressure for r in resumed.records] == \
         pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-12)
