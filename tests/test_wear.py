@@ -133,6 +133,8 @@ def test_checkpoint_resume_gives_the_same_profile(small_misaligned, tmp_path):
     np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-12 * full.profile.max())
     assert [r.peak_asperity_pressure for r in resumed.records] == \
         pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-12)
+    with pytest.raises(TypeError, match="on_step must be a callable or None, got int"):
+        next(running_in(mesh, geom, oil, op, wm, on_step=3, **kw))
     # a checkpoint of another case is refused
     with pytest.raises(ValueError, match="different case"):
         list(running_in(mesh, geom, oil, op, WearModel(2e-16, 0.3e-6), checkpoint=ck, **kw))

@@ -355,6 +355,8 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
     cycle = CycleSettings() if cycle is None else cycle
     if not isinstance(cycle, CycleSettings):
         raise TypeError(f"cycle must be a CycleSettings or None, got {type(cycle).__name__}")
+    if on_step is not None and not callable(on_step):
+        raise TypeError(f"on_step must be a callable or None, got {type(on_step).__name__}")
     profile = np.zeros(mesh.n_dofs) if profile0 is None else np.array(profile0, dtype=float)
     if profile.shape != (mesh.n_dofs,) or np.any(~np.isfinite(profile)):
         raise ValueError(f"profile0 must be a finite array of shape ({mesh.n_dofs},)")
