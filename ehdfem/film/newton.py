@@ -25,8 +25,8 @@ import scipy.sparse.linalg as spla
 from .._validation import ConvergenceError
 from ..linalg.settings import KrylovSettings, SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS, LinearSolver, free_order, free_position, linear_solve
-from ..linalg.sparse import (ColumnScaled, ColumnScaledSum, RowScaled, col_scaled_csc, principal_block,
-                             rings)
+from ..linalg.sparse import (ColumnScaled, ColumnScaledSum, RowScaled, col_scaled_csc, dense,
+                             principal_block, rings)
 from .cavitation import complementarity, eliminate_complementarity, fischer_burmeister, min_function
 
 logger = logging.getLogger(__name__)
@@ -465,7 +465,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         Y0, its = solver.solve(A, rhs, rtol=rtol, pattern=pattern)
         YB, its_b = solver.solve(A, B.toarray(), rtol=min(rtol, 1e-8), pattern=pattern)
         state.krylov.append(its + its_b)
-        S = _dense(dQdq) - Cq @ YB
+        S = dense(dQdq) - Cq @ YB
         dq = np.linalg.solve(S, rq - Cq @ Y0)
         return Y0 - YB @ dq, dq
     inv = solver.inverse(A)
@@ -474,7 +474,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         return out
     Y = inv(np.column_stack([rhs, B.toarray()]))
     y0, YB = Y[:, 0], Y[:, 1:]
-    S = _dense(dQdq) - Cq @ YB
+    S = dense(dQdq) - Cq @ YB
     with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)
         warnings.simplefilter("ignore", sla.LinAlgWarning)
         lu = sla.lu_factor(S, check_finite=False)
@@ -485,11 +485,6 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     state.schur_fresh += 1
     dq = sla.lu_solve(lu, rq - Cq @ y0, check_finite=False)
     return y0 - YB @ dq, dq
-
-
-def _dense(X) -> np.ndarray:
-    """A border block as an array (the blocks kept as products form it by ``toarray()``)."""
-    return X if isinstance(X, np.ndarray) else X.toarray()
 
 
 def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.ndarray | None:

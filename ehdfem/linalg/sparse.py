@@ -123,6 +123,12 @@ class ColumnScaledSum:
         return out
 
 
+def dense(X) -> np.ndarray:
+    """``X`` as an array: itself if it is one, else ``X.toarray()`` (the border's blocks
+    kept as products)."""
+    return X if isinstance(X, np.ndarray) else X.toarray()
+
+
 class GeneratedColumns:
     """An n x m dense matrix kept as the sum of products ``J_g G_g`` placed in the columns
     ``cols_g``: sparse n x n matrices ``J_g`` times dense n x k_g generators ``G_g``.
@@ -176,8 +182,7 @@ class RowScaled:
         return out * (self.w if v.ndim == 1 else self.w[:, None])
 
     def toarray(self) -> np.ndarray:
-        A = self.A if isinstance(self.A, np.ndarray) else self.A.toarray()
-        return A[self.rows] * self.w[:, None]
+        return dense(self.A)[self.rows] * self.w[:, None]
 
 
 class ColumnScaled:
@@ -240,8 +245,12 @@ class ProductTerms:
     def __matmul__(self, v):
         v = np.asarray(v, dtype=float)
         out = np.asarray(self.base @ v, dtype=float)
+        gathered = {}  # W v[cols] once per generator: a group's W serves every block of rows
         for rows, U, M, cols, W in self.terms:
-            out[rows] += U @ (M @ (W @ v[cols]))
+            key = (id(W), id(cols))
+            if key not in gathered:
+                gathered[key] = W @ v[cols]
+            out[rows] += U @ (M @ gathered[key])
         return out
 
     def toarray(self) -> np.ndarray:

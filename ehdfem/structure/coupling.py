@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from .._validation import finite_array
 from ..film.mesh import FilmMesh
+from ..linalg.sparse import ProductTerms
 
 
 def axial_stations(mesh: FilmMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -342,10 +343,7 @@ class StructureBlock:
         terms = self._contact_terms(dpc_q, groups, offset if lazy else 0)
         if lazy:
             return terms
-        J = np.zeros((self.m, n_columns))
-        for rows, U, M, cols, W in terms:
-            J[rows[0]:rows[-1] + 1, cols] = U @ (M @ W)
-        return J
+        return ProductTerms(sp.csr_matrix((self.m, n_columns)), terms).toarray()
 
     def _contact_terms(self, dpc_q, groups, offset: int) -> list:
         """The contact block's (rows, U, M, cols, W) of :meth:`contact_jacobian`."""
