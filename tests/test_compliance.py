@@ -289,3 +289,33 @@ def test_full_rod_compliance_is_kept_to_its_numerical_rank():
     u_full, u_rank = C.apply(f), rank.modes @ (rank.values[:, None] * (rank.modes.T @ f))
     assert np.abs(u_rank - u_full).max() <= 1e-10 * np.abs(u_full).max()
     assert rank.error < FULL_RANK_RTOL
+
+
+def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
+    """A film finer than the bore's trace (1248 dofs, rank 380): the eigenpairs from C's
+    range (two products with C) are those of the dense eigh to round-off, not an
+    approximation (measured: eigenvalues 8e-16 of lam_1 apart, the rank-380 C rebuilt to
+    3e-14, the 16 surplus eigenvalues below 1e-18 lam_1)."""
+    from ehdfem.cases.build import FULL_RANK_RTOL
+    from ehdfem.structure.compliance import RANGE_OVERSAMPLING
+
+    mats = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
+    h = load_housing(MESHES / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
+    fm = ef.film_mesh(GEOM, 96, 12, axial_grading=0.6)
+    C = compliance_matrix(h, fm, use_cache=False)
+    w, V = C._range_eig
+    assert w.size == C.rank + RANGE_OVERSAMPLING < C.n  # the range path was taken
+    wf, _ = C._eig
+    r = C.rank
+    assert np.abs(w[:r] - wf[:r]).max() < 1e-12 * wf[0]
+    assert np.abs(w[r:]).max() < 1e-14 * wf[0]
+    assert_allclose(V.T @ V, np.eye(w.size), rtol=0, atol=1e-12)
+    full = C.low_rank(C.modes_for(FULL_RANK_RTOL))
+    assert full.modes.shape[1] == r  # the numerical rank, as from the dense eigh
+    assert np.abs(full.matrix - C.matrix).max() < 1e-12 * np.abs(C.matrix).max()
+    # truncated: the reported error is the exact spectral one, so these are eigenpairs
+    lr = C.low_rank(50)
+    assert_allclose(lr.error, np.linalg.norm(C.matrix - lr.matrix, 2) / np.linalg.norm(C.matrix, 2),
+                    rtol=1e-8)
+    # more modes than the range holds: the dense decomposition
+    assert C.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1

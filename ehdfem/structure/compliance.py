@@ -205,27 +205,64 @@ class Compliance:
             w, V = np.linalg.eigh(self.matrix)
         return w[::-1].copy(), V[:, ::-1].copy()
 
+    @cached_property
+    def _range_eig(self):
+        """The eigenpairs of C on its range, descending: ``rank + RANGE_OVERSAMPLING`` of
+        them where that is under half the film dofs, else all (:attr:`_eig`).
+
+        A compliance through the bore nodes, C = P S_b P^T, has rank ``rank`` = n_bore_nodes
+        below n_film, so its range is spanned by C Omega for any n x (rank + p) Omega of
+        full rank (Gaussian: with probability one), to round-off: an orthonormal basis Q of
+        it, the eigen-decomposition of Q^T C Q (rank + p square) and Q U are then the
+        eigenpairs of C, not an approximation. Two products with C (4 n^2 (rank + p) flops)
+        in place of the O(n^3) dense eigh: on a 192 x 48 film of the rod (9408 dofs, rank
+        380), 147 s of eigh. The p surplus pairs have eigenvalues at round-off."""
+        n, k = self.n, int(self.rank) + RANGE_OVERSAMPLING
+        if k >= 0.5 * n:
+            return self._eig
+        with blas_threads(1):
+            omega = np.random.default_rng(0).standard_normal((n, k))
+            Q, _ = np.linalg.qr(self.matrix @ omega)
+            B = Q.T @ (self.matrix @ Q)
+            w, U = np.linalg.eigh(0.5 * (B + B.T))
+        return w[::-1].copy(), Q @ U[:, ::-1]
+
+    def _pairs(self, k: int):
+        """Eigenpairs holding the ``k`` largest and the (k+1)-th eigenvalue (if k < n): those
+        on C's range where they do (:attr:`_range_eig`), else the full decomposition."""
+        w, V = self._range_eig
+        return (w, V) if k < w.size or w.size == self.n else self._eig
+
     def low_rank(self, n_modes: int) -> LowRankCompliance:
         """Truncated eigen-decomposition with ``n_modes`` modes.
 
         The reported ``error`` is lam_{k+1} / lam_1, the exact relative error in
-        the spectral norm. The full eigen-decomposition is computed on the first
-        call (O(n^3)) and reused.
+        the spectral norm. The eigenpairs are computed on the first call and
+        reused: on C's range where C is rank-deficient enough (:attr:`_range_eig`;
+        up to rank + 16 modes), else (or for more modes) the full dense
+        eigen-decomposition (O(n^3)).
         """
         k = int(n_modes)
         if not (1 <= k <= self.n):
             raise ValueError(f"n_modes must lie in [1, {self.n}], got {n_modes!r}")
         t0 = time.perf_counter()
-        w, V = self._eig
+        w, V = self._pairs(k)
         err = float(max(w[k], 0.0) / w[0]) if k < self.n else 0.0
         return LowRankCompliance(modes=V[:, :k].copy(), values=w[:k].copy(), error=err,
                                  build_time=time.perf_counter() - t0, method="eigh")
 
     def modes_for(self, rtol: float) -> int:
         """Smallest number of modes whose spectral truncation error is below ``rtol``."""
-        w, _ = self._eig
+        w, _ = self._range_eig
         below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
+        if not below.size and w.size < self.n:  # every pair on the range above rtol
+            w, _ = self._eig
+            below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
         return int(below[0]) if below.size else self.n
+
+
+#: surplus probes of the range of a rank-deficient compliance (Compliance._range_eig)
+RANGE_OVERSAMPLING = 16
 
 
 @dataclass(frozen=True, eq=False)
