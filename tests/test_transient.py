@@ -152,3 +152,61 @@ def test_require_periodic_false_returns_the_transient_flagged():
     assert res.summary()["periodic"] is False
     with pytest.raises(ValueError, match="max_cycles"):
         run_load_cycle(mesh, geom, oil, cycle, n_steps=8, max_cycles=0)
+
+
+def _state(e, content):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(extras={"eccentricity": np.asarray(e, dtype=float)},
+                           film_content_nodal=np.asarray(content, dtype=float))
+
+
+def test_periodicity_residual_norms_by_hand():
+    """Both measures of the content's change on a film whose content changes on one node."""
+    from ehdfem.ehd.load_cycle import periodicity_residual
+
+    geom, _, mesh = plain_bearing((16, 4))
+    c = geom.radial_clearance
+    w = mesh.lumped_mass()
+    v0 = np.full(mesh.n_dofs, 2e-5)
+    v1 = v0.copy()
+    k = int(np.argmin(w))  # an edge node: the smallest area
+    v1[k] += 1e-5  # half the content, on one node
+    start, end = _state([0.0, 0.0], v0), _state([0.0, 1e-2 * c], v1)
+    # max: 1e-5 / 2e-5 on the node; mass: w_k 1e-5 / (2e-5 sum w)
+    assert periodicity_residual(mesh, start, end, c, "max") == pytest.approx(0.5, rel=1e-12)
+    mass = w[k] * 1e-5 / (2e-5 * w.sum())
+    assert mass < 1e-2  # the orbit's 1e-2 governs the "mass" residual
+    assert periodicity_residual(mesh, start, end, c, "mass") == pytest.approx(1e-2, rel=1e-12)
+    assert periodicity_residual(mesh, start, _state([0, 0], v1), c) == pytest.approx(mass, rel=1e-12)
+    with pytest.raises(ValueError, match="periodic_norm"):
+        periodicity_residual(mesh, start, end, c, "l2")
+    with pytest.raises(ValueError, match="periodic_norm"):
+        run_load_cycle(mesh, geom, ef.Lubricant.newtonian(viscosity=0.01),
+                       LoadCycle.rotating(W, OMEGA), n_steps=8, periodic_norm="l2")
+
+
+def test_mass_norm_stops_earlier_with_the_same_cycle():
+    """A front of a few cavitated nodes still filling moves the "max" residual long after
+    the film's oil (and every output) repeats: on the pulsating film "mass" accepts a
+    cycle earlier (measured 3 cycles against 4 at periodic_tol 1e-3) whose outputs are
+    those of the tightly periodic cycle to 2.4e-5 (measured), well inside periodic_tol."""
+    tight = _pulsating_tol(3e-7, "max")
+    by_max, by_mass = _pulsating_tol(1e-3, "max"), _pulsating_tol(1e-3, "mass")
+    assert by_mass.cycles < by_max.cycles
+    for res in (by_max, by_mass):
+        assert res.periodicity_residuals[-1] < 1e-3
+        assert np.abs(res.gap_min - tight.gap_min).max() < 1e-4 * tight.gap_min.min()
+        assert np.abs(res.p_max - tight.p_max).max() < 1e-4 * tight.p_max.max()
+        assert res.summary()["friction_power"] == pytest.approx(tight.summary()["friction_power"],
+                                                                rel=1e-4)
+
+
+def _pulsating_tol(tol, norm):
+    geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=0.008)
+    mesh = ef.film_mesh(geom, 32, 8)
+    cyc = LoadCycle.pulsating(peak=15e3, minimum=2e3, frequency=80, speed=3000 * 2 * np.pi / 60)
+    return run_load_cycle(mesh, geom, oil, cyc, n_steps=24, max_cycles=12, periodic_tol=tol,
+                          periodic_norm=norm)

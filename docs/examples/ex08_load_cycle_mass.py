@@ -10,7 +10,8 @@ Over one periodic cycle the oil that enters through the supply hole must leave
 through the axial edges: int (Q_supply - Q_side) dt = content(T) - content(0), which
 is about 0. With the mass-conserving JFO model it holds to the periodicity
 tolerance. For BDF2 the step balances telescope over a cycle, so what is left is
-the content change over the cycle, 1e-5 of the content here. The same cycle
+the content change over the cycle, at most 1e-5 of the film's oil here (the
+periodicity residual measures the share of the oil that changed). The same cycle
 with the Swift-Stieber (Reynolds) cavitation condition, which sets p = 0 in the
 cavity without following the oil there, makes oil where the film re-forms. The
 side flow then exceeds the supply by more than the supply itself.
@@ -18,10 +19,10 @@ side flow then exceeds the supply by more than the supply itself.
 Checked (the reference is the exact conservation law):
 
 - JFO: the balance that ``CycleResult.mass_balance`` records step by step closes
-  to 1e-6 (Newton tolerance 1e-9 on nodal residuals, measured 9e-13). The
+  to 1e-6 (Newton tolerance 1e-9 on nodal residuals, measured 2e-10). The
   independent sum of the recorded flows, int (Q_supply - Q_side) dt, closes to 1e-4
-  of int Q_supply dt (periodicity tolerance 1e-5 on the content, times content
-  over cycle flow; measured 2e-8);
+  of int Q_supply dt (periodicity tolerance 1e-5 on the content, times the film's
+  oil over the cycle's flow; measured 4e-6);
 - a cavity exists during the cycle (the film ruptures: the test is not trivial);
 - Reynolds condition: the same sum is off by more than 50 % (measured -145 %);
 - the squeeze film delays the smallest gap behind the load peak (t = T/2).

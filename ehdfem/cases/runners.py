@@ -423,6 +423,7 @@ def _solve_load_cycle(case: Case, progress: bool, temperature: float | None = No
             n,
             max_cycles=lc.max_cycles,
             periodic_tol=lc.periodic_tol,
+            periodic_norm=lc.periodic_norm,
             mass=lc.journal_mass,
             cavitation=op.cavitation,
             snapshot_times=requested,
@@ -768,7 +769,8 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
     """The running-in records of a case (resumed ones first), with a tqdm bar on stderr."""
     op = case.operating
     ri = case.running_in
-    cycle = CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol, scheme=ri.scheme,
+    cycle = CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol,
+                          periodic_norm=ri.periodic_norm, scheme=ri.scheme,
                           cavitation=op.cavitation)
     records = []
     wear = case.wear.build()

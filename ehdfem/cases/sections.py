@@ -833,7 +833,18 @@ def _periodic_tol_key():
         1e-4,
         POSITIVE,
         "-",
-        "periodicity: orbit change / c and film-content change / max content over one cycle",
+        "periodicity: orbit change / c and film-content change over one cycle, as periodic_norm "
+        "measures it",
+    )
+
+
+def _periodic_norm_key():
+    return key(
+        "mass",
+        Choice(("mass", "max")),
+        "-",
+        "the film-content change of periodic_tol: mass = the share of the film's oil that "
+        "changed, max = the largest nodal change / the largest content",
     )
 
 
@@ -924,6 +935,7 @@ class LoadCyclePulsating(_CycleKeys):
     n_steps: int = _n_steps_key()
     max_cycles: int = _max_cycles_key()
     periodic_tol: float = _periodic_tol_key()
+    periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
@@ -966,6 +978,7 @@ class LoadCycleTable(_CycleKeys):
     n_steps: int = _n_steps_key()
     max_cycles: int = _max_cycles_key()
     periodic_tol: float = _periodic_tol_key()
+    periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
@@ -1030,6 +1043,7 @@ class LoadCycleRotating(_CycleKeys):
     n_steps: int = _n_steps_key()
     max_cycles: int = _max_cycles_key()
     periodic_tol: float = _periodic_tol_key()
+    periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
@@ -1450,6 +1464,7 @@ class RunningInSection:
         "-",
         "periodicity of each step's load cycle: orbit change / c and film-content change",
     )
+    periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
     checkpoint: bool = key(
         True,

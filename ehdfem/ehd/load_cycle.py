@@ -285,6 +285,9 @@ class CycleSettings:
         Load cycles run at most until the cycle repeats (default 10).
     periodic_tol : float
         The orbit and the film content repeat to this, relative (default 1e-3).
+    periodic_norm : {"mass", "max"}
+        How the film content's change is measured (:func:`periodicity_residual`;
+        default "mass").
     scheme : {"bdf2", "euler"}
         Time integration of the film content (default "bdf2").
     cavitation : {"jfo", "reynolds", "none"}
@@ -297,6 +300,7 @@ class CycleSettings:
 
     max_cycles: int = 10
     periodic_tol: float = 1e-3
+    periodic_norm: str = "mass"
     scheme: str = "bdf2"
     cavitation: str = "jfo"
     max_halvings: int = 6
@@ -308,6 +312,7 @@ class CycleSettings:
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < least:
                 raise ValueError(f"{name} must be an integer >= {least}, got {v!r}")
         positive("periodic_tol", self.periodic_tol)
+        choice("periodic_norm", self.periodic_norm, PERIODIC_NORMS)
         positive("tol", self.tol)
         choice("scheme", self.scheme, ("bdf2", "euler"))
         choice("cavitation", self.cavitation, ("jfo", "reynolds", "none"))
@@ -625,12 +630,56 @@ def kind_of(key: str) -> str | None:
     return None
 
 
+#: the measures of the film content's change in :func:`periodicity_residual`
+PERIODIC_NORMS = ("mass", "max")
+
+
+def periodicity_residual(mesh, start, end, c: float, norm: str = "mass") -> float:
+    """How far a load cycle from ``start`` to ``end`` is from repeating.
+
+    ``r = max(norm(e(T) - e(0)) / c, content change)``, with the journal's mid-plane
+    eccentricity e and the nodal film content V (the oil per unit area,
+    ``film_content_nodal``):
+
+    * ``"mass"``: ``sum_i M_i abs(V_i(T) - V_i(0)) / sum_i M_i abs(V_i(0))``, M_i the nodal
+      areas (the lumped mass): the share of the film's oil that has not returned. It bounds
+      the cycle's net flow, ``abs(content(T) - content(0))``, by ``r`` times the film's oil;
+    * ``"max"``: ``max_i abs(V_i(T) - V_i(0)) / max_i abs(V_i(0))``: the largest nodal change,
+      however small the region it sits in.
+
+    Parameters
+    ----------
+    mesh : FilmMesh
+    start, end : FilmSolution
+        The states at the cycle's start and end (with ``extras["eccentricity"]``).
+    c : float
+        The radial clearance, m.
+    norm : {"mass", "max"}
+
+    Returns
+    -------
+    float
+    """
+    choice("periodic_norm", norm, PERIODIC_NORMS)
+    e0 = np.asarray(start.extras["eccentricity"], dtype=float)
+    e1 = np.asarray(end.extras["eccentricity"], dtype=float)
+    v0 = np.asarray(start.film_content_nodal, dtype=float)
+    change = np.abs(np.asarray(end.film_content_nodal, dtype=float) - v0)
+    if norm == "mass":
+        w = mesh.lumped_mass()
+        content = float(change @ w) / max(float(np.abs(v0) @ w), 1e-300)
+    else:
+        content = float(change.max()) / max(float(np.abs(v0).max()), 1e-300)
+    return float(max(np.linalg.norm(e1 - e0) / c, content))
+
+
 def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max_cycles: int = 10,
                    periodic_tol: float = 1e-4, initial=None, mass: float | None = None,
                    cavitation: str = "jfo", snapshot_times=(), progress: bool = False,
                    max_halvings: int = 6, tol: float = 1e-9, scheme: str = "bdf2",
                    elastic=None, require_periodic: bool = True,
-                   options: FilmOptions | None = None, predictor: bool = True) -> CycleResult:
+                   options: FilmOptions | None = None, predictor: bool = True,
+                   periodic_norm: str = "mass") -> CycleResult:
     """Run load cycles until the orbit and the film content repeat.
 
     Parameters
@@ -641,7 +690,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     max_cycles : int
         Give up (ConvergenceError with the residual per cycle) after this many cycles.
     periodic_tol : float
-        Periodicity tolerance on the orbit (relative to c) and the film content.
+        Periodicity tolerance on the orbit (relative to c) and the film content
+        (:func:`periodicity_residual`).
     initial : CycleResult or FilmSolution, optional
         Warm start (e.g. the previous cycle of a running-in step). Default: the
         static equilibrium under the load at t = 0. A CycleResult (or any object
@@ -682,6 +732,11 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         moved the journal by more than ``PREDICTOR_MAX_MOVE`` times the clearance; and
         from the last step alone where the prediction fails. False: always from the
         last step. The converged step is the same to the Newton tolerance either way.
+    periodic_norm : {"mass", "max"}
+        How the film content's change over a cycle enters the periodicity residual
+        (:func:`periodicity_residual`): "mass" (default) the film's content that changed,
+        integrated over the film, relative to the film's content; "max" the largest
+        nodal change relative to the largest nodal content.
 
     Returns
     -------
@@ -696,6 +751,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
     if not isinstance(predictor, bool):
         raise ValueError(f"predictor must be True or False, got {predictor!r}")
     positive("periodic_tol", periodic_tol)
+    choice("periodic_norm", periodic_norm, PERIODIC_NORMS)
     if mass is not None:
         positive("mass", mass)
     choice("scheme", scheme, ("bdf2", "euler"))
@@ -768,13 +824,8 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                     if abs(ts - t1) <= 0.5 * dt0 + 1e-15 * T:
                         snaps[float(ts)] = state
                 bar.update(1)
-            e0 = np.asarray(start.extras["eccentricity"])
-            e1 = np.asarray(state.extras["eccentricity"])
-            content = np.asarray(state.film_content_nodal)
-            content0 = np.asarray(start.film_content_nodal)
-            res = max(np.linalg.norm(e1 - e0) / c,
-                      np.abs(content - content0).max() / max(np.abs(content0).max(), 1e-300))
-            residuals.append(float(res))
+            res = periodicity_residual(mesh, start, state, c, periodic_norm)
+            residuals.append(res)
             orbit_prev = Orbit.of(states) if keep_orbit else None
             logger.info("load cycle %d: periodicity residual %.3e", k + 1, res)
             if res < periodic_tol:

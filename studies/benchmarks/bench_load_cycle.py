@@ -260,8 +260,11 @@ def _rig_setup(case_path, n, n_steps):
     return case, geom, oil, mesh, elastic, point, film, n_steps or ri.n_steps
 
 
-def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True, profile=None):
-    """One load cycle of the running-in rig on the new shell, its steps timed and split."""
+def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True, profile=None,
+                    cycles=1):
+    """Load cycles of the running-in rig on the new shell (``cycles`` of them, the first from
+    the static start), their steps timed and split; per cycle the CPU per step and the
+    Newton iterations per step (a later cycle starts its steps from the cycle before)."""
     from ehdfem.ehd.instant import FilmCoupling, ehd_equilibrium
     from ehdfem.structure.coupling import StructureBlock
 
@@ -290,9 +293,12 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
         try:
             if profile is not None:
                 profile.enable()
+            # periodic_tol as small as the Newton tolerance allows: every cycle asked for runs
             res = run_load_cycle(mesh, geom, oil, point.cycle, n_steps=n_steps,
-                                 initial=eq.solution, elastic=elastic, max_cycles=1,
-                                 require_periodic=False, periodic_tol=ri.periodic_tol,
+                                 initial=eq.solution, elastic=elastic, max_cycles=cycles,
+                                 require_periodic=False,
+                                 periodic_tol=ri.periodic_tol if cycles == 1 else 1e-12,
+                                 periodic_norm=ri.periodic_norm,
                                  scheme=ri.scheme, cavitation=case.operating.cavitation,
                                  options=film, **({} if predictor else {"predictor": False}))
         finally:
@@ -301,6 +307,10 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
             transient._advance, FilmCoupling.problem = orig_advance, orig_problem
     secs, cpus, its, asm = (np.array([s[k] for s in steps]) for k in range(4))
     c_steps = float(cpus.sum())
+    # per cycle (a sub-stepped step is one _advance call: the chunks are the cycles' steps)
+    per_cycle = [{"cpu_per_step": float(cpus[k:k + n_steps].mean()),
+                  "newton_per_step": float(its[k:k + n_steps].mean())}
+                 for k in range(0, len(cpus), n_steps)]
     parts = {k: ins.exclusive(k, cpu=True) for k in RIG_PARTS}
     parts["python_other"] = c_steps - sum(parts.values())
     summary = res.summary()
@@ -315,6 +325,9 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
         "cpu_per_step_mean": float(cpus.mean()),
         "wall_per_step_mean": float(secs.mean()),
         "cpu_cycle": c_steps,
+        "cycles": int(res.cycles),
+        "periodicity_residuals": list(res.periodicity_residuals),
+        "per_cycle": per_cycle,
         "newton_per_step": its.tolist(),
         "newton_per_step_mean": float(its.mean()),
         "assemblies_per_step_mean": float(asm.mean()),
@@ -356,7 +369,8 @@ def _run_rig(args):
               "runs": []}
     for ns in args.steps or [None]:
         prof = cProfile.Profile() if args.profile else None
-        r = bench_rig_cycle(args.rig, n, ns, predictor=not args.no_predictor, profile=prof)
+        r = bench_rig_cycle(args.rig, n, ns, predictor=not args.no_predictor, profile=prof,
+                            cycles=args.cycles)
         result["runs"].append(r)
         if prof is not None:
             buf = io.StringIO()
@@ -372,6 +386,15 @@ def _run_rig(args):
         + [(k, (lambda r, k=k: 100 * r["step_cpu_fractions"][k]), "{:.0f}%")
            for k in (*RIG_PARTS, "python_other")],
         title="\nwhere a step's CPU time goes (exclusive)"))
+    for r in runs:
+        if len(r["per_cycle"]) > 1:
+            per_lu = max(r["cpu_per_lu"], 1e-300)
+            print(f"\nper cycle ({r['n_steps']} steps; the first from the static start):")
+            for k, c in enumerate(r["per_cycle"]):
+                print(f"  cycle {k + 1}: {1e3 * c['cpu_per_step']:.0f} ms CPU per step, "
+                      f"{c['newton_per_step']:.2f} Newton its per step, about "
+                      f"{c['cpu_per_step'] / per_lu:.0f} LU-equivalents; periodicity residual "
+                      f"{r['periodicity_residuals'][k]:.1e}")
     result["environment"]["load_average_end"] = list(os.getloadavg())
     write_json(out_path, result)
     print(f"\nwrote {out_path}")
@@ -437,6 +460,9 @@ def main(argv=None):
     ap.add_argument("--rig", type=Path, nargs="?", const=RIG_CASE, default=None,
                     help="one load cycle of the running-in rig's case file (default "
                          "studies/testrig/running_in.toml) on the new shell, its steps' CPU split")
+    ap.add_argument("--cycles", type=int, default=1,
+                    help="--rig: load cycles to run (the first from the static start, each later "
+                         "one from the cycle before); default 1")
     ap.add_argument("--no-predictor", action="store_true",
                     help="--rig: start each step from the last one (run_load_cycle predictor=False)")
     args = ap.parse_args(argv)

@@ -57,7 +57,8 @@ def _step_setup():
         "contact": build.contact_from_case(case), "elastic": elastic, "n_steps": ri.n_steps,
         "criteria": case.criteria.build(),
         "cycle": CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol,
-                               scheme=ri.scheme, cavitation=op.cavitation),
+                               periodic_norm=ri.periodic_norm, scheme=ri.scheme,
+                               cavitation=op.cavitation),
         "film": FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure),
     }
 
