@@ -1338,7 +1338,12 @@ def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_i
             state.update(e0=c.eccentricity(qq), y0=c.structural(qq), warm=so, out=out)
 
         _continuation(lambda k: solve_at(frac, k), 0.5, "compliance", factors, grow=1.0)
-        _continuation(lambda f: solve_at(f, 1.0), 0.3, "load", factors, start=frac, grow=1.5)
+        # the load from 0.1 in steps of 0.15, 0.225, 0.3375 (growing by 1.5, at most 0.5):
+        # measured on the rig's load-cycle start (4 kN, the rod), a first step of 0.3 took 42
+        # Newton iterations on the main job's film and failed after 60 (30 s) on the
+        # edge-resolved one, where 0.15 then 0.225 take 8 to 12; the start 6.8 -> 3.6 s and
+        # 40 -> 10 s CPU, at 80 kN 3.0 -> 2.8 s (one step more, each shorter)
+        _continuation(lambda f: solve_at(f, 1.0), 0.15, "load", factors, start=frac, grow=1.5)
         cpl, sol, q = state["out"]
     st = cpl.struct
     zs = axial_stations(mesh)[0] if st is not None and st.n_shaft else None
