@@ -273,6 +273,10 @@ def frame_force(cycle: LoadCycle, mass: float, t: float, dt: float, e_history) -
     return mass * (om**2 * e1 - 2.0 * om * z_cross(v) - omd * z_cross(e1))
 
 
+#: the measures of the film content's change in :func:`periodicity_residual`
+PERIODIC_NORMS = ("mass", "max")
+
+
 @dataclass(frozen=True)
 class CycleSettings:
     """The numerics of the load cycles a caller runs many times (the running-in steps).
@@ -628,10 +632,6 @@ def kind_of(key: str) -> str | None:
         if key.endswith("_" + kind):
             return kind
     return None
-
-
-#: the measures of the film content's change in :func:`periodicity_residual`
-PERIODIC_NORMS = ("mass", "max")
 
 
 def periodicity_residual(mesh, start, end, c: float, norm: str = "mass") -> float:

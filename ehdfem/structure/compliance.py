@@ -253,12 +253,15 @@ class Compliance:
 
     def modes_for(self, rtol: float) -> int:
         """Smallest number of modes whose spectral truncation error is below ``rtol``."""
-        w, _ = self._range_eig
-        below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
-        if not below.size and w.size < self.n:  # every pair on the range above rtol
-            w, _ = self._eig
+        def first_below(w):
             below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
-        return int(below[0]) if below.size else self.n
+            return int(below[0]) if below.size else None
+
+        w, _ = self._range_eig
+        k = first_below(w)
+        if k is None and w.size < self.n:  # every pair on the range above rtol
+            k = first_below(self._eig[0])
+        return self.n if k is None else k
 
 
 #: surplus probes of the range of a rank-deficient compliance (Compliance._range_eig)
