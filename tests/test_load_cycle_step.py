@@ -210,12 +210,23 @@ def test_schur_reuse_tolerance_is_the_newton_forcing_term():
 
 
 
+def _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, residual=1e-3, settings=None, used=0):
+    """``newton._reused_schur`` on the bordered system with A = I, the kept factors
+    ``kept`` having served ``used`` GMRES iterations; returns (result, its shared dict)."""
+    import types
+
+    shared = {"schur": kept, "schur_iterations": used}
+    film = types.SimpleNamespace(settings=settings or SolverSettings())
+    state = types.SimpleNamespace(blocks=types.SimpleNamespace(shared=shared), schur_reused=0)
+    out = newton._reused_schur(film, state, lambda b: np.array(b, dtype=float), rhs, B, Cq,
+                               dQdq, rq, residual)
+    return out, shared
+
+
 def test_reused_schur_stops_where_the_kept_factors_do_not_fit():
     """GMRES on kept factors: the kept S itself solves the system (one iteration); the
     factors of an unrelated matrix stall (residual above 1e-2 after 8 iterations on this
     random S) and give None, the caller's cue to form S afresh."""
-    import types
-
     import scipy.linalg as sla
 
     rng = np.random.default_rng(3)
@@ -226,11 +237,7 @@ def test_reused_schur_stops_where_the_kept_factors_do_not_fit():
     rhs, rq = rng.standard_normal(n), rng.standard_normal(m)
 
     def solve_with(kept):
-        film = types.SimpleNamespace(settings=SolverSettings())
-        state = types.SimpleNamespace(blocks=types.SimpleNamespace(shared={"schur": kept}),
-                                      schur_reused=0)
-        return newton._reused_schur(film, state, lambda b: np.array(b, dtype=float), rhs, B, Cq,
-                                    dQdq, rq, 1e-3)
+        return _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq)[0]
 
     y, dq = solve_with(sla.lu_factor(S))
     exact = np.linalg.solve(S, rq - Cq @ rhs)
@@ -239,3 +246,60 @@ def test_reused_schur_stops_where_the_kept_factors_do_not_fit():
     assert np.allclose(y, rhs - B @ dq)
     other = rng.standard_normal((m, m)) + 0.1 * np.eye(m)
     assert solve_with(sla.lu_factor(other)) is None
+
+
+def _graded_border(seed=5, m=40, n=60):
+    """A border whose Schur complement spans six decades (rows of the structure's stiff and
+    soft modes side by side): S = D - Cq B with D = diag(1 ... 1e6)."""
+    rng = np.random.default_rng(seed)
+    B, Cq = rng.standard_normal((n, m)), rng.standard_normal((m, n)) / (4 * n)
+    dQdq = np.diag(np.logspace(0, 6, m))
+    return B, Cq, dQdq, dQdq - Cq @ B, rng.standard_normal(n), rng.standard_normal(m)
+
+
+def test_reused_schur_meets_the_tolerance_in_the_true_residual():
+    """Kept factors of a Schur complement 10 % away from S entry by entry (an earlier Newton
+    step's): GMRES, right-preconditioned with them, returns dq whose true residual
+    |S dq - b| is within the step's tolerance (min(1e-6, 1e-3 r) = 1e-7 for r = 1e-4) on
+    a Schur complement spanning six decades, and y = rhs - B dq. On such systems a
+    residual measured through the kept factors (left preconditioning) meets its test
+    while the true residual is still above the tolerance (7 of 10 seeds)."""
+    import scipy.linalg as sla
+
+    for seed in range(4):
+        B, Cq, dQdq, S, rhs, rq = _graded_border(seed)
+        E = np.random.default_rng(100 + seed).standard_normal(S.shape)
+        kept = sla.lu_factor(S * (1.0 + 0.1 * E))
+        out, shared = _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, residual=1e-4)
+        assert out is not None
+        y, dq = out
+        b = rq - Cq @ rhs
+        assert np.linalg.norm(S @ dq - b) <= 1e-7 * np.linalg.norm(b)
+        assert np.allclose(y, rhs - B @ dq, rtol=0, atol=1e-12 * np.abs(y).max())
+        assert 1 <= shared["schur_iterations"] <= 100  # counted against the kept factors
+
+
+def test_aged_schur_factors_are_refreshed():
+    """Kept factors that have served more than schur_refresh m GMRES iterations (default
+    0.3 m) are not used (None: the caller forms S afresh), below that they are, and
+    schur_refresh = 0 switches the age rule off; the iterations of each solve add to the
+    factors' count."""
+    import scipy.linalg as sla
+
+    B, Cq, dQdq, S, rhs, rq = _graded_border()
+    m = S.shape[0]
+    kept = sla.lu_factor(S * 1.01)
+    limit = DirectSettings().schur_refresh * m
+    assert _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, used=int(limit) + 1)[0] is None
+    out, shared = _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, used=int(limit) - 1)
+    assert out is not None and shared["schur_iterations"] > int(limit) - 1
+    never = SolverSettings(direct=DirectSettings(schur_refresh=0.0))
+    assert _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, settings=never, used=10 * m)[0] is not None
+
+
+@pytest.mark.parametrize("name, bad", [("schur_reuse_max_iter", -1), ("schur_reuse_max_iter", 2.5),
+                                       ("schur_reuse_max_iter", True), ("schur_refresh", -0.1),
+                                       ("schur_refresh", float("inf")), ("schur_refresh", "0.3")])
+def test_schur_reuse_settings_are_checked(name, bad):
+    with pytest.raises(ValueError, match=name):
+        DirectSettings(**{name: bad})

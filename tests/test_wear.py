@@ -126,13 +126,16 @@ def test_checkpoint_resume_gives_the_same_profile(small_misaligned, tmp_path):
     for k in (1, 3):
         np.testing.assert_allclose(again[k][1].pressure, seen[k][1].pressure, rtol=0,
                                    atol=1e-12 * seen[k][1].pressure.max())
-    # the same run to round-off (1e-12 of the deepest wear and of each peak): the warm start
-    # is restored exactly from the checkpoint, but the solver workspace kept with the mesh
-    # between solves (its caches) depends on what ran before in this process (with or
-    # without the module's earlier test), which moves the last digits
+    # the same run to round-off (1e-12 of the deepest wear, 1e-10 of each peak): the warm
+    # start is restored exactly from the checkpoint, but the solver workspace kept with the
+    # mesh between solves (its caches, the border's kept Schur factors and how many GMRES
+    # iterations they have served) depends on what ran before in this process (with or
+    # without the module's earlier test); other kept factors change the linear solves
+    # within their forcing term, which moves the converged steps by far less than the
+    # Newton tolerance 1e-9 (measured: 1.5e-12 of the peak asperity pressure)
     np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-12 * full.profile.max())
     assert [r.peak_asperity_pressure for r in resumed.records] == \
-        pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-12)
+        pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-10)
     with pytest.raises(TypeError, match="on_step must be a callable or None, got int"):
         next(running_in(mesh, geom, oil, op, wm, on_step=3, **kw))
     # a checkpoint of another case is refused

@@ -482,6 +482,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
         raise np.linalg.LinAlgError("Singular matrix (the border's Schur complement)")
     if film.settings.direct.schur_reuse_max_iter > 0:
         state.blocks.shared["schur"] = lu
+        state.blocks.shared["schur_iterations"] = 0  # GMRES iterations on these factors
     state.schur_fresh += 1
     dq = sla.lu_solve(lu, rq - Cq @ y0, check_finite=False)
     return y0 - YB @ dq, dq
@@ -499,11 +500,10 @@ def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.nd
     return kept[1]
 
 
-#: GMRES on the kept Schur factors gives up once its relative (preconditioned) residual is
-#: still above SCHUR_STALL_RESIDUAL after SCHUR_STALL_ITERATIONS iterations: measured on the
-#: running-in rig's load cycle (96 x 24, m = 434) the solves that did not converge in 40
-#: iterations stood at 1e-2 to 1 after 8, those that converged below 1e-3; forming S afresh
-#: costs about as much as 60 iterations
+#: GMRES on the kept Schur factors gives up once its relative residual is still above
+#: SCHUR_STALL_RESIDUAL after SCHUR_STALL_ITERATIONS iterations (the kept factors are too far
+#: from S): measured on the running-in rig's load cycle (96 x 24, m = 434) the solves that did
+#: not converge in 40 iterations stood at 1e-2 to 1 after 8, those that converged below 1e-3
 SCHUR_STALL_ITERATIONS = 8
 SCHUR_STALL_RESIDUAL = 1e-2
 
@@ -516,15 +516,20 @@ def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq,
                   residual: float) -> tuple | None:
     """The bordered system by the kept Schur factors: GMRES on ``S dq = rq - C A^-1 rhs``,
     ``S v = dQdq v - C A^-1 (B v)`` (one sparse solve per iteration, nothing m x m formed
-    but the products), preconditioned with the kept factors of an earlier S;
-    None where there are none, they do not fit, or the true residual does not reach
-    the step's tolerance (``DirectSettings.schur_tolerance`` of the iterate's scaled
-    ``residual``) in ``schur_reuse_max_iter`` iterations."""
+    but the products), right-preconditioned with the kept factors K of an earlier S
+    (GMRES on ``S K^-1 z = b``, ``dq = K^-1 z``: its residual is the true residual of the
+    Schur system, so its stopping test is the test the step needs); None where there are
+    none, they do not fit, they have served ``schur_refresh`` m iterations already, or the
+    residual does not reach the step's tolerance (``DirectSettings.schur_tolerance`` of the
+    iterate's scaled ``residual``) in ``schur_reuse_max_iter`` iterations."""
     direct = film.settings.direct
-    kept = state.blocks.shared.get("schur")
+    shared = state.blocks.shared
+    kept = shared.get("schur")
     m = dQdq.shape[0]
     if direct.schur_reuse_max_iter <= 0 or kept is None or kept[0].shape != (m, m):
         return None
+    if direct.schur_refresh and shared.get("schur_iterations", 0) > direct.schur_refresh * m:
+        return None  # aged: a fresh S costs less than the iterations these factors now take
     y0 = inv(rhs)
     b = rq - Cq @ y0
     nb = float(np.linalg.norm(b))
@@ -534,24 +539,36 @@ def _reused_schur(film: _Film, state: _NewtonState, inv, rhs, B, Cq, dQdq, rq,
     def schur(v):
         return dQdq @ v - Cq @ inv(B @ v)
 
-    S = spla.LinearOperator((m, m), matvec=schur, dtype=float)
-    M = spla.LinearOperator((m, m), matvec=lambda v: sla.lu_solve(kept, v, check_finite=False),
-                            dtype=float)
+    def kept_solve(v):
+        return sla.lu_solve(kept, v, check_finite=False)
+
+    SK = spla.LinearOperator((m, m), matvec=lambda z: schur(kept_solve(z)), dtype=float)
     k = direct.schur_reuse_max_iter
     rtol = direct.schur_tolerance(residual)  # the Newton step's forcing term
-    count = [0]
+    last = [0, np.inf]  # iterations, relative residual
 
     def stall(pr_norm):  # kept factors too far from S: not worth the remaining iterations
-        count[0] += 1
-        if count[0] >= SCHUR_STALL_ITERATIONS and pr_norm > SCHUR_STALL_RESIDUAL:
+        last[0] += 1
+        last[1] = pr_norm
+        if last[0] >= SCHUR_STALL_ITERATIONS and pr_norm > SCHUR_STALL_RESIDUAL:
             raise _SchurStall
 
     try:
-        dq, _info = spla.gmres(S, b, rtol=0.1 * rtol, atol=0.0, restart=k, maxiter=1, M=M,
-                               callback=stall, callback_type="pr_norm")
+        # one cycle of at most k iterations, no restart (a restart discards the Krylov space
+        # the kept factors' error needs); half the tolerance: a margin for round-off
+        z, info = spla.gmres(SK, b, rtol=0.5 * rtol, atol=0.0, restart=k, maxiter=1,
+                             callback=stall, callback_type="pr_norm")
     except _SchurStall:
+        info = -1
+    shared["schur_iterations"] = shared.get("schur_iterations", 0) + last[0]
+    if info < 0:
         return None
-    if not np.all(np.isfinite(dq)) or np.linalg.norm(b - schur(dq)) > rtol * nb:
+    dq = kept_solve(z)
+    if not np.all(np.isfinite(dq)):
+        return None
+    # info 0: GMRES checked the true residual; else it ran out of iterations, and the
+    # estimate decides whether the one true residual is worth computing
+    if info != 0 and (last[1] > rtol or np.linalg.norm(b - schur(dq)) > rtol * nb):
         return None
     state.schur_reused += 1
     return y0 - inv(B @ dq), dq

@@ -115,15 +115,23 @@ class DirectSettings:
     lu_update_tol : float
         1e-13. ... accepted when the normwise backward error is below this (SuperLU's own: 1e-16).
     schur_reuse_max_iter : int
-        40. The border's m x m Schur complement (a coupled film's global unknowns: journal
+        100. The border's m x m Schur complement (a coupled film's global unknowns: journal
         position, shaft, housing modes) is factorised once and kept with the film mesh; a
-        later Newton step solves its own Schur system by GMRES preconditioned with the kept
-        factors, one sparse solve per iteration, in at most this many iterations (else the
-        Schur complement is formed and factorised afresh; earlier where GMRES stalls,
-        ``ehdfem.film.newton.SCHUR_STALL_*``). 0: always afresh. Measured on the running-in
-        rig's load cycle (96 x 24, m = 434): 40 iterations cost about two thirds of a
-        fresh Schur complement; 108 of 162 Newton steps took the kept factors with 12,
-        134 with 40.
+        later Newton step solves its own Schur system by GMRES right-preconditioned with the
+        kept factors, one sparse solve and two products with the n x m border per
+        iteration, in at most this many iterations, without restart (else the Schur
+        complement is formed and factorised afresh; earlier where GMRES stalls,
+        ``ehdfem.film.newton.SCHUR_STALL_*``). 0: always afresh. Measured on the
+        edge-resolved running-in rig's load cycle (96 x 48, m = 1248): a fresh Schur
+        complement costs about 0.1 m iterations; with 200 allowed the longest solve took
+        45.
+    schur_refresh : float
+        0.3. ... the kept factors are replaced by a fresh S at the next Newton step once
+        the GMRES iterations on them add up to more than this times m: they age as the
+        load cycle moves on, and the iterations per solve grow (measured on the
+        edge-resolved rig, two load cycles of 24 steps: 15.8 iterations per solve and
+        1.50 s per step without the refresh, 10.3 and 1.33 s with 0.3). 0: no refresh
+        by age.
     schur_reuse_rtol : float
         1e-12. ... accepted when the Schur system's true residual is below this times its
         right-hand side (the fresh factorisation's round-off is about 1e-13 there), or
@@ -147,12 +155,19 @@ class DirectSettings:
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
     lu_update_tol: float = 1e-13
-    schur_reuse_max_iter: int = 40
+    schur_reuse_max_iter: int = 100
+    schur_refresh: float = 0.3
     schur_reuse_rtol: float = 1e-12
     schur_reuse_forcing: float = 1e-3
     schur_reuse_rtol_max: float = 1e-6
 
     def __post_init__(self):
+        k = self.schur_reuse_max_iter
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"DirectSettings.schur_reuse_max_iter must be an integer >= 0, got {k!r}")
+        f = self.schur_refresh
+        if isinstance(f, bool) or not isinstance(f, int | float) or not 0.0 <= f < float("inf"):
+            raise ValueError(f"DirectSettings.schur_refresh must be a finite number >= 0, got {f!r}")
         for name in ("schur_reuse_rtol", "schur_reuse_forcing", "schur_reuse_rtol_max"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v < 1.0:
