@@ -1,5 +1,7 @@
 """Load cycles: the transient JFO film with the journal in quasi-static balance."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -56,14 +58,15 @@ def test_synchronously_rotating_load_runs_at_static_eccentricity():
     assert diffs[1] < 0.35 * diffs[0]
 
 
-def _pulsating(n_steps, n=(32, 8), scheme="bdf2"):
+@functools.cache
+def _pulsating(n_steps, n=(32, 8), scheme="bdf2", step_refinement=1.0):
     geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=24e-6,
                               supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
     oil = ef.Lubricant.newtonian(viscosity=0.008)
     mesh = ef.film_mesh(geom, *n)
     cyc = LoadCycle.pulsating(peak=15e3, minimum=2e3, frequency=80, speed=3000 * 2 * np.pi / 60)
     return run_load_cycle(mesh, geom, oil, cyc, n_steps=n_steps, max_cycles=12, periodic_tol=1e-5,
-                          scheme=scheme)
+                          scheme=scheme, step_refinement=step_refinement)
 
 
 def test_time_step_convergence_of_gap_min(rate):
@@ -78,6 +81,69 @@ def test_time_step_convergence_of_gap_min(rate):
     assert 1.6 < rate([1 / 30, 1 / 60, 1 / 120], errs) < 3.0
     euler = abs(at_peak(60, scheme="euler") - ref)
     assert euler > 2 * errs[1]  # first order is visibly worse at the same step
+
+
+def test_graded_time_steps_converge_and_resolve_the_load_peak(rate):
+    """Steps graded by the load (step_refinement = 4: four times shorter at the peak
+    than at the minimum) with the variable-step BDF2: gap_min at the load peak T/2, a
+    time level of every grid (graded symmetrically about it). The differences of
+    successive levels 30, 60, 120 fall at least at second order (measured 3.8; no
+    reference needed), and against the 240-step uniform reference the graded error at
+    30 steps is a fifth of the uniform one at 30 steps (measured 1.1e-9 against 4.9e-9
+    m: the steps near the peak are 1.5 times shorter)."""
+    g = {n: _pulsating(n, step_refinement=4.0) for n in (30, 60, 120)}
+    peak = {n: r.gap_min[n // 2] for n, r in g.items()}
+    d = [abs(peak[30] - peak[60]), abs(peak[60] - peak[120])]
+    assert rate([1 / 30, 1 / 60], d) > 1.6
+    ref = _pulsating(240).gap_min[120]
+    assert abs(peak[30] - ref) < 0.5 * abs(_pulsating(30).gap_min[15] - ref)
+    # the levels: from 0 to T, symmetric about T / 2, the step at the peak the shortest
+    t = g[30].time
+    h = np.diff(t)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(1 / 80, rel=1e-15)
+    assert np.allclose(h, h[::-1], rtol=1e-9) and t[15] == pytest.approx(1 / 160, rel=1e-12)
+    assert 3.0 < h.max() / h.min() < 4.0  # the density's extremes averaged over a step
+    assert abs(g[60].mass_balance) < 1e-6  # the cycle's oil balance, as with equal steps
+
+
+def test_time_grid_rules():
+    """cycle_time_grid: step_refinement 1 gives the equal levels n T / N exactly; a load of
+    constant magnitude gets equal steps at any refinement; a refinement below 1, NaN, or
+    one that puts neighbouring steps more than MAX_STEP_RATIO apart is refused by name."""
+    from ehdfem.ehd.load_cycle import MAX_STEP_RATIO, cycle_time_grid
+
+    cyc = LoadCycle.pulsating(peak=15e3, minimum=2e3, frequency=80, speed=300.0)
+    assert np.array_equal(cycle_time_grid(cyc, 24), np.arange(25) * (cyc.period / 24))
+    rot = LoadCycle.rotating(5e3, speed=300.0, load_speed=150.0)
+    np.testing.assert_allclose(np.diff(cycle_time_grid(rot, 12, 5.0)), rot.period / 12, rtol=1e-12)
+    for bad in (0.5, float("nan")):
+        with pytest.raises(ValueError, match="step_refinement"):
+            cycle_time_grid(cyc, 24, bad)
+    with pytest.raises(ValueError, match=f"MAX_STEP_RATIO={MAX_STEP_RATIO:g}"):
+        cycle_time_grid(cyc, 4, 10.0)
+    with pytest.raises(ValueError, match="step_refinement"):
+        run_load_cycle(*plain_bearing((12, 4)), cyc, n_steps=4, step_refinement=10.0)
+
+
+def test_variable_step_bdf2_is_exact_for_a_quadratic():
+    """bdf2_previous with a step ratio w: (V - V*) / dt* is V'(t_n+1) exactly for a content
+    quadratic in time (the variable-step BDF2's defining property), and w = 1 is the
+    equal-step formula."""
+    from ehdfem.ehd.instant import bdf2_previous
+
+    class C:
+        def __init__(self, v):
+            self.film_content_nodal = np.atleast_1d(v)
+
+    a, b, c = 0.3, -1.7, 2.9
+    V = lambda t: a + b * t + c * t * t  # noqa: E731
+    for h_prev, h in ((0.1, 0.1), (0.1, 0.05), (0.05, 0.09), (0.2, 0.3)):
+        t1, t0 = 1.0, 1.0 - h_prev
+        vs, dts = bdf2_previous(C(V(t1)), C(V(t0)), h, h_prev)
+        rate_ = (V(t1 + h) - vs.film_content_nodal[0]) / dts
+        assert rate_ == pytest.approx(b + 2 * c * (t1 + h), rel=1e-12)
+    eq, dt_eq = bdf2_previous(C(4.0), C(1.0), 0.3)
+    assert eq.film_content_nodal[0] == 5.0 and dt_eq == pytest.approx(0.2)
 
 
 def test_cycle_mass_conservation_and_histories():

@@ -424,6 +424,7 @@ def _solve_load_cycle(case: Case, progress: bool, temperature: float | None = No
             max_cycles=lc.max_cycles,
             periodic_tol=lc.periodic_tol,
             periodic_norm=lc.periodic_norm,
+            step_refinement=lc.step_refinement,
             mass=lc.journal_mass,
             cavitation=op.cavitation,
             snapshot_times=requested,
@@ -771,6 +772,7 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
     ri = case.running_in
     cycle = CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol,
                           periodic_norm=ri.periodic_norm, scheme=ri.scheme,
+                          step_refinement=ri.step_refinement,
                           cavitation=op.cavitation)
     records = []
     wear = case.wear.build()

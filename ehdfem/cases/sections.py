@@ -848,6 +848,16 @@ def _periodic_norm_key():
     )
 
 
+def _step_refinement_key():
+    return key(
+        1.0,
+        Real(min=1.0),
+        "-",
+        "1: equal time steps; above 1: the steps graded by the load's magnitude, this many "
+        "times shorter at its largest than at its smallest (where the contact and the wear are)",
+    )
+
+
 def _scheme_key():
     return key(
         "bdf2",
@@ -937,6 +947,7 @@ class LoadCyclePulsating(_CycleKeys):
     periodic_tol: float = _periodic_tol_key()
     periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
+    step_refinement: float = _step_refinement_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
 
@@ -980,6 +991,7 @@ class LoadCycleTable(_CycleKeys):
     periodic_tol: float = _periodic_tol_key()
     periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
+    step_refinement: float = _step_refinement_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
 
@@ -1045,6 +1057,7 @@ class LoadCycleRotating(_CycleKeys):
     periodic_tol: float = _periodic_tol_key()
     periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
+    step_refinement: float = _step_refinement_key()
     snapshot_fractions: tuple = _snapshot_key()
     journal_mass: float | None = _mass_key()
 
@@ -1466,6 +1479,7 @@ class RunningInSection:
     )
     periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
+    step_refinement: float = _step_refinement_key()
     checkpoint: bool = key(
         True,
         Flag(),

@@ -1039,26 +1039,38 @@ class _Content:
         self.film_content_nodal = film_content_nodal
 
 
-def bdf2_previous(previous, previous2, dt):
-    """BDF2 as a backward-Euler step: (3 V - 4 V_n + V_n-1) / (2 dt) = (V - V*) / dt*.
+def bdf2_previous(previous, previous2, dt, dt_previous=None):
+    """BDF2 as a backward-Euler step: the film content's rate at the new time level as
+    (V - V*) / dt*.
 
-    Returns (content holder with V* = (4 V_n - V_n-1) / 3, dt* = 2 dt / 3).
+    With equal steps (``dt_previous`` None or equal to ``dt``): (3 V - 4 V_n + V_n-1) /
+    (2 dt), so V* = (4 V_n - V_n-1) / 3 and dt* = 2 dt / 3. With a step ratio
+    w = dt / dt_previous (the variable-step BDF2 of the quadratic through the three
+    levels): V* = ((1 + w)^2 V_n - w^2 V_n-1) / (1 + 2 w) and dt* = dt (1 + w) / (1 + 2 w).
+
+    Returns (content holder with V*, dt*).
     """
-    v = (4.0 * np.asarray(previous.film_content_nodal) - np.asarray(previous2.film_content_nodal)) / 3.0
-    return _Content(v), 2.0 * dt / 3.0
+    vn = np.asarray(previous.film_content_nodal)
+    vm = np.asarray(previous2.film_content_nodal)
+    if dt_previous is None or dt_previous == dt:
+        return _Content((4.0 * vn - vm) / 3.0), 2.0 * dt / 3.0
+    positive("dt_previous", dt_previous)
+    w = dt / dt_previous
+    return _Content(((1.0 + w) ** 2 * vn - w * w * vm) / (1.0 + 2.0 * w)), dt * (1.0 + w) / (1.0 + 2.0 * w)
 
 
 def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float, *,
                   previous=None, dt=None, eccentricity0=None, cavitation: str = "jfo",
                   tol: float = 1e-9, max_iter: int = 60, initial=None, previous2=None,
                   mass=None, e_history=None, load_scale=None, linear_solver: str = "direct",
-                  options: FilmOptions | None = None) -> tuple[FilmSolution, np.ndarray]:
+                  options: FilmOptions | None = None,
+                  dt_previous: float | None = None) -> tuple[FilmSolution, np.ndarray]:
     """The journal position and the film at one instant, solved together by Newton.
 
     Quasi-static force balance F_film(p) + F_asperity + W = 0 (minus m a with a
     journal mass), the film's storage term with ``previous`` and ``dt`` carrying
-    the squeeze: backward Euler, or BDF2 when ``previous2`` (the state one step of
-    the same ``dt`` earlier) is given.
+    the squeeze: backward Euler, or BDF2 when ``previous2`` (the state one step
+    earlier) is given.
 
     Parameters
     ----------
@@ -1071,6 +1083,9 @@ def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float
         Krylov solves per Newton step with AMG.
     options : FilmOptions, optional
         The film's physics, as for :func:`solve_film`.
+    dt_previous : float, optional
+        With ``previous2``: the step from ``previous2`` to ``previous``, s (default
+        ``dt``: equal steps); the variable-step BDF2 of :func:`bdf2_previous`.
 
     Returns
     -------
@@ -1084,7 +1099,7 @@ def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float
             raise ValueError("previous2 (BDF2) needs previous= and dt=")
         if mass is not None:
             raise ValueError("BDF2 with a journal mass is not supported; use the backward Euler scheme")
-        previous, dt = bdf2_previous(previous, previous2, dt)
+        previous, dt = bdf2_previous(previous, previous2, dt, dt_previous)
     film = BearingFilm(mesh, geom, oil, speed=speed, options=options, previous=previous, dt=dt)
     cpl = FilmCoupling(film, eccentricity0, load=W, mass=mass, e_history=e_history,
                        load_scale=load_scale)
@@ -1179,7 +1194,8 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
                     cavitation: str = "jfo", tol: float = 1e-9, max_iter: int = 60, initial=None,
                     previous=None, dt=None, previous2=None, method: str = "newton",
                     fixed_point_tol: float = 1e-7, fixed_point_max_iter: int = 200,
-                    options: FilmOptions | None = None) -> EHDSolution:
+                    options: FilmOptions | None = None,
+                    dt_previous: float | None = None) -> EHDSolution:
     """The coupled elasto-hydrodynamic solve at one instant.
 
     Pressure, fill fraction, journal position, shaft deflection and housing
@@ -1188,7 +1204,9 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
     equilibrium at a tenth of the load, switches the compliance on there and
     steps the load up to ``load`` (continuation, steps halved on failure); with
     ``initial`` (a previous EHDSolution or FilmSolution) it goes straight to the
-    full problem. With ``previous`` and ``dt`` it is a time step of a load cycle.
+    full problem. With ``previous`` and ``dt`` it is a time step of a load cycle
+    (backward Euler; BDF2 with ``previous2``, the state one step earlier, and
+    ``dt_previous``, that step's size, default ``dt``: :func:`bdf2_previous`).
 
     Parameters
     ----------
@@ -1213,6 +1231,11 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
     """
 
     choice("method", method, ("newton", "fixed_point"))
+    if previous2 is not None:  # BDF2 in its backward-Euler form from here on
+        if previous is None or dt is None:
+            raise ValueError("previous2 (BDF2) needs previous= and dt=")
+        previous, dt = bdf2_previous(previous, previous2, dt, dt_previous)
+        previous2 = None
     if method == "fixed_point":
         return _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, cavitation=cavitation,
                                 tol=tol, max_iter=max_iter, initial=initial, previous=previous, dt=dt,

@@ -294,6 +294,9 @@ class CycleSettings:
         default "mass").
     scheme : {"bdf2", "euler"}
         Time integration of the film content (default "bdf2").
+    step_refinement : float
+        1 (default): equal time steps; above 1: graded by the load's magnitude
+        (:func:`cycle_time_grid`).
     cavitation : {"jfo", "reynolds", "none"}
         The film's cavitation model (default "jfo").
     max_halvings : int
@@ -306,6 +309,7 @@ class CycleSettings:
     periodic_tol: float = 1e-3
     periodic_norm: str = "mass"
     scheme: str = "bdf2"
+    step_refinement: float = 1.0
     cavitation: str = "jfo"
     max_halvings: int = 6
     tol: float = 1e-9
@@ -319,6 +323,8 @@ class CycleSettings:
         choice("periodic_norm", self.periodic_norm, PERIODIC_NORMS)
         positive("tol", self.tol)
         choice("scheme", self.scheme, ("bdf2", "euler"))
+        if not finite("step_refinement", self.step_refinement) >= 1.0:
+            raise ValueError(f"step_refinement must be >= 1 (1: equal steps), got {self.step_refinement!r}")
         choice("cavitation", self.cavitation, ("jfo", "reynolds", "none"))
 
     def as_dict(self) -> dict:
@@ -673,20 +679,66 @@ def periodicity_residual(mesh, start, end, c: float, norm: str = "mass") -> floa
     return float(max(np.linalg.norm(e1 - e0) / c, content))
 
 
+#: the largest ratio of neighbouring time steps a graded cycle may have: variable-step BDF2
+#: is zero-stable below 1 + sqrt(2); 2 keeps a margin
+MAX_STEP_RATIO = 2.0
+
+
+def cycle_time_grid(cycle: LoadCycle, n_steps: int, step_refinement: float = 1.0) -> np.ndarray:
+    """The time levels of one load cycle, ``n_steps + 1`` of them from 0 to the period, s.
+
+    ``step_refinement`` r = 1: equal steps. r > 1: steps graded by the load, r times
+    shorter at the largest load magnitude ``w(t) = norm(W(t))`` of the cycle than at the
+    smallest; the step density is ``1 + (r - 1) (w(t) - w_min) / (w_max - w_min)``, its
+    integral split into equal parts (sampled at 64 points per step). A load of constant
+    magnitude gets equal steps. Where the contact and the wear sit at the load peak
+    (the test rig's edges), the steps go where the wear is accumulated.
+
+    Raises ValueError where neighbouring steps (the last and the first included: the
+    cycle repeats) differ by more than MAX_STEP_RATIO.
+    """
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 4:
+        raise ValueError(f"n_steps must be an integer >= 4, got {n_steps!r}")
+    r = finite("step_refinement", step_refinement)
+    if r < 1.0:
+        raise ValueError(f"step_refinement must be >= 1 (1: equal steps), got {step_refinement!r}")
+    T = cycle.period
+    uniform = np.arange(n_steps + 1) * (T / n_steps)
+    if r == 1.0:
+        return uniform
+    tf = np.linspace(0.0, T, 64 * n_steps + 1)
+    w = np.array([np.hypot(*np.asarray(cycle.load(t), dtype=float)) for t in tf])
+    span = w.max() - w.min()
+    if not span > 1e-12 * max(w.max(), 1e-300):
+        return uniform
+    density = 1.0 + (r - 1.0) * (w - w.min()) / span
+    F = np.concatenate(([0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(tf))))
+    times = np.interp(np.linspace(0.0, F[-1], n_steps + 1), F, tf)
+    times[0], times[-1] = 0.0, T
+    h = np.diff(times)
+    ratios = np.concatenate((h[1:] / h[:-1], [h[0] / h[-1]]))
+    worst = float(max(ratios.max(), (1.0 / ratios).max()))
+    if worst > MAX_STEP_RATIO:
+        raise ValueError(f"step_refinement={step_refinement!r} with n_steps={n_steps} gives neighbouring "
+                         f"time steps {worst:.2f} times apart (at most MAX_STEP_RATIO={MAX_STEP_RATIO:g} "
+                         "for BDF2's stability): more steps or a smaller refinement")
+    return times
+
+
 def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max_cycles: int = 10,
                    periodic_tol: float = 1e-4, initial=None, mass: float | None = None,
                    cavitation: str = "jfo", snapshot_times=(), progress: bool = False,
                    max_halvings: int = 6, tol: float = 1e-9, scheme: str = "bdf2",
                    elastic=None, require_periodic: bool = True,
                    options: FilmOptions | None = None, predictor: bool = True,
-                   periodic_norm: str = "mass") -> CycleResult:
+                   periodic_norm: str = "mass", step_refinement: float = 1.0) -> CycleResult:
     """Run load cycles until the orbit and the film content repeat.
 
     Parameters
     ----------
     cycle : LoadCycle
     n_steps : int
-        Time steps per cycle (backward Euler).
+        Time steps per cycle.
     max_cycles : int
         Give up (ConvergenceError with the residual per cycle) after this many cycles.
     periodic_tol : float
@@ -737,6 +789,10 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         (:func:`periodicity_residual`): "mass" (default) the film's content that changed,
         integrated over the film, relative to the film's content; "max" the largest
         nodal change relative to the largest nodal content.
+    step_refinement : float
+        1 (default): equal time steps. Above 1: the steps graded by the load's
+        magnitude, this many times shorter at its largest than at its smallest
+        (:func:`cycle_time_grid`); the same time levels in every cycle.
 
     Returns
     -------
@@ -763,6 +819,10 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         raise ValueError("a journal mass needs scheme='euler' (BDF2 is implemented for the film only)")
     T = cycle.period
     dt0 = T / n_steps
+    times = cycle_time_grid(cycle, n_steps, step_refinement)
+    graded = step_refinement != 1.0
+    # equal steps: exactly dt0 each (the levels n dt0), as without a grid
+    steps = np.diff(times) if graded else np.full(n_steps, dt0)
     c = geom.radial_clearance
     if elastic is not None and mass is not None:
         raise ValueError("a journal mass with an elastic structure is not supported")
@@ -804,16 +864,17 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             snaps = {}
             states = [_light(state)] if keep_orbit else None
             for n in range(n_steps):
-                t1 = (n + 1) * dt0
+                t0, t1 = (n * dt0, (n + 1) * dt0) if not graded else (times[n], times[n + 1])
+                h, h_before = steps[n], steps[n - 1]  # (n = 0: the cycle before's last step)
                 prev2 = before if scheme == "bdf2" else None
                 guess = None
                 if predictor and orbit_prev is not None and _smooth(state, orbit_prev.point(n), c):
                     guess = periodic_prediction(state, orbit_prev.point(n), orbit_prev.point(n + 1))
                 elif predictor and before is not None and _smooth(state, before, c):
-                    guess = predict_state(state, before)
-                new, e_hist, its, clean = _advance(mesh, geom, oil, cycle, state, n * dt0, dt0, mass,
+                    guess = predict_state(state, before, h / h_before)
+                new, e_hist, its, clean = _advance(mesh, geom, oil, cycle, state, t0, h, mass,
                                                    (e_prev, e_prev2), cavitation, max_halvings, tol,
-                                                   options, prev2, elastic, guess)
+                                                   options, prev2, elastic, guess, h_before)
                 before = state if clean else None
                 state = new
                 e_prev2, e_prev = e_hist
@@ -821,7 +882,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 if keep_orbit:
                     states.append(_light(state))
                 for ts in snapshot_times:
-                    if abs(ts - t1) <= 0.5 * dt0 + 1e-15 * T:
+                    if abs(ts - t1) <= 0.5 * (h if graded else dt0) + 1e-15 * T:
                         snaps[float(ts)] = state
                 bar.update(1)
             res = periodicity_residual(mesh, start, state, c, periodic_norm)
@@ -978,25 +1039,41 @@ def periodic_prediction(state, now_before, next_before) -> PredictedState:
                 0.0, 1.0), extras)
 
 
-def predict_state(state, before) -> PredictedState:
-    """The next step's Newton start, the linear extrapolation of two equal steps.
+def predict_state(state, before, ratio: float = 1.0) -> PredictedState:
+    """The next step's Newton start, the linear extrapolation of the last two levels.
 
-    ``2 x_n - x_{n-1}`` for the pressure, the fill fraction, the journal position and
-    the structural unknowns of ``state`` (x_n) and ``before`` (x_{n-1}, one step of the
-    same size earlier); the pressure clipped at zero and the fill fraction to [0, 1]
-    (the complementarity's bounds). Its error is O(dt^2) where the solution is smooth
-    in time; where the cavitation boundary jumps it is as far off as the last step.
+    ``x_n + w (x_n - x_{n-1})`` for the pressure, the fill fraction, the journal position
+    and the structural unknowns of ``state`` (x_n) and ``before`` (x_{n-1}), w = ``ratio``
+    the next step over the last one (1: ``2 x_n - x_{n-1}``); the pressure clipped at zero
+    and the fill fraction to [0, 1] (the complementarity's bounds). Its error is O(dt^2)
+    where the solution is smooth in time; where the cavitation boundary jumps it is as far
+    off as the last step.
     """
-    # x_n + (x_n - x_(n-1)): the shift of the cycle before, with x_n as its "next" state
-    return periodic_prediction(state, before, state)
+    if ratio == 1.0:
+        # x_n + (x_n - x_(n-1)): the shift of the cycle before, with x_n as its "next" state
+        return periodic_prediction(state, before, state)
+    w = float(ratio)
+
+    def ahead(a, b):
+        a = np.asarray(a, dtype=float)
+        return a + w * (a - np.asarray(b, dtype=float))
+
+    extras = {"eccentricity": tuple(ahead(state.extras["eccentricity"], before.extras["eccentricity"]))}
+    y, y0 = state.extras.get("structural"), before.extras.get("structural")
+    if y is not None:
+        extras["structural"] = ahead(y, y0) if y0 is not None and np.shape(y0) == np.shape(y) \
+            else np.array(y, dtype=float)
+    return PredictedState(np.maximum(ahead(state.pressure, before.pressure), 0.0),
+                          np.clip(ahead(state.fill_fraction, before.fill_fraction), 0.0, 1.0), extras)
 
 
 def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, max_halvings, tol,
-             options, previous2=None, elastic=None, guess=None):
+             options, previous2=None, elastic=None, guess=None, dt_previous=None):
     """One time step of size dt from t0, sub-stepped on failure (``options``: the
     film's FilmOptions, its shell speed replaced by the cycle's). ``guess``: the
     predicted Newton start of the whole step (:func:`predict_state`), tried first; where
     it fails the step is tried once more from ``state`` before it is sub-stepped.
+    ``previous2`` (BDF2): the state ``dt_previous`` before ``state``.
 
     Returns (state, eccentricity history, Newton iterations, whether it was one clean step).
     """
@@ -1022,12 +1099,14 @@ def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, ma
                         mesh, geom, oil, W, cycle.speed(t), previous=s, dt=h,
                         eccentricity0=np.asarray(warm.extras["eccentricity"]), cavitation=cavitation,
                         initial=warm, mass=mass, e_history=(ep, ep2) if mass else None, tol=tol,
-                        previous2=previous2 if n_sub == 1 else None, options=opts)
+                        previous2=previous2 if n_sub == 1 else None, options=opts,
+                        dt_previous=dt_previous)
                 else:
                     r = ehd_equilibrium(
                         mesh, geom, oil, cycle.load(t), cycle.speed(t), elastic, previous=s, dt=h,
                         initial=warm, cavitation=cavitation, tol=tol,
-                        previous2=previous2 if n_sub == 1 else None, options=opts)
+                        previous2=previous2 if n_sub == 1 else None, options=opts,
+                        dt_previous=dt_previous)
                     sol, e = r.solution, r.eccentricity
                 its += sol.history.iterations
                 s, ep2, ep = sol, ep, e

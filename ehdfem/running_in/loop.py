@@ -384,7 +384,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
             res = run_load_cycle(mesh, geom, oil, op.cycle, n_steps=n_steps, initial=warm,
                                  elastic=elastic, max_cycles=cycle.max_cycles,
                                  periodic_tol=cycle.periodic_tol, periodic_norm=cycle.periodic_norm,
-                                 scheme=cycle.scheme,
+                                 scheme=cycle.scheme, step_refinement=cycle.step_refinement,
                                  cavitation=cycle.cavitation, max_halvings=cycle.max_halvings,
                                  tol=cycle.tol, progress=cycle_progress, options=film)
             rate = cycle_wear_rate(mesh, res.asperity_sliding_integral, op.cycle.period, wear)

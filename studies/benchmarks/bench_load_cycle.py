@@ -299,6 +299,7 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
                                  require_periodic=False,
                                  periodic_tol=ri.periodic_tol if cycles == 1 else 1e-12,
                                  periodic_norm=ri.periodic_norm,
+                                 step_refinement=ri.step_refinement,
                                  scheme=ri.scheme, cavitation=case.operating.cavitation,
                                  options=film, **({} if predictor else {"predictor": False}))
         finally:

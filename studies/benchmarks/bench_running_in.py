@@ -58,6 +58,7 @@ def _step_setup():
         "criteria": case.criteria.build(),
         "cycle": CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol,
                                periodic_norm=ri.periodic_norm, scheme=ri.scheme,
+                               step_refinement=ri.step_refinement,
                                cavitation=op.cavitation),
         "film": FilmOptions(temperature=op.temperature_C, ambient_pressure=op.ambient_pressure),
     }

@@ -232,7 +232,7 @@ def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
     try:
         res = run_load_cycle(mesh, geom, oil, cycle, n_steps, max_cycles=max(ri.max_cycles, 12),
                              periodic_tol=ri.periodic_tol, periodic_norm=ri.periodic_norm,
-                             scheme=ri.scheme,
+                             scheme=ri.scheme, step_refinement=ri.step_refinement,
                              cavitation=op.cavitation, elastic=bearing.elastic, options=film)
     except (ConvergenceError, ValueError) as err:
         logger.warning("load cycle %s did not converge: %s", case_label(point), err)
