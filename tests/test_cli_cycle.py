@@ -367,6 +367,36 @@ def test_cycle_snapshots(cycle_run):
         )
 
 
+def test_graded_cycle_snapshots_are_its_levels(tmp_path):
+    """``step_refinement = 3``: the run's time levels are the graded grid
+    (``cycle_time_grid``), each snapshot fraction goes to the nearest graded level (0.25 T
+    to step 4 of 24, not 6: the steps are longer at the low load of the cycle's first
+    quarter), its reported time is that level's, and the peak T/2 stays step 12; a
+    refinement whose neighbouring steps differ by more than a factor of 2 is refused
+    with the key named."""
+    from ehdfem.ehd.load_cycle import cycle_time_grid
+
+    case = _write(tmp_path, CYCLE.replace(f"n_steps = {N_STEPS}", f"n_steps = {N_STEPS}\nstep_refinement = 3.0"),
+                  "graded.toml")
+    out = tmp_path / "result"
+    status, _, _ = _run(["run", str(case), "--out", str(out)])
+    assert status == 0
+    summary = json.loads((out / "summary.json").read_text())
+    T = summary["results"]["period"]
+    c = load_case(case)
+    levels = cycle_time_grid(c.load_cycle.build(c.operating), N_STEPS, 3.0)
+    np.testing.assert_allclose(summary["history"]["time"], levels, rtol=1e-12, atol=1e-15)
+    snaps = summary["results"]["snapshots"]
+    steps = [s["step"] for s in snaps]
+    assert steps == [int(np.argmin(abs(levels[:-1] - f * T))) for f in (0.0, 0.25, 0.5, 0.75)]
+    assert steps[1] == 4 and steps[2] == 12
+    np.testing.assert_allclose([s["time"] for s in snaps], levels[steps], rtol=1e-12)
+    bad = _write(tmp_path, CYCLE.replace(f"n_steps = {N_STEPS}", "n_steps = 4\nstep_refinement = 20.0"),
+                 "bad.toml")
+    status, _, stderr = _run(["run", str(bad), "--out", str(tmp_path / "bad")])
+    assert status != 0 and "step_refinement" in stderr
+
+
 def test_cycle_writes_pictures_and_series(cycle_run):
     _, out, summary, _, _ = cycle_run
     files = summary["files"]

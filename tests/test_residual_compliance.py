@@ -5,7 +5,6 @@ coupled Newton carries it exactly next to the modes, and its case-file key.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np

@@ -30,7 +30,7 @@ from .. import nondim
 from .. import plot as _plot
 from .._validation import ConvergenceError
 from ..ehd.instant import ehd_equilibrium, static_equilibrium
-from ..ehd.load_cycle import CycleSettings, metric_keys, run_load_cycle
+from ..ehd.load_cycle import CycleSettings, cycle_time_grid, metric_keys, run_load_cycle
 from ..ehd.options import FilmOptions
 from ..film.results import film_metrics
 from ..io import (
@@ -411,6 +411,17 @@ def _solve_load_cycle(case: Case, progress: bool, temperature: float | None = No
     steps = lc.snapshot_steps
     # run_load_cycle keeps the film after steps 1..n; step 0 is step n of the periodic cycle
     requested = [(k if k > 0 else n) * dt for k in steps]
+    if lc.step_refinement != 1.0:  # graded steps: the nearest of the graded levels
+        try:
+            times = cycle_time_grid(cycle, n, lc.step_refinement)
+        except ValueError as err:
+            raise SolveError(f"load_cycle.step_refinement: {err}") from err
+        steps = tuple(int(np.argmin(np.abs(times[:-1] - f * period))) for f in lc.snapshot_fractions)
+        if len(set(steps)) < len(steps):
+            raise SolveError(f"load_cycle.snapshot_fractions {list(lc.snapshot_fractions)} fall on "
+                             f"the graded time steps {list(steps)} (step_refinement="
+                             f"{lc.step_refinement:g}): two on one step")
+        requested = [float(times[k if k > 0 else n]) for k in steps]
     temperature = op.temperature_C if temperature is None else temperature
     film = FilmOptions(temperature=temperature, ambient_pressure=op.ambient_pressure,
                        contact=contact, profile=profile_from_case(case, mesh))
@@ -491,7 +502,7 @@ def _load_cycle_results(run: _CycleRun) -> dict:
                         if k in results}
     c = run.geom.radial_clearance
     results["snapshots"] = [
-        _snapshot_entry(sol, frac, k, k * run.dt, res.load[k], c, run.mesh)
+        _snapshot_entry(sol, frac, k, float(res.time[k]), res.load[k], c, run.mesh)
         for frac, k, sol in run.snaps
     ]
     results["history"] = history
@@ -511,7 +522,7 @@ def _series_files(index: Path, count: int) -> dict:
 
 def _write_snapshot_files(run: _CycleRun, out_dir: Path) -> dict:
     """Maps of the film at each snapshot instant, on common colour limits, and their series."""
-    snaps, dt, name = run.snaps, run.dt, run.case.name
+    snaps, name = run.snaps, run.case.name
     files = {}
     limits = {
         "pressure": (0.0, max(float(sol.p_max) for *_, sol in snaps)),
@@ -522,7 +533,7 @@ def _write_snapshot_files(run: _CycleRun, out_dir: Path) -> dict:
     }
     for frac, k, sol in snaps:
         label = f"t{k:04d}"
-        head = f"{name}, t = {1e3 * k * dt:.3g} ms ({frac:g} T)"
+        head = f"{name}, t = {1e3 * run.result.time[k]:.3g} ms ({frac:g} T)"
         for path in plot.plot_film_maps(
             sol, out_dir / "snapshots", prefix=f"{label}_", title=head, limits=limits
         ):
@@ -531,7 +542,7 @@ def _write_snapshot_files(run: _CycleRun, out_dir: Path) -> dict:
         () if run.contact is None else ("asperity_pressure",)
     )
     index = write_solution_series(
-        out_dir / "cycle", [(k * dt, sol) for _, k, sol in snaps], fields=fields,
+        out_dir / "cycle", [(float(run.result.time[k]), sol) for _, k, sol in snaps], fields=fields,
         field_data=film_metrics,
     )
     files["series"] = index
@@ -541,7 +552,7 @@ def _write_snapshot_files(run: _CycleRun, out_dir: Path) -> dict:
 
 def _write_load_cycle_files(run: _CycleRun, history: dict, out_dir: Path) -> dict:
     """The orbit, the histories, the snapshot maps and series and the final film."""
-    res, name, dt = run.result, run.case.name, run.dt
+    res, name = run.result, run.case.name
     files = {}
     marks = [(f"{frac:g} T", k) for frac, k, _ in run.snaps]
     files["orbit"] = plot.plot_orbit(
@@ -556,7 +567,7 @@ def _write_load_cycle_files(run: _CycleRun, history: dict, out_dir: Path) -> dic
     files["history_plot"] = plot.plot_cycle_history(
         history,
         out_dir / "history.png",
-        marks=[k * dt for _, k, _ in run.snaps],
+        marks=[float(res.time[k]) for _, k, _ in run.snaps],
         title=f"{name}: one load cycle, T = {1e3 * run.period:.4g} ms, {run.n} steps",
     )
     files["load_diagram"] = plot.plot_load_diagram(
@@ -568,7 +579,7 @@ def _write_load_cycle_files(run: _CycleRun, history: dict, out_dir: Path) -> dic
     files["extremes_plot"] = plot.plot_cycle_extremes(
         history,
         out_dir / "extremes.png",
-        marks=[k * dt for _, k, _ in run.snaps],
+        marks=[float(res.time[k]) for _, k, _ in run.snaps],
         title=f"{name}: smallest gap and peak pressures over the cycle, and where",
     )
     if run.snaps:

@@ -23,8 +23,8 @@ from ..film.results import FilmSolution, RoughFilm, film_solution
 from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
-from ..linalg.sparse import GeneratedColumns, ProductTerms
 from ..linalg.solvers import LINEAR_SOLVERS
+from ..linalg.sparse import GeneratedColumns, ProductTerms
 from ..structure.coupling import ElasticModel, StructureBlock, axial_stations
 from .options import FilmOptions, as_options
 

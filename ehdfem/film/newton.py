@@ -18,15 +18,22 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.linalg as sla
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from ..linalg.settings import KrylovSettings, SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS, LinearSolver, free_order, free_position, linear_solve
-from ..linalg.sparse import (ColumnScaled, ColumnScaledSum, RowScaled, col_scaled_csc, dense,
-                             principal_block, rings)
+from ..linalg.sparse import (
+    ColumnScaled,
+    ColumnScaledSum,
+    RowScaled,
+    col_scaled_csc,
+    dense,
+    principal_block,
+    rings,
+)
 from .cavitation import complementarity, eliminate_complementarity, fischer_burmeister, min_function
 
 logger = logging.getLogger(__name__)

@@ -619,7 +619,7 @@ def truncated_report(records: dict, dev: dict, ref: str, frozen: dict | None = N
     peak pressures, the deviations from the full compliance and the costs."""
     r0 = records[ref]
     lines = ["# Truncated housing modes with a residual compliance", "",
-             f"From `python studies/housing_convergence/run.py --modes ...`: the main job with",
+             "From `python studies/housing_convergence/run.py --modes ...`: the main job with",
              f"`housing.mesh = {r0['mesh']}`, the {r0['film']} film and",
              "`housing.load_transfer = \"distributed\"` (the edge-resolved running-in's",
              "resolution), the housing's compliance truncated to `n_modes` eigen-modes with",

@@ -28,11 +28,11 @@ from __future__ import annotations
 import json
 import logging
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from ehdfem.cases.sweep import sweep_points
 from ehdfem.running_in import worn_zone
