@@ -376,8 +376,8 @@ def test_graded_cycle_snapshots_are_its_levels(tmp_path):
     with the key named."""
     from ehdfem.ehd.load_cycle import cycle_time_grid
 
-    case = _write(tmp_path, CYCLE.replace(f"n_steps = {N_STEPS}", f"n_steps = {N_STEPS}\nstep_refinement = 3.0"),
-                  "graded.toml")
+    graded = CYCLE.replace(f"n_steps = {N_STEPS}", f"n_steps = {N_STEPS}\nstep_refinement = 3.0")
+    case = _write(tmp_path, graded, "graded.toml")
     out = tmp_path / "result"
     status, _, _ = _run(["run", str(case), "--out", str(out)])
     assert status == 0
