@@ -76,7 +76,7 @@ def test_column_scaled_sum_is_scipys_sum(seed):
 def test_border_operators_are_their_dense_matrices(seed):
     """The border's blocks kept as factors (GeneratedColumns: sparse J_g times dense G_g in
     the columns of each group, a column in no group zero; RowScaled: diag(w) A[rows];
-    ColumnScaled: sum D_i diag(s_i); ProductTerms: a sparse base plus U_t (M_t W_t) in some
+    ColumnScaled: sum D_i diag(s_i), also with zero s_i; ProductTerms: a sparse base plus U_t (M_t W_t) in some
     rows and columns) give the dense matrices' products with vectors and
     with blocks of columns, and those matrices by toarray(), to round-off (1e-13 of the
     largest entry: a few additions per entry in another order)."""
@@ -105,6 +105,9 @@ def test_border_operators_are_their_dense_matrices(seed):
     cases = [(op, dense), (RowScaled(op, rows, w), w[:, None] * dense[rows]),
              (RowScaled(dense, rows, w), w[:, None] * dense[rows]),
              (ColumnScaled([(D1, s1), (D2, s2)]), D1 * s1 + D2 * s2),
+             # a film's cavity: zero scales, whose columns a matrix product leaves out
+             (ColumnScaled([(D1, s1 * (np.arange(n) % 3 == 0)), (D2, s2)]),
+              D1 * (s1 * (np.arange(n) % 3 == 0)) + D2 * s2),
              (ProductTerms(base, pterms), pdense), (ProductTerms(base), base.toarray())]
     for A, ref in cases:
         tol = 1e-13 * np.abs(ref).max() * ref.shape[1]

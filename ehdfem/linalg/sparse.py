@@ -185,6 +185,13 @@ class RowScaled:
         return dense(self.A)[self.rows] * self.w[:, None]
 
 
+#: ColumnScaled's matrix products leave out the columns of zero scale where fewer than this
+#: share of the columns are non-zero: the copy of the kept columns costs about a tenth of
+#: the product (measured on the edge-resolved rig's Schur complement, 1248 x 4477 by 4477 x
+#: 1248 with 45 % of the columns in the cavity: 0.34 -> 0.21 s)
+ZERO_COLUMNS_SKIPPED = 0.9
+
+
 class ColumnScaled:
     """``sum_i D_i diag(s_i)`` of dense matrices ``D_i`` and vectors ``s_i``, kept as its
     factors: a product costs what a product with the ``D_i`` costs, and no m x n matrix is
@@ -205,7 +212,14 @@ class ColumnScaled:
         X = np.asarray(X, dtype=float)
         out = None
         for D, sc in self.parts:
-            term = D @ (sc * X if X.ndim == 1 else sc[:, None] * X)
+            if X.ndim == 1:
+                term = D @ (sc * X)
+            else:  # a matrix product: the columns of zero scale (a film's cavity) left out
+                nz = np.flatnonzero(sc)
+                if nz.size < ZERO_COLUMNS_SKIPPED * sc.size:
+                    term = D[:, nz] @ (sc[nz, None] * X[nz])
+                else:
+                    term = D @ (sc[:, None] * X)
             out = term if out is None else out + term
         return out
 
