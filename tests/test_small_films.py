@@ -76,10 +76,10 @@ def test_column_scaled_sum_is_scipys_sum(seed):
 def test_border_operators_are_their_dense_matrices(seed):
     """The border's blocks kept as factors (GeneratedColumns: sparse J_g times dense G_g in
     the columns of each group, a column in no group zero; RowScaled: diag(w) A[rows];
-    ColumnScaled: sum D_i diag(s_i), also with zero s_i; ProductTerms: a sparse base plus U_t (M_t W_t) in some
-    rows and columns) give the dense matrices' products with vectors and
-    with blocks of columns, and those matrices by toarray(), to round-off (1e-13 of the
-    largest entry: a few additions per entry in another order)."""
+    ColumnScaled: sum D_i diag(s_i), also with zero s_i; ProductTerms: a sparse base plus
+    U_t (M_t W_t) in some rows and columns) give the dense matrices' products with vectors
+    and with blocks of columns, and those matrices by toarray(), to round-off (1e-13 of
+    the largest entry: a few additions per entry in another order)."""
     rng = np.random.default_rng(seed)
     n, m = 40, 9
     groups = [np.array([0, 4, 5]), np.array([1, 2]), np.array([6, 8])]  # column 3, 7: none
