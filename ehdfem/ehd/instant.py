@@ -1235,34 +1235,31 @@ def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: flo
         if previous is None or dt is None:
             raise ValueError("previous2 (BDF2) needs previous= and dt=")
         previous, dt = bdf2_previous(previous, previous2, dt, dt_previous)
-        previous2 = None
     if method == "fixed_point":
         return _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, cavitation=cavitation,
                                 tol=tol, max_iter=max_iter, initial=initial, previous=previous, dt=dt,
-                                previous2=previous2, fp_tol=fixed_point_tol,
+                                fp_tol=fixed_point_tol,
                                 fp_max_iter=fixed_point_max_iter, options=options)
     try:
         return _ehd_newton(mesh, geom, oil, load, speed, elastic, cavitation=cavitation, tol=tol,
                            max_iter=max_iter, initial=initial, previous=previous, dt=dt,
-                           previous2=previous2, options=options)
+                           options=options)
     except ConvergenceError as err:
         if getattr(elastic, "housing_residual", None) is not None:
             raise  # the fixed point does not carry a residual compliance: no fallback
         logger.warning("coupled EHD Newton failed (%s); falling back to the Aitken fixed point", err)
         return _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, cavitation=cavitation,
                                 tol=tol, max_iter=max_iter, initial=initial, previous=previous, dt=dt,
-                                previous2=previous2, fp_tol=fixed_point_tol,
+                                fp_tol=fixed_point_tol,
                                 fp_max_iter=fixed_point_max_iter, options=options)
 
 
 def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_iter, initial,
-                     previous, dt, previous2, fp_tol, fp_max_iter, options) -> EHDSolution:
+                     previous, dt, fp_tol, fp_max_iter, options) -> EHDSolution:
     """The partitioned solve: the film with the journal balance for a frozen structure,
     then the structure's response to the film's loads, Aitken-relaxed (Irons-Tuck)."""
 
     W = finite_array("load", load, shape=(2,))
-    if previous2 is not None:
-        previous, dt = bdf2_previous(previous, previous2, dt)
     struct = StructureBlock.cached(mesh, elastic, geom.radial_clearance)
     if struct.diagonal is not None and struct.m == 0:
         raise ValueError("the fixed point needs a shaft or a low-rank housing (the Winkler liner "
@@ -1316,14 +1313,10 @@ def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, 
 
 
 def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_iter, initial,
-                previous, dt, previous2, options) -> EHDSolution:
+                previous, dt, options) -> EHDSolution:
     """The monolithic Newton with continuation (see :func:`ehd_equilibrium`)."""
 
     W = finite_array("load", load, shape=(2,))
-    if previous2 is not None:
-        if previous is None or dt is None:
-            raise ValueError("previous2 (BDF2) needs previous= and dt=")
-        previous, dt = bdf2_previous(previous, previous2, dt)
 
     def attempt(kappa, e0, y0, warm, load_factor=1.0):
         film = BearingFilm(mesh, geom, oil, speed=speed, options=options, previous=previous, dt=dt)

@@ -323,8 +323,7 @@ class CycleSettings:
         choice("periodic_norm", self.periodic_norm, PERIODIC_NORMS)
         positive("tol", self.tol)
         choice("scheme", self.scheme, ("bdf2", "euler"))
-        if not finite("step_refinement", self.step_refinement) >= 1.0:
-            raise ValueError(f"step_refinement must be >= 1 (1: equal steps), got {self.step_refinement!r}")
+        _step_refinement(self.step_refinement)
         choice("cavitation", self.cavitation, ("jfo", "reynolds", "none"))
 
     def as_dict(self) -> dict:
@@ -679,6 +678,14 @@ def periodicity_residual(mesh, start, end, c: float, norm: str = "mass") -> floa
     return float(max(np.linalg.norm(e1 - e0) / c, content))
 
 
+def _step_refinement(value) -> float:
+    """``step_refinement`` as a float, checked: finite and >= 1."""
+    r = finite("step_refinement", value)
+    if r < 1.0:
+        raise ValueError(f"step_refinement must be >= 1 (1: equal steps), got {value!r}")
+    return r
+
+
 #: the largest ratio of neighbouring time steps a graded cycle may have: variable-step BDF2
 #: is zero-stable below 1 + sqrt(2); 2 keeps a margin
 MAX_STEP_RATIO = 2.0
@@ -699,9 +706,7 @@ def cycle_time_grid(cycle: LoadCycle, n_steps: int, step_refinement: float = 1.0
     """
     if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 4:
         raise ValueError(f"n_steps must be an integer >= 4, got {n_steps!r}")
-    r = finite("step_refinement", step_refinement)
-    if r < 1.0:
-        raise ValueError(f"step_refinement must be >= 1 (1: equal steps), got {step_refinement!r}")
+    r = _step_refinement(step_refinement)
     T = cycle.period
     uniform = np.arange(n_steps + 1) * (T / n_steps)
     if r == 1.0:
@@ -819,10 +824,9 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
         raise ValueError("a journal mass needs scheme='euler' (BDF2 is implemented for the film only)")
     T = cycle.period
     dt0 = T / n_steps
-    times = cycle_time_grid(cycle, n_steps, step_refinement)
-    graded = step_refinement != 1.0
-    # equal steps: exactly dt0 each (the levels n dt0), as without a grid
-    steps = np.diff(times) if graded else np.full(n_steps, dt0)
+    times = cycle_time_grid(cycle, n_steps, step_refinement)  # equal steps: the levels n dt0
+    # equal steps are exactly dt0 each (np.diff of the levels differs from it by round-off)
+    steps = np.diff(times) if step_refinement != 1.0 else np.full(n_steps, dt0)
     c = geom.radial_clearance
     if elastic is not None and mass is not None:
         raise ValueError("a journal mass with an elastic structure is not supported")
@@ -864,7 +868,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
             snaps = {}
             states = [_light(state)] if keep_orbit else None
             for n in range(n_steps):
-                t0, t1 = (n * dt0, (n + 1) * dt0) if not graded else (times[n], times[n + 1])
+                t0, t1 = times[n], times[n + 1]
                 h, h_before = steps[n], steps[n - 1]  # (n = 0: the cycle before's last step)
                 prev2 = before if scheme == "bdf2" else None
                 guess = None
@@ -882,7 +886,7 @@ def run_load_cycle(mesh, geom, oil, cycle: LoadCycle, n_steps: int = 180, *, max
                 if keep_orbit:
                     states.append(_light(state))
                 for ts in snapshot_times:
-                    if abs(ts - t1) <= 0.5 * (h if graded else dt0) + 1e-15 * T:
+                    if abs(ts - t1) <= 0.5 * h + 1e-15 * T:
                         snaps[float(ts)] = state
                 bar.update(1)
             res = periodicity_residual(mesh, start, state, c, periodic_norm)
@@ -1014,6 +1018,25 @@ def _light(s) -> PredictedState:
                           extras)
 
 
+def _shifted(state, ref, base, w: float = 1.0) -> PredictedState:
+    """``base + w (state - ref)`` for the pressure (clipped at zero), the fill fraction
+    (clipped to [0, 1]), the journal position and the structural unknowns (those of
+    ``state`` alone where ``ref`` or ``base`` has none of the same shape)."""
+    def shift(a, b, d):
+        return np.asarray(d, dtype=float) + w * (np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
+
+    extras = {"eccentricity": tuple(shift(state.extras["eccentricity"], ref.extras["eccentricity"],
+                                          base.extras["eccentricity"]))}
+    y = state.extras.get("structural")
+    if y is not None:
+        y0, y1 = ref.extras.get("structural"), base.extras.get("structural")
+        extras["structural"] = shift(y, y0, y1) if y0 is not None and y1 is not None and \
+            np.shape(y0) == np.shape(y) else np.array(y, dtype=float)
+    return PredictedState(
+        np.maximum(shift(state.pressure, ref.pressure, base.pressure), 0.0),
+        np.clip(shift(state.fill_fraction, ref.fill_fraction, base.fill_fraction), 0.0, 1.0), extras)
+
+
 def periodic_prediction(state, now_before, next_before) -> PredictedState:
     """The next step's Newton start from the cycle before: ``y_(n+1) + (x_n - y_n)``.
 
@@ -1022,21 +1045,7 @@ def periodic_prediction(state, now_before, next_before) -> PredictedState:
     :func:`predict_state`, with the same clipping. Exact for a periodic orbit; a cycle
     still converging to it carries its offset x_n - y_n along.
     """
-    def shift(a, b, d):
-        return np.asarray(d, dtype=float) + (np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
-
-    extras = {"eccentricity": tuple(shift(state.extras["eccentricity"],
-                                          now_before.extras["eccentricity"],
-                                          next_before.extras["eccentricity"]))}
-    y = state.extras.get("structural")
-    if y is not None:
-        y0, y1 = now_before.extras.get("structural"), next_before.extras.get("structural")
-        extras["structural"] = shift(y, y0, y1) if y0 is not None and y1 is not None and \
-            np.shape(y0) == np.shape(y) else np.array(y, dtype=float)
-    return PredictedState(
-        np.maximum(shift(state.pressure, now_before.pressure, next_before.pressure), 0.0),
-        np.clip(shift(state.fill_fraction, now_before.fill_fraction, next_before.fill_fraction),
-                0.0, 1.0), extras)
+    return _shifted(state, now_before, next_before)
 
 
 def predict_state(state, before, ratio: float = 1.0) -> PredictedState:
@@ -1049,22 +1058,7 @@ def predict_state(state, before, ratio: float = 1.0) -> PredictedState:
     where the solution is smooth in time; where the cavitation boundary jumps it is as far
     off as the last step.
     """
-    if ratio == 1.0:
-        # x_n + (x_n - x_(n-1)): the shift of the cycle before, with x_n as its "next" state
-        return periodic_prediction(state, before, state)
-    w = float(ratio)
-
-    def ahead(a, b):
-        a = np.asarray(a, dtype=float)
-        return a + w * (a - np.asarray(b, dtype=float))
-
-    extras = {"eccentricity": tuple(ahead(state.extras["eccentricity"], before.extras["eccentricity"]))}
-    y, y0 = state.extras.get("structural"), before.extras.get("structural")
-    if y is not None:
-        extras["structural"] = ahead(y, y0) if y0 is not None and np.shape(y0) == np.shape(y) \
-            else np.array(y, dtype=float)
-    return PredictedState(np.maximum(ahead(state.pressure, before.pressure), 0.0),
-                          np.clip(ahead(state.fill_fraction, before.fill_fraction), 0.0, 1.0), extras)
+    return _shifted(state, before, state, float(ratio))
 
 
 def _advance(mesh, geom, oil, cycle, state, t0, dt, mass, e_hist, cavitation, max_halvings, tol,
