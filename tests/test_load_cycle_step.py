@@ -303,3 +303,39 @@ def test_aged_schur_factors_are_refreshed():
 def test_schur_reuse_settings_are_checked(name, bad):
     with pytest.raises(ValueError, match=name):
         DirectSettings(**{name: bad})
+
+
+@pytest.mark.parametrize("pressure_law", ["none", "barus"])
+def test_a_time_step_assembles_the_film_once_per_newton_iterate(rig, monkeypatch, pressure_law):
+    """A coupled time step assembles its film problem at the Newton start (a pressure-dependent
+    film at the warm start's pressure, not first at p = 0) and at each trial iterate, and its
+    post-processing reads the last iterate's state: assemblies = steps + trial iterates
+    (one per Newton iteration, more where the line search backtracks)."""
+    geom, _, mesh, el, opts = rig
+    oil = ef.Lubricant.newtonian(0.007, pressure_law=pressure_law,
+                                 alpha=None if pressure_law == "none" else 2e-8)
+    calls = []
+    orig = FilmCoupling.problem
+
+    def counted(self, q, p=None):
+        calls.append(p is None)
+        return orig(self, q, p)
+
+    cyc = LoadCycle.pulsating(40e3, 4e3, 80.0, 3000 * np.pi / 30)
+    eq = ehd_equilibrium(mesh, geom, oil, cyc.load(0.0), cyc.speed(0.0), el, options=opts)
+    monkeypatch.setattr(FilmCoupling, "problem", counted)
+    steps = []
+    orig_trial = newton._trial
+
+    def trial(film, it, lam, *args, **kwargs):
+        steps.append(lam)
+        return orig_trial(film, it, lam, *args, **kwargs)
+
+    monkeypatch.setattr(newton, "_trial", trial)
+    res = run_load_cycle(mesh, geom, oil, cyc, n_steps=8, max_cycles=1, require_periodic=False,
+                         elastic=el, options=opts, initial=eq.solution)
+    its = int(res.newton_iterations.sum())
+    assert len(steps) >= its > 8
+    assert len(calls) == 8 + len(steps)
+    if pressure_law != "none":  # never assembled at p = 0 once a warm start is known
+        assert not any(calls)

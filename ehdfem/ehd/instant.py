@@ -451,6 +451,15 @@ class FilmCoupling:
     def state_of(self, prob) -> FilmState:
         return self._states[id(prob)]
 
+    def solution_state(self, out) -> FilmState:
+        """The film state at a solution ``out`` of :func:`solve_film_problem` on this coupling:
+        the one its last Newton iterate assembled (``out.problem``), else assembled at
+        ``out.globals`` and ``out.pressure``."""
+        st = self._states.get(id(out.problem)) if out.problem is not None else None
+        if st is not None and st.prob is out.problem:
+            return st
+        return self.state_of(self.problem(out.globals, out.pressure))
+
     def pressure_jacobian(self, prob, p, s):
         st = self.state_of(prob)
         J = self.film.pressure_jacobian(st, p)
@@ -801,7 +810,7 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
                                  max_iter=max_iter, coupling=cpl, linear_solver=linear_solver,
                                  settings=solver_settings)
         p, s, hist, q = out.pressure, out.void_fraction, out.history, out.globals
-        st = cpl.state_of(cpl.problem(q, p))
+        st = cpl.solution_state(out)
         sol = film.solution(st, p, s, hist, cavitation, e)
         sol.extras["structural"] = np.array(cpl.structural_full(q))
         return sol
@@ -1107,7 +1116,7 @@ def solve_instant(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float
                              coupling=cpl, linear_solver=linear_solver)
     p, s, hist, q = out.pressure, out.void_fraction, out.history, out.globals
     e = cpl.eccentricity(q)
-    st = cpl.state_of(cpl.problem(q, p))
+    st = cpl.solution_state(out)
     return film.solution(st, p, s, hist, cavitation, e), e
 
 
@@ -1283,7 +1292,7 @@ def _ehd_fixed_point(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, 
         out = solve_film_problem(None, cavitation, initial=warm, tol=tol, max_iter=max_iter,
                                  coupling=cpl)
         p, s, hist, q = out.pressure, out.void_fraction, out.history, out.globals
-        st = cpl.state_of(cpl.problem(q, p))
+        st = cpl.solution_state(out)
         delta = -struct.residual(p, y, st.pc_q)  # y_new - y with y_new = C F(p, p_c) / c
         res = float(np.linalg.norm(delta) / max(np.linalg.norm(y), 1e-3))
         history.append(res)
@@ -1326,7 +1335,7 @@ def _ehd_newton(mesh, geom, oil, load, speed, elastic, *, cavitation, tol, max_i
         out = solve_film_problem(None, cavitation, initial=warm, tol=tol, max_iter=max_iter,
                                  coupling=cpl)
         p, s, hist, q = out.pressure, out.void_fraction, out.history, out.globals
-        st = cpl.state_of(cpl.problem(q, p))
+        st = cpl.solution_state(out)
         return cpl, film.solution(st, p, s, hist, cavitation, cpl.eccentricity(q)), q
 
     factors = []

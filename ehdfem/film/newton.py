@@ -98,12 +98,18 @@ class FilmProblemSolution:
     globals : ndarray, shape (m,)
         The coupling's global unknowns q (scaled as the coupling defines them); empty
         without a coupling.
+    problem : FilmProblem or None
+        With a coupling, the film problem its last iterate assembled, at ``globals`` and
+        the pressure before the round-off cleaning of ``pressure`` (values below 1e-12
+        of the pressure scale set to 0): the post-processing reads its state instead of
+        assembling it again. None without a coupling.
     """
 
     pressure: np.ndarray
     void_fraction: np.ndarray
     history: NewtonHistory
     globals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    problem: object = None
 
 
 def free_dofs(prob) -> np.ndarray:
@@ -819,7 +825,8 @@ def _solution(film: _Film, it: Iterate, hist: NewtonHistory) -> FilmProblemSolut
     if not film.linear:
         p = np.where(np.abs(p) < 1e-12 * film.P, 0.0, p)
     q = np.zeros(0) if film.coupling is None else it.q
-    return FilmProblemSolution(pressure=p, void_fraction=s, history=hist, globals=q)
+    prob = None if film.coupling is None else it.prob
+    return FilmProblemSolution(pressure=p, void_fraction=s, history=hist, globals=q, problem=prob)
 
 
 def _run_phases(film: _Film, state: _NewtonState, max_iter: int, n_active_set: int) -> _NewtonState:
@@ -904,10 +911,16 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
     krylov_maxiter = settings.krylov.maxiter if krylov_maxiter is None else krylov_maxiter
     if int(krylov_maxiter) < 1:
         raise ValueError(f"krylov_maxiter must be a positive integer, got {krylov_maxiter!r}")
-    q = None
+    q, p_warm = None, None
     if coupling is not None:
         q = np.array(coupling.q0, dtype=float)
-        prob = coupling.problem(q, None)
+        if initial is not None and getattr(coupling, "pressure_dependent", False):
+            # a film whose coefficients depend on p: assembled at the warm start's pressure
+            # once, not at p = 0 first (the start below keeps it unless it changes p)
+            p_warm = np.array(initial.pressure, dtype=float)
+            if p_warm.shape != (coupling.film.mesh.n_dofs,):
+                raise ValueError("initial solution does not belong to this mesh")
+        prob = coupling.problem(q, p_warm)
     free = free_dofs(prob)
     # the patterns are kept with the mesh below the AMG crossover, where the per-call cost
     # matters; a large film's maps (hundreds of MB at 1e6 dofs) live only for this solve
@@ -922,9 +935,10 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
                   krylov_maxiter=krylov_maxiter, settings=settings)
     blocks = _FreeBlocks(prob.K.shape[0], free, workspace, in_place=not solver.iterative)
     p, s, q, prob, warm = _start(prob, cavitation, free, solver, initial, q, coupling, jfo_kw, blocks)
-    if initial is not None and getattr(coupling, "pressure_dependent", False):
-        # the film's coefficients (viscosity, density, ...) at the warm start's pressure,
-        # not at p = 0: else the first Newton step linearises the wrong problem
+    if p_warm is not None and not np.array_equal(p, p_warm):
+        # the film's coefficients (viscosity, density, ...) at the start's pressure (the
+        # warm start's with its prescribed values reset): else the first Newton step
+        # linearises another problem
         prob = coupling.problem(q, p)
     film = _film(prob, cavitation, coupling, free, p, q, pressure_scale, tol, settings)
     it = _iterate(film, prob, p, s, q)
