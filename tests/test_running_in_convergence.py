@@ -6,6 +6,7 @@ integral outcomes; the slow one runs the convergence study's circumferential fam
 README's main job (docs/running_in_convergence.md).
 """
 
+import math
 import sys
 from pathlib import Path
 
@@ -135,3 +136,37 @@ def test_study_analysis_sums_the_families_errors():
     assert "| circumferential | 1.15, 1.075, 1.056 | 2.00 | 0.1 |" in text
     assert "| wear | 1.15, 1.125, 1.113 | 1.00 | 0.05 |" in text  # the base holds both errors
     assert "Base 1.15, extrapolated 1 +- " in text and "| max_wear_depth | 15.0 % | 5 % | no |" in text
+
+
+def test_study_family_ratio_other_than_two():
+    # intervals x1, x1.5, x2.25 and wear increments /1.5, /2.25: the levels and Richardson's
+    # ratio follow; a synthetic second-order error is extrapolated exactly
+    cs = _study()
+    ratios = {"circumferential": 1.5, "wear": 1.5}
+    rs = cs.runs(("circumferential", "wear"), 3, ratios=ratios)
+    n0 = rs[0]["mesh.n_circumferential"]
+    assert [r["mesh.n_circumferential"] for r in rs[:3]] == [n0, round(1.5 * n0), round(2.25 * n0)]
+    dw0 = rs[0]["wear.max_depth_increment"]
+    assert rs[4]["wear.max_depth_increment"] == pytest.approx(dw0 / 2.25, rel=1e-12)
+    # the running-in's step limit grows with the wear refinement, the others keep the base's
+    m0 = rs[0]["running_in.max_steps"]
+    assert [r["running_in.max_steps"] for r in rs] == [m0] * 3 + [math.ceil(1.5 * m0),
+                                                                   math.ceil(2.25 * m0)]
+    summaries = [_summary(1e-6 + 0.1e-6 * (n0 / r["mesh.n_circumferential"]) ** 2, 400.0)
+                 for r in rs]
+    table = cs.analyse(rs, summaries, ("circumferential", "wear"), ratios)
+    fam = table["max_wear_depth"]["families"]["circumferential"]
+    assert fam["ratio"] == 1.5 and fam["observed_order"] == pytest.approx(2.0, rel=1e-9)
+    assert table["max_wear_depth"]["extrapolated"] == pytest.approx(1e-6, rel=1e-9)
+    with pytest.raises(ValueError, match=r"ratios\['wear'\] must be a finite number > 1"):
+        cs.family("wear", {"wear": 0.5})
+    with pytest.raises(ValueError, match=r"ratios\['housing'\]: the family has fixed levels"):
+        cs.family("housing", {"housing": 2.0})
+
+
+def test_study_refuses_a_run_stopped_before_running_in():
+    cs = _study()
+    rows = [{"folder": "a"}, {"folder": "b"}]
+    cs.check_run_in(rows, [{"stopped_by": "criteria", "steps": 8}, {"stopped_by": "criteria"}])
+    with pytest.raises(RuntimeError, match=r"1 run\(s\) .*max_steps before running in: b \(20 steps\)"):
+        cs.check_run_in(rows, [{"stopped_by": "criteria"}, {"stopped_by": "max_steps", "steps": 20}])

@@ -28,7 +28,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +88,28 @@ FAMILIES = {
     "wear": Family("wear.max_depth_increment", factor=0.5, formal_order=1.0),
 }
 
+
+
+def family(name: str, ratios: dict | None = None) -> Family:
+    """The family ``name`` of :data:`FAMILIES`, with its refinement ratio from ``ratios``
+    (family -> r > 1) where given: the value is multiplied by r per level (divided, for a
+    family that refines by decreasing its value, the wear increment)."""
+    fam = FAMILIES[name]
+    r = None if ratios is None else ratios.get(name)
+    if r is None:
+        return fam
+    if fam.values is not None:
+        raise ValueError(f"ratios[{name!r}]: the family has fixed levels {fam.values}, got {r!r}")
+    if not (math.isfinite(r) and r > 1.0):
+        raise ValueError(f"ratios[{name!r}] must be a finite number > 1, got {r!r}")
+    return replace(fam, factor=r if fam.factor > 1.0 else 1.0 / r, ratio=float(r))
+
+
+#: the running-in's safety limit, scaled with the wear family's refinement (a run stopped by
+#: it has not run in, and its headline numbers are not the run-in state's)
+MAX_STEPS = "running_in.max_steps"
+
+
 #: the headline numbers: name -> (how to read it from a summary.json, unit, what it is)
 HEADLINES = {
     "max_wear_depth": (lambda s: s["max_wear_depth"], "um", "deepest wear depth"),
@@ -134,23 +156,27 @@ def _n_levels(n_levels, family: str) -> int:
     return int(n_levels.get(family, 3) if isinstance(n_levels, dict) else n_levels)
 
 
-def runs(families, n_levels, case_path: Path = CASE) -> list[dict]:
+def runs(families, n_levels, case_path: Path = CASE, ratios: dict | None = None) -> list[dict]:
     """The distinct runs: [{"family": name or "base", "level": k, key: value, ...}], the base
     first; every run holds every family's key (zip sweep: the same run has the same folder
     whichever families a study selects, so a later study reuses it). ``n_levels``: an int
-    for every family, or family -> int (3 where absent)."""
+    for every family, or family -> int (3 where absent); ``ratios``: see :func:`family`."""
     data = base_case(case_path)
     base = {fam.key: _get(data, fam.key) for fam in FAMILIES.values()
             if fam.key.split(".")[0] in data}
+    base[MAX_STEPS] = _get(data, MAX_STEPS)
     out = [{"family": "base", "level": 0, **base}]
     for f in families:
-        fam = FAMILIES[f]
+        fam = family(f, ratios)
         if fam.key not in base:
             continue  # the case has no such section (a rigid housing)
         for k, v in enumerate(fam.levels(base[fam.key], _n_levels(n_levels, f))):
             if k == 0:
                 continue
-            out.append({"family": f, "level": k, **base, fam.key: v})
+            run = {"family": f, "level": k, **base, fam.key: v}
+            if f == "wear":  # n times finer steps need about n times as many to run in
+                run[MAX_STEPS] = int(math.ceil(base[MAX_STEPS] * base[fam.key] / v))
+            out.append(run)
     return out
 
 
@@ -161,14 +187,26 @@ def _params(rs: list[dict]) -> dict:
 
 
 def run_sweep(families, n_levels, out: Path, *, scheduler=None, n_workers=None,
-              progress: bool = True, case_path: Path = CASE):
+              progress: bool = True, case_path: Path = CASE, ratios: dict | None = None):
     """Run (or resume) every run of the study; returns (runs, SweepResult)."""
     from ehdfem.cases.sweep import sweep
 
-    rs = runs(families, n_levels, case_path)
+    rs = runs(families, n_levels, case_path, ratios)
     res = sweep(str(case_path), _params(rs), out_dir=out, scheduler=scheduler, n_workers=n_workers,
                 progress=progress, mode="zip")
     return rs, res
+
+
+def check_run_in(rows: list[dict], summaries: list[dict]) -> None:
+    """Raise RuntimeError naming every run (``rows[i]["folder"]``) whose summary says it
+    stopped at ``running_in.max_steps`` before running in."""
+    unfinished = [f"{r['folder']} ({s.get('steps')} steps)" for r, s in
+                  zip(rows, summaries, strict=True) if s.get("stopped_by") == "max_steps"]
+    if unfinished:
+        raise RuntimeError(
+            f"{len(unfinished)} run(s) of the convergence study stopped at running_in.max_steps "
+            f"before running in: {'; '.join(unfinished)}; raise max_steps in the base case (the "
+            "runs resume from their checkpoints)")
 
 
 def refresh_worn_zone(summary: dict, folder: Path, case) -> dict:
@@ -200,7 +238,7 @@ def headlines(summary: dict) -> dict:
     return out
 
 
-def analyse(rs: list[dict], summaries: list[dict], families) -> dict:
+def analyse(rs: list[dict], summaries: list[dict], families, ratios: dict | None = None) -> dict:
     """Per headline and family: the values per level and Richardson's estimate; the base's
     total estimated error and the extrapolated value of every headline."""
     values = [headlines(s) for s in summaries]
@@ -213,11 +251,12 @@ def analyse(rs: list[dict], summaries: list[dict], families) -> dict:
             seq = [values[i][name] for i in idx]
             if any(v is None for v in seq) or len(seq) < 2:
                 continue
-            fam = FAMILIES[f]
+            fam = family(f, ratios)
             est = richardson(seq, ratio=fam.ratio, formal_order=fam.formal_order)
             per_family[f] = {
                 "values": seq,
                 "levels": [rs[i][fam.key] for i in idx],
+                "ratio": fam.ratio,
                 "observed_order": est.observed_order,
                 "order": est.order,
                 "status": est.status,
@@ -361,28 +400,33 @@ def report(rs, table, verdict_, edge, wall_times, families, case_path: Path = CA
 
 def run(families=tuple(FAMILIES), n_levels=3, out: Path | None = None,
         work: Path | None = None, *, scheduler=None, n_workers=None, progress: bool = True,
-        case_path: Path = CASE) -> dict:
+        case_path: Path = CASE, ratios: dict | None = None) -> dict:
     """The whole study: run (or resume), analyse, write results/ (report.md, convergence.json,
-    convergence.png). Returns the convergence.json document."""
+    convergence.png). ``ratios``: family -> refinement ratio per level (2 where absent; see
+    :func:`family`). Returns the convergence.json document."""
+    for f in ratios or {}:
+        family(f, ratios)  # checks the name and the value before any run starts
     out = HERE / "results" if out is None else Path(out)
     work = HERE / "output" if work is None else Path(work)
     out.mkdir(parents=True, exist_ok=True)
     rs, res = run_sweep(families, n_levels, work, scheduler=scheduler, n_workers=n_workers,
-                        progress=progress, case_path=case_path)
+                        progress=progress, case_path=case_path, ratios=ratios)
     if res.failed:
         msgs = "; ".join(f"{r.get('folder')}: {r.get('error')}" for r in res.failed)
         raise RuntimeError(f"{len(res.failed)} run(s) of the convergence study failed: {msgs}")
     summaries = [json.loads((work / r["folder"] / "summary.json").read_text()) for r in res.rows]
+    check_run_in(res.rows, summaries)
     cases = {pt.folder: pt.case for pt in sweep_points(str(case_path), _params(rs), mode="zip")}
     summaries = [refresh_worn_zone(s, work / r["folder"], cases[r["folder"]])
                  for s, r in zip(summaries, res.rows, strict=True)]
-    table = analyse(rs, summaries, families)
+    table = analyse(rs, summaries, families, ratios)
     edge = edge_cell(base_case(case_path))
     v = verdict(table, edge)
     walls = [float(r.get("wall_time") or 0.0) for r in res.rows]
     doc = {"resolution": summaries[0].get("resolution"), "runs": rs, "wall_times": walls,
            "headlines": table, "verdict": v,
-           "edge_cell": edge, "families": list(families), "n_levels": n_levels}
+           "edge_cell": edge, "families": list(families), "n_levels": n_levels,
+           "ratios": {f: family(f, ratios).ratio for f in families}}
     (out / "convergence.json").write_text(json.dumps(doc, indent=1, default=float) + "\n")
     (out / "report.md").write_text(report(rs, table, v, edge, walls, families, case_path))
     plot(rs, table, families, out / "convergence.png")

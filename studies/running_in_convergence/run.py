@@ -32,6 +32,9 @@ def main(argv=None) -> int:
     ap.add_argument("--levels", default="3",
                     help="refinement levels per family, the base included: N for every family, "
                          "or FAMILY=N,... (3 for the others); default 3")
+    ap.add_argument("--ratio", default="",
+                    help="refinement ratio per level, FAMILY=R,... (R > 1; 2 where absent): "
+                         "e.g. circumferential=1.5 for x1, x1.5, x2.25 intervals")
     ap.add_argument("--case", type=Path, default=study.CASE, help="the base case file")
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the runs")
@@ -55,8 +58,18 @@ def main(argv=None) -> int:
     counts = levels.values() if isinstance(levels, dict) else [levels]
     if any(n < 2 for n in counts) or (isinstance(levels, dict) and set(levels) - set(study.FAMILIES)):
         ap.error(f"--levels: every count >= 2 and known families, got {args.levels!r}")
+    try:
+        ratios = {k.strip(): float(v) for k, v in
+                  (p.split("=") for p in args.ratio.split(",") if p.strip())}
+        for f in ratios:
+            if f not in study.FAMILIES:
+                raise KeyError(f)
+            study.family(f, ratios)
+    except (ValueError, KeyError) as err:
+        ap.error(f"--ratio: FAMILY=R,... with known families and R > 1, got {args.ratio!r} ({err})")
     study.run(families, levels, args.out, args.work, scheduler=args.scheduler,
-              n_workers=args.workers, progress=not args.no_progress, case_path=args.case)
+              n_workers=args.workers, progress=not args.no_progress, case_path=args.case,
+              ratios=ratios or None)
     return 0
 
 
