@@ -463,7 +463,13 @@ def test_resolution_and_error_estimate_in_the_summary(tmp_path):
                             "n_steps": 8, "max_depth_increment": 0.5e-6, "housing_mesh": None},
              "headlines": {"max_wear_depth": {"base": 1e-6, "base_error": 4e-8,
                                               "relative_error": 0.0417, "extrapolated": 0.96e-6,
-                                              "uncertainty": 1e-8}}}
+                                              "uncertainty": 1e-8,
+                                              "families": {
+                                                  # base error 3e-8 of the 4e-8 from the steps
+                                                  "time": {"levels": [8, 12],
+                                                           "values": [1e-6, 0.985e-6],
+                                                           "extrapolated": 0.97e-6,
+                                                           "base_error": 3e-8}}}}}
     (tmp_path / "conv.json").write_text(json.dumps(study))
     text = RUNNING_IN.format(max_steps=1).replace(
         "max_steps = 1\n", 'max_steps = 1\nerror_estimate = "conv.json"\n')
@@ -477,11 +483,24 @@ def test_resolution_and_error_estimate_in_the_summary(tmp_path):
     assert e["max_wear_depth"]["relative_error"] == 0.0417
     assert "resolution: 24 x 6 film, 8 steps per cycle, 0.5 um per step" in out
     assert "deepest wear: estimated discretisation error +0.04 um (4.2 %)" in out
-    # another resolution: no estimate, and the summary says why
-    other = text.replace("n_steps = 8", "n_steps = 12")
-    status, out, _ = _run(["run", str(_write(tmp_path, other, "b.toml")), "--out",
+    assert "error estimates from the convergence study at this resolution" in out
+    # the study's refined level of one family: the other families' base errors (1e-8) plus
+    # this family's own at that level (0.985 - 0.97 um), against the same extrapolation
+    level = text.replace("n_steps = 8", "n_steps = 12")
+    status, out, _ = _run(["run", str(_write(tmp_path, level, "b.toml")), "--out",
                            str(tmp_path / "b")])
     e = json.loads((tmp_path / "b" / "summary.json").read_text())["discretisation_error"]
+    assert status == 0
+    assert e["status"] == "from the convergence study: its time family's level 1 (n_steps = 12)"
+    assert e["max_wear_depth"]["base_error"] == pytest.approx(1e-8 + 1.5e-8, rel=1e-9)
+    assert e["max_wear_depth"]["extrapolated"] == 0.96e-6
+    assert e["max_wear_depth"]["relative_error"] == pytest.approx(2.5e-8 / 0.96e-6, rel=1e-9)
+    assert "deepest wear: estimated discretisation error +0.025 um (2.6 %)" in out
+    # another resolution: no estimate, and the summary says why
+    other = text.replace("n_steps = 8", "n_steps = 10")
+    status, out, _ = _run(["run", str(_write(tmp_path, other, "c.toml")), "--out",
+                           str(tmp_path / "c")])
+    e = json.loads((tmp_path / "c" / "summary.json").read_text())["discretisation_error"]
     assert status == 0 and e["status"] == "the study's base resolution differs (n_steps)"
     assert "discretisation error: the study's base resolution differs (n_steps)" in out
 

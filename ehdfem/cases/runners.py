@@ -976,14 +976,62 @@ def _error_estimate(case: Case, results: dict) -> dict | None:
         return {"status": f"not read: {err}", "source": str(name)}
     mine = results["resolution"]
     differ = [k for k in _RESOLUTION_MATCH if base.get(k) != mine.get(k)]
-    if differ:
+    if not differ:
+        out = {"status": "from the convergence study at this resolution", "source": str(name)}
+        for key, entry in table.items():
+            out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
+                                                  "extrapolated", "uncertainty")}
+        return out
+    level = _study_level(table, differ, mine) if len(differ) == 1 else None
+    if level is None:
         return {"status": "the study's base resolution differs (" + ", ".join(differ) + ")",
                 "source": str(name)}
-    out = {"status": "from the convergence study at this resolution", "source": str(name)}
+    family, k = level
+    out = {"status": f"from the convergence study: its {family} family's level {k} "
+                     f"({differ[0]} = {mine[differ[0]]})", "source": str(name)}
     for key, entry in table.items():
-        out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
-                                              "extrapolated", "uncertainty")}
+        out[key] = _level_error(entry, family, k)
     return out
+
+
+#: a convergence study's family -> the resolution entry it refines
+_FAMILY_RESOLUTION = {"circumferential": "n_circumferential", "axial": "n_axial",
+                      "time": "n_steps", "wear": "max_depth_increment"}
+
+
+def _study_level(table: dict, differ: list, mine: dict):
+    """(family, level) of a convergence study whose refined run has this resolution: the one
+    entry that differs from the study's base is a family's refined value; else None."""
+    want = differ[0]
+    for entry in table.values():
+        for family, fam in (entry.get("families") or {}).items():
+            if _FAMILY_RESOLUTION.get(family) != want:
+                continue
+            for k, v in enumerate(fam.get("levels") or []):
+                if k > 0 and v is not None and np.isclose(float(v), float(mine[want]),
+                                                          rtol=1e-9, atol=0.0):
+                    return family, k
+    return None
+
+
+def _level_error(entry: dict, family: str, k: int) -> dict:
+    """One headline's estimate at level ``k`` of ``family`` (the others at the base): the
+    value of that run, its error (the other families' base errors plus this family's error
+    at level k, ``values[k]`` minus the family's own extrapolation), the relative error and
+    the extrapolated value (the study's) with its uncertainty."""
+    fam = (entry.get("families") or {}).get(family)
+    keys = ("base", "base_error", "relative_error", "extrapolated", "uncertainty")
+    if fam is None or entry.get("base") is None or entry.get("base_error") is None:
+        return dict.fromkeys(keys)
+    value = fam["values"][k]
+    own = fam.get("extrapolated")
+    if own is None or not np.isfinite(own) or not np.isfinite(fam.get("base_error", np.nan)):
+        return {**dict.fromkeys(keys), "base": value}
+    err = entry["base_error"] - fam["base_error"] + (value - own)
+    extrap = entry.get("extrapolated")
+    return {"base": value, "base_error": err,
+            "relative_error": None if not extrap else abs(err / extrap),
+            "extrapolated": extrap, "uncertainty": entry.get("uncertainty")}
 
 
 def run_running_in_case(

@@ -1493,7 +1493,8 @@ class RunningInSection:
         "-",
         "a convergence study's convergence.json (relative to this file's folder; "
         "docs/running_in_convergence.md): its discretisation error estimates go into "
-        "summary.json when this run's resolution is the study's base resolution",
+        "summary.json when this run's resolution is the study's base resolution or one of "
+        "its refined runs (one family refined)",
     )
 
 

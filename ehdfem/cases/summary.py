@@ -473,6 +473,8 @@ def _resolution_lines(res: Mapping) -> list:
                      f"{e['extrapolated'] * factor:.4g} {unit}")
     if not any(isinstance(err.get(k), Mapping) for k in _ERROR_LINES):
         lines.append(f"  discretisation error: {err.get('status')}")
+    else:
+        lines.insert(1, f"  error estimates {err.get('status')}")
     return lines
 
 
