@@ -170,3 +170,30 @@ def test_study_refuses_a_run_stopped_before_running_in():
     cs.check_run_in(rows, [{"stopped_by": "criteria", "steps": 8}, {"stopped_by": "criteria"}])
     with pytest.raises(RuntimeError, match=r"1 run\(s\) .*max_steps before running in: b \(20 steps\)"):
         cs.check_run_in(rows, [{"stopped_by": "criteria"}, {"stopped_by": "max_steps", "steps": 20}])
+
+
+def test_filtered_max_removes_the_two_node_mode_and_converges_at_second_order():
+    """A smooth edge-wear peak w = exp(-(phi - phi0)^2 / s^2) exp(-(B/2 + z) / l) plus a
+    two-node oscillation around of 3 % of it (what the alternating triangulation leaves on
+    the lumped projection at an edge): the nodal maximum keeps an error of about the
+    oscillation's amplitude at every resolution, the filtered one (the (1, 2, 1) / 4 average
+    around) converges to the peak at second order (its error h^2 / (4 s^2) at the crest)."""
+    from ehdfem.running_in import filtered_max
+
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6)
+    phi0, s = 1.66, 0.35
+    raw, filt = [], []
+    for n in (96, 192, 384):
+        mesh = ef.film_mesh(geom, n, 8)
+        phi = np.mod(mesh.phi, 2 * np.pi)
+        smooth = np.exp(-((phi - phi0) / s) ** 2) * np.exp(-(mesh.z - mesh.z_min) / 2e-3)
+        k = np.rint(phi / (2 * np.pi / n)).astype(int)  # the node's index around
+        w = smooth * (1.0 + 0.03 * (-1.0) ** k)
+        raw.append(abs(w.max() - 1.0))
+        filt.append(abs(filtered_max(mesh, w) - 1.0))
+    # the crests: towards the oscillation's 3 % (measured 1.5, 2.5, 2.9 %), not towards 0
+    assert min(raw) > 0.015 and raw[-1] > raw[0]
+    # measured 2.2, 0.51, 0.16 %: orders 2.1 and 1.7 (the peak lies between nodes, and the
+    # sampled crest adds an O(h^2) error of its own that is not monotone)
+    orders = np.log2(np.array(filt[:-1]) / np.array(filt[1:]))
+    assert np.all(orders > 1.5) and filt[-1] < 2e-3

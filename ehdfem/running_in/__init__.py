@@ -20,7 +20,7 @@ from .loop import (
     running_in,
     save_profile,
 )
-from .summary import WORN_ZONE_THRESHOLD, stopped_by, summarize, worn_zone
+from .summary import WORN_ZONE_THRESHOLD, filtered_max, stopped_by, summarize, worn_zone
 
 __all__ = [
     "WORN_ZONE_THRESHOLD",
@@ -28,6 +28,7 @@ __all__ = [
     "OperatingPoint",
     "RunningInRecord",
     "RunningInResult",
+    "filtered_max",
     "load_profile",
     "rig_programme",
     "run_running_in",

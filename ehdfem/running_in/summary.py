@@ -18,6 +18,7 @@ __all__ = [
     "RECORD_KEYS",
     "STEP_METRICS",
     "WORN_ZONE_THRESHOLD",
+    "filtered_max",
     "is_run_in",
     "step_history",
     "stopped_by",
@@ -119,6 +120,32 @@ def _from_edge(pos, f, thr, lo):
     return float(pos[k - 1] + s * (pos[k] - pos[k - 1]) - lo)
 
 
+def filtered_max(mesh, field) -> float:
+    """The largest value of a nodal field filtered along the circumference: on each axial
+    station's ring of nodes (in the order around, periodic) the (1, 2, 1) / 4 average of
+    each node and its two neighbours.
+
+    The film's triangulation alternates its split diagonal from cell to cell around, so
+    the nodes of an edge row alternately touch two and four triangles, and a lumped
+    projection of a field that falls steeply across the edge cell (the wear at an edge)
+    carries a two-node oscillation around. The filter removes that mode exactly (its
+    response at the two-node wavelength is zero) and changes a smooth field by
+    h^2 / 4 times its second derivative: its maximum converges under circumferential
+    refinement where the nodal maximum, which picks the oscillation's crests, does not.
+    """
+    f = np.asarray(field, dtype=float)
+    _, station = axial_stations(mesh)
+    phi = np.mod(mesh.phi, 2 * np.pi)
+    best = -np.inf
+    for k in np.unique(station):
+        ring = np.flatnonzero(station == k)
+        v = f[ring[np.argsort(phi[ring], kind="stable")]]
+        if v.size >= 3:
+            v = 0.25 * (np.roll(v, 1) + 2.0 * v + np.roll(v, -1))
+        best = max(best, float(v.max()))
+    return best
+
+
 def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
     """The deepest wear and the extent of the worn zone of a nodal wear field.
 
@@ -148,7 +175,8 @@ def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
         ([from z = -B/2, from z = +B/2], m), ``worn_zone_circumferential_extent`` (rad),
         ``worn_area`` (m^2: the lumped nodal areas of the nodes above the threshold),
         ``worn_zone_threshold`` (-), ``max_wear_depth_mid_plane`` (m, the deepest wear at
-        the axial station nearest z = 0: edge wear has it well below ``max_wear_depth``).
+        the axial station nearest z = 0: edge wear has it well below ``max_wear_depth``),
+        ``max_wear_depth_filtered`` (m, :func:`filtered_max`).
     """
     w = np.asarray(wear, dtype=float)
     phi = np.mod(mesh.phi, 2 * np.pi)
@@ -166,6 +194,7 @@ def worn_zone(mesh, wear, threshold: float = WORN_ZONE_THRESHOLD) -> dict:
     zs, station = axial_stations(mesh)
     mid = station == int(np.argmin(np.abs(zs)))
     out["max_wear_depth_mid_plane"] = float(w[mid].max())
+    out["max_wear_depth_filtered"] = filtered_max(mesh, w)
     if not wmax > 0:
         return out
     thr = threshold * wmax

@@ -113,6 +113,8 @@ MAX_STEPS = "running_in.max_steps"
 #: the headline numbers: name -> (how to read it from a summary.json, unit, what it is)
 HEADLINES = {
     "max_wear_depth": (lambda s: s["max_wear_depth"], "um", "deepest wear depth"),
+    "max_wear_depth_filtered": (lambda s: s["max_wear_depth_filtered"], "um",
+                                "deepest wear depth, filtered around (ehdfem.running_in.filtered_max)"),
     "max_wear_depth_mid_plane": (lambda s: s["max_wear_depth_mid_plane"], "um",
                                  "deepest wear on the mid-plane"),
     "worn_zone_z0": (lambda s: s["worn_zone_axial_extent_per_edge"][0], "mm",
