@@ -475,3 +475,21 @@ def test_local_cluster_sweep_beside_a_taken_port_8787(tmp_path):
     finally:
         taken.close()
     assert [r["status"] for r in res.rows] == ["ok"]
+
+
+def test_the_error_estimate_source_is_not_part_of_a_runs_identity():
+    # it names where the estimates are read from: a case with it is the same run as without
+    # it (a study's finished runs stay reused), while a key that changes the run counts
+    from ehdfem.cases.kinds import parse_case
+
+    base = load_case(ROOT / "studies" / "testrig" / "running_in_edge_zone.toml")
+    data = base.to_dict()
+    without = parse_case({**data, "running_in": {**data["running_in"], "error_estimate": None}},
+                         source=base.source)
+    other = parse_case({**data, "running_in": {**data["running_in"], "error_estimate": "x.json"}},
+                       source=base.source)
+    steps = parse_case({**data, "running_in": {**data["running_in"], "n_steps": 48}},
+                       source=base.source)
+    assert base.running_in.error_estimate is not None
+    assert sw.fingerprint(base) == sw.fingerprint(without) == sw.fingerprint(other)
+    assert sw.fingerprint(steps) != sw.fingerprint(base)

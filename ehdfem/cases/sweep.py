@@ -499,12 +499,20 @@ def _named_file_digest(case: Case, value) -> str | None:
 
 def fingerprint(case: Case) -> str:
     """The identity of a case's run: a sha256 (hex) of the resolved case, the ehdfem version
-    and the content of the files it names (``geometry.profile_file``, ``housing.mesh``)."""
+    and the content of the files it names (``geometry.profile_file``, ``housing.mesh``).
+
+    ``running_in.error_estimate`` does not count: it names where the run's error estimates
+    are read from, it does not change the run (the fingerprint is that of the same case
+    without it)."""
     files = {"geometry.profile_file": _named_file_digest(case, case.geometry.profile_file)}
     housing = case.sections.get("housing")
     if housing is not None:
         files["housing.mesh"] = _named_file_digest(case, housing.mesh)
-    return io_fingerprint({"ehdfem": __version__, "case": case.to_dict(), "files": files})
+    data = case.to_dict()
+    ri = data.get("running_in")
+    if isinstance(ri, dict) and ri.get("error_estimate") is not None:
+        data["running_in"] = {**ri, "error_estimate": None}
+    return io_fingerprint({"ehdfem": __version__, "case": data, "files": files})
 
 
 def _format_value(v) -> str:
