@@ -216,3 +216,26 @@ def test_ideal_speedup_table(study_module):
     assert rows[0]["makespan"] == 12.0 and rows[0]["speedup"] == 1.0
     assert rows[1]["makespan"] == 7.0 and rows[1]["speedup"] == pytest.approx(12.0 / 7.0, rel=1e-15)
     assert [r["makespan"] for r in rows[2:]] == [4.0, 3.0, 3.0]  # 3 | 3 | 2+2 | 2, then one each
+
+
+def test_converged_settings_run_the_zone_resolved_case(study_module):
+    # --converged: stage 1 is the zone-resolved case itself (its mesh zone, grading and rod
+    # kept), so a run of that case and the study's stage 1 share their checkpoint's identity
+    from ehdfem.cases import load_case
+    from ehdfem.cases.runners import _case_sections
+
+    study = study_module
+    case = study.stage1_case(study.CONVERGED)
+    assert case.mesh.n_circumferential == 128 and case.mesh.circumferential_zone_deg == (20.0, 140.0)
+    assert Path(case.housing.mesh).name == "rod_edge_060.msh"
+    assert case.housing.load_transfer == "distributed"
+    own = load_case(STUDY.parent / "testrig" / "running_in_edge_zone.toml")
+    assert _case_sections(case) == _case_sections(own)
+    sys.path.insert(0, str(STUDY))
+    try:
+        import running_in_report as report
+    finally:
+        sys.path.remove(str(STUDY))
+    assert report._flags(study.CONVERGED) == ["--converged"]
+    assert report._flags(study.DEFAULT) == [] and report._flags(study.RIGID) == ["--rigid"]
+    assert "within 5 %" in report._resolution_word(128, study.CONVERGED.case)

@@ -4,7 +4,8 @@ Stage 1 runs the test-rig bearing in until its asperity contact is insignificant
 stage 2 runs one load cycle on the new and on the worn shell for a range of shaft
 speeds, oil temperatures and roughnesses. Writes ``report.md``, ``results.json``
 and the PNGs into ``--out`` (default ``studies/testrig_running_in/results/``, with
-``--fine`` ``results_fine/``, with ``--rigid`` ``results_rigid/``);
+``--fine`` ``results_fine/``, with ``--rigid`` ``results_rigid/``, with ``--converged``
+``results_converged/``);
 the bulky files (stage 1's checkpoint and outputs, one JSON per stage-2 cycle)
 go to ``--work`` (default ``studies/testrig_running_in/output/``, not committed).
 A killed run started again resumes: the running-in from its checkpoint, the
@@ -18,6 +19,9 @@ scheduler, ``--scheduler serial`` for one after the other in this process.
 
 The default runs the elastic connecting rod in both stages on the main job's 96 x 24
 film with 24 steps per load cycle. Options: ``--fine`` (192 x 48 film, 48 steps per cycle),
+``--converged`` (the zone-resolved case ``studies/testrig/running_in_edge_zone.toml``: 128 x 48
+film, ``rod_edge_060`` with the distributed load transfer; within 5 % of its convergence
+study's extrapolation),
 ``--rigid`` (a rigid housing instead of the rod), ``--progress`` (progress bars
 on stderr); ``--housing`` (the rod) is accepted for older scripts: it is the default.
 """
@@ -42,6 +46,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fine", action="store_true", help="192 x 48 film, 48 steps per cycle")
     ap.add_argument("--rigid", action="store_true", help="rigid housing instead of the elastic rod")
+    ap.add_argument("--converged", action="store_true",
+                    help="the zone-resolved case (studies/testrig/running_in_edge_zone.toml: 128 x 48 "
+                         "film, rod_edge_060), within 5 %% of its convergence study's extrapolation")
     ap.add_argument("--housing", action="store_true", help="the elastic rod (the default)")
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the bulky files")
@@ -57,14 +64,17 @@ def main(argv=None) -> int:
         ap.error("--rigid and --housing exclude each other")
     if args.workers is not None and args.workers < 1:
         ap.error(f"--workers must be >= 1, got {args.workers}")
-    settings = study.FINE if args.fine else study.DEFAULT
+    if args.converged and (args.fine or args.rigid):
+        ap.error("--converged excludes --fine and --rigid")
+    settings = study.CONVERGED if args.converged else (study.FINE if args.fine else study.DEFAULT)
     if args.rigid:
         settings = study.RIGID if not args.fine else dataclasses.replace(
-            settings, housing=False, label="fine_rigid")
+            settings, housing=False, label="fine_rigid", flag="--fine --rigid")
     out = args.out
-    if out is None and (args.fine or args.rigid):  # the default results stay the default run's
+    if out is None and (args.fine or args.rigid or args.converged):  # the default run's stay
         out = study.HERE / ("results_" + "_".join(
-            k for k, on in (("fine", args.fine), ("rigid", args.rigid)) if on))
+            k for k, on in (("fine", args.fine), ("rigid", args.rigid),
+                            ("converged", args.converged)) if on))
     study.run(settings, out, args.work, progress=args.progress, scheduler=args.scheduler,
               n_workers=args.workers)
     return 0

@@ -20,8 +20,15 @@ EXPECTED = {
 _GAP_EXPECTED = {"speed": "rises", "temperature": "falls", "roughness": "rises"}
 
 
-def _resolution_word(n_circumferential: int) -> str:
+#: the stage-1 case of the converged settings (``--converged``)
+_CONVERGED_CASE = "running_in_edge_zone.toml"
+
+
+def _resolution_word(n_circumferential: int, case: str = "") -> str:
     """What the film's resolution is, against the main job's 96 around."""
+    if case == _CONVERGED_CASE:
+        return ("the zone-resolved case's, within 5 % of its convergence study's extrapolation "
+                "in the deepest wear and the friction power")
     if n_circumferential <= 48:
         return "coarse"
     if n_circumferential <= 96:
@@ -29,8 +36,17 @@ def _resolution_word(n_circumferential: int) -> str:
     return "twice the main job's resolution in space and time"
 
 
-def _resolution_note(n_circumferential: int) -> str:
+def _resolution_note(n_circumferential: int, case: str = "") -> str:
     """The discussion's line on how far the run is from converged."""
+    if case == _CONVERGED_CASE:
+        return ("- The resolution is the zone-resolved case's (`studies/testrig/"
+                "running_in_edge_zone.toml`: 128 x 48 film, twice as fine from phi = 20 to "
+                "140 deg, edge cells 0.15 mm, `rod_edge_060.msh` with the distributed load "
+                "transfer). Its convergence study (`docs/running_in_convergence.md`, three levels "
+                "around, in time and in the wear increment, two across) puts the running-in's "
+                "deepest wear 4.6 % and its friction power 1.9 % from their extrapolated values, "
+                "the worn zone within 0.03 mm; the stage-2 cycles share the film and the rod, "
+                "not a study of their own.")
     if n_circumferential <= 48:
         return ("- The film mesh is coarse: the first step's peak asperity pressure changes by a "
                 "factor of several with the mesh (`studies/testrig/README.md`); the trends, the edge "
@@ -52,6 +68,15 @@ def _resolution_note(n_circumferential: int) -> str:
             "over the running-in steps do not depend on the grid.")
 
 
+def _flags(settings) -> list[str]:
+    """The ``run.py`` options that give ``settings``."""
+    flag = getattr(settings, "flag", "")
+    if flag:
+        return flag.split()
+    out = ["--fine"] if settings.n_circumferential > 96 else []  # the default: 96 around
+    return out + ([] if settings.housing else ["--rigid"])
+
+
 def _f(v, scale=1.0, digits=3) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
@@ -70,7 +95,10 @@ def _setup(results: dict, settings) -> list[str]:
     base = next((e for e in visc.values() if (e["speed_rpm"], e["temperature_C"],
                                                e["roughness_factor"]) == (s0, t0, r0)), None)
     eta = "-" if base is None or "viscosity" not in base else f"{base['viscosity'] * 1e3:.3g} mPa s"
-    housing = ("elastic connecting rod, `meshes/rod_coarse.msh`, full compliance"
+    hs = c.get("housing") or {}
+    transfer = hs.get("load_transfer", "nodal")
+    housing = (f"elastic connecting rod, `meshes/{Path(hs.get('mesh', 'rod_coarse.msh')).name}`, "
+               "full compliance" + ("" if transfer == "nodal" else f", {transfer} load transfer")
                if settings.housing else "rigid (shell and rod), elastic shaft only")
     rows = [
         ("bearing", f"D = {g['diameter'] * 1e3:g} mm, B = {g['width'] * 1e3:g} mm, radial "
@@ -98,7 +126,8 @@ def _setup(results: dict, settings) -> list[str]:
                                 " (no criterion on the asperity share)")),
         ("resolution", f"{c['mesh']['n_circumferential']} x {c['mesh']['n_axial']} film (axial "
                        f"grading {c['mesh']['axial_grading']:g}), {settings.n_steps} steps per "
-                       "load cycle: " + _resolution_word(c['mesh']['n_circumferential'])),
+                       "load cycle: " + _resolution_word(c['mesh']['n_circumferential'],
+                                                         getattr(settings, "case", ""))),
     ]
     out = ["| item | value |", "|---|---|"]
     out += [f"| {a} | {b} |" for a, b in rows]
@@ -294,8 +323,7 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
         "roughness",
         "",
         "Written by `python studies/testrig_running_in/run.py"
-        + (" --fine" if settings.n_circumferential > 96 else "")  # the default: 96 around
-        + (" --rigid" if not settings.housing else "") + "` (settings "
+        + "".join(f" {f}" for f in _flags(settings)) + "` (settings "
         f"`{settings.label}`); every number below comes from that run. The study after Sander "
         "et al. (2016), *Edge loading and running-in wear in dynamically loaded journal "
         "bearings*: stage 1 runs the new shell in by the iterative EHD + Archard approach until "
@@ -551,7 +579,7 @@ def _discussion(results, stage2, settings, agree, new, worn) -> list[str]:
         "roughness; a rougher shell would run in to a different profile.",
         "- The wear coefficient (1e-17 m^2/N) is assumed: the wear depths per hour scale with "
         "it, the profiles after running-in do not (with no fixed durations).",
-        _resolution_note(settings.n_circumferential),
+        _resolution_note(settings.n_circumferential, getattr(settings, "case", "")),
         "- The paper's text available to this project (abstract, introduction and test method) "
         "gives the findings qualitatively; its figures of the worn profile and of the parameter "
         "study are not in it, so the comparison here is of trends and locations, not numbers.",

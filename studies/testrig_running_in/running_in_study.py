@@ -67,6 +67,11 @@ class Settings:
         The stage-2 series.
     label : str
         Names the work folders (a different label never meets another's checkpoint).
+    case : str
+        The stage-1 case file in ``studies/testrig/`` with the elastic rod (its film
+        zone, grading and housing mesh are kept; ``running_in_rigid.toml`` without).
+    flag : str
+        The ``run.py`` option that selects these settings (for the report).
     """
 
     housing: bool = True
@@ -79,15 +84,22 @@ class Settings:
     temperatures_C: tuple = (60.0, 80.0, 100.0, 120.0, 140.0)
     roughness_factors: tuple = (0.5, 1.0, 2.0)
     label: str = "default"
+    case: str = "running_in.toml"
+    flag: str = ""
 
 
 #: the default run (elastic rod, the main job's 96 x 24 film, 24 steps per cycle)
 DEFAULT = Settings(label="rod96")
 #: ``--fine``: twice the resolution in space and time (192 x 48 film, 48 steps per cycle)
-FINE = Settings(n_circumferential=192, n_axial=48, n_steps=48, label="fine192")
+FINE = Settings(n_circumferential=192, n_axial=48, n_steps=48, label="fine192", flag="--fine")
+#: ``--converged``: the zone-resolved case (128 x 48 film, twice as fine on the loaded shell,
+#: ``rod_edge_060`` with the distributed load transfer), within 5 % of its convergence study's
+#: extrapolation in the deepest wear and the friction power
+CONVERGED = Settings(case="running_in_edge_zone.toml", n_circumferential=128, n_axial=48,
+                     n_steps=24, max_steps=20, label="zone128", flag="--converged")
 #: ``--rigid``: the default with a rigid housing (the study's default before the rod
 #: became cheap: the same mechanism, but wear across the whole width once the edges open)
-RIGID = Settings(housing=False, n_circumferential=48, n_axial=12, label="default")
+RIGID = Settings(housing=False, n_circumferential=48, n_axial=12, label="default", flag="--rigid")
 
 #: stage-2 parameters: name -> (Settings field, heading, unit)
 PARAMETERS = {
@@ -103,7 +115,7 @@ PARAMETERS = {
 
 def stage1_data(settings: Settings) -> tuple[dict, Path]:
     """The stage-1 case as a TOML-like dict, and the case file it comes from."""
-    src = TESTRIG / ("running_in.toml" if settings.housing else "running_in_rigid.toml")
+    src = TESTRIG / (settings.case if settings.housing else "running_in_rigid.toml")
     with src.open("rb") as f:
         data = tomllib.load(f)
     speed, temperature, roughness = settings.baseline
