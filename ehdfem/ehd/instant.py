@@ -683,13 +683,14 @@ def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_so
                         settings: SolverSettings | None = None):
     """Newton with the pressure-dependent viscosity; from a cold start (or when the
     direct solve fails) by continuation in the pressure seen by the viscosity law,
-    0 -> 1 in adaptive steps, each warm-started from the last."""
+    0 -> 1 in adaptive steps, each warm-started from the last. Returns (p, s, history,
+    the last solve's :class:`FilmProblemSolution`, whose state is the solution's)."""
     film.pressure_factor = 1.0
     try:
         out = solve_film_problem(None, cavitation, initial=initial, tol=tol,
                                  max_iter=min(max_iter, 25), coupling=cpl,
                                  linear_solver=linear_solver, settings=settings)
-        return out.pressure, out.void_fraction, out.history
+        return out.pressure, out.void_fraction, out.history, out
     except ConvergenceError:
         logger.debug("piezoviscous Newton failed from its start; continuing in the pressure factor")
     lam, step, warm = 0.0, 0.25, initial
@@ -715,7 +716,7 @@ def _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_so
         step = min(2 * step, 0.5)
     film.pressure_factor = 1.0
 
-    return p, s, NewtonHistory(residuals=tuple(residuals), steps=tuple(steps), converged=True)
+    return p, s, NewtonHistory(residuals=tuple(residuals), steps=tuple(steps), converged=True), out
 
 
 class _Warm:
@@ -816,9 +817,9 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         return sol
     if film.pressure_dependent:
         cpl = FilmCoupling(film, e)
-        p, s, hist = _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter, linear_solver,
-                                         solver_settings)
-        st = cpl.state_of(cpl.problem(np.zeros(0), p))
+        p, s, hist, out = _piezoviscous_solve(film, cpl, cavitation, initial, tol, max_iter,
+                                              linear_solver, solver_settings)
+        st = cpl.solution_state(out)  # the last iterate's state: at pressure factor 1
     else:
         if nested is None:
             nested = mesh.n_dofs >= (solver_settings or SolverSettings()).nested.auto_dofs
