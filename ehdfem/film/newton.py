@@ -34,6 +34,7 @@ from ..linalg.sparse import (
     principal_block,
     rings,
 )
+from ..linalg.threads import solve_columns
 from .cavitation import complementarity, eliminate_complementarity, fischer_burmeister, min_function
 
 logger = logging.getLogger(__name__)
@@ -485,7 +486,7 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq, it.norm())
     if out is not None:
         return out
-    Y = inv(np.column_stack([rhs, B.toarray()]))
+    Y = solve_columns(inv, np.column_stack([rhs, B.toarray()]))  # threads: the BLAS pool's size
     y0, YB = Y[:, 0], Y[:, 1:]
     S = dense(dQdq) - Cq @ YB
     with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)

@@ -9,6 +9,7 @@ module              responsibility
 ``amg``             Ruge-Stuben hierarchy, rupture-strip preconditioner, BiCGStab
 ``solvers``         the Newton steps' linear solver (SuperLU or AMG), LU updates
 ``memory``          a solve's memory estimated before it starts, and the refusal
+``threads``         multi-column sparse solves shared out to threads
 ==================  ============================================================
 """
 

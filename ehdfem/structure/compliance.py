@@ -38,8 +38,10 @@ import hashlib
 import json
 import logging
 import os
+import threading
 import time
-from dataclasses import dataclass, field
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from os import PathLike
 from pathlib import Path
@@ -52,6 +54,7 @@ from scipy.sparse.linalg import LinearOperator, eigsh
 from .._validation import choice, finite_array, positive
 from ..linalg.memory import check_memory, compliance_memory, setup_phase
 from ..linalg.settings import MemorySettings
+from ..linalg.threads import solve_threads
 from .housing import Housing, blas_threads
 
 logger = logging.getLogger(__name__)
@@ -199,9 +202,10 @@ class Compliance:
     @cached_property
     def _eig(self):
         # the full eigen-decomposition, computed once on first use (descending order);
-        # one BLAS thread: with other processes on the 2 cores, OpenBLAS's threads made
-        # a 3720 x 3720 eigh 3x and a 432 x 432 one 100x slower (measured)
-        with blas_threads(1):
+        # on the BLAS pool in effect, one thread by default (ehdfem run --blas-threads):
+        # with other processes on the 2 cores, OpenBLAS's threads made a 3720 x 3720 eigh
+        # 3x and a 432 x 432 one 100x slower (measured)
+        with blas_threads(solve_threads()):
             w, V = np.linalg.eigh(self.matrix)
         return w[::-1].copy(), V[:, ::-1].copy()
 
@@ -220,7 +224,7 @@ class Compliance:
         n, k = self.n, int(self.rank) + RANGE_OVERSAMPLING
         if k >= 0.5 * n:
             return self._eig
-        with blas_threads(1):
+        with blas_threads(solve_threads()):  # as in _eig
             omega = np.random.default_rng(0).standard_normal((n, k))
             Q, _ = np.linalg.qr(self.matrix @ omega)
             B = Q.T @ (self.matrix @ Q)
@@ -432,22 +436,49 @@ def _load(path: Path, key: str) -> Compliance | None:
 # ----------------------------------------------------------------------------- building
 
 
-def _solve_blocks(solver, B_T: sp.spmatrix, B: sp.spmatrix, block_size: int) -> np.ndarray:
-    """B S B_T, solving the columns of B_T in blocks; B (m x n_dofs), B_T (n_dofs x q)."""
+def _solve_blocks(solver, B_T: sp.spmatrix, B: sp.spmatrix, block_size: int,
+                  n_threads: int = 1) -> np.ndarray:
+    """B S B_T, solving the columns of B_T in blocks; B (m x n_dofs), B_T (n_dofs x q).
+
+    With ``n_threads`` > 1 the blocks are shared out to that many threads, each solving
+    with a one-thread BLAS (see :mod:`ehdfem.linalg.threads`).
+    """
     B_T = sp.csc_matrix(B_T)
     q = B_T.shape[1]
     out = np.empty((B.shape[0], q))
     # about ten progress lines for the long builds (many right-hand sides), none for small ones
     level = logging.INFO if q * B.shape[0] >= 10**8 else logging.DEBUG
     every = max(block_size, -(-q // 10))
+    n_threads = max(1, min(int(n_threads), -(-q // block_size)))
+    if n_threads > 1:  # as many blocks for every thread, none larger than block_size
+        n_blocks = -(-q // block_size)
+        n_blocks = -(-n_blocks // n_threads) * n_threads
+        block_size = -(-q // n_blocks)
+    starts = range(0, q, block_size)
     t0 = time.perf_counter()
-    for s in range(0, q, block_size):
+    lock = threading.Lock()
+    done = [0]
+
+    def block(s):
         F = B_T[:, s:s + block_size].toarray()
-        out[:, s:s + block_size] = B @ solver.solve(F)
-        done = min(s + block_size, q)
-        if done % every < block_size or done == q:
-            logger.log(level, "compliance: %d of %d right-hand sides solved (%.1f s)", done, q,
-                       time.perf_counter() - t0)
+        out[:, s:s + block_size] = B @ solve(F)
+        with lock:
+            before = done[0]
+            done[0] += F.shape[1]
+            if done[0] // every > before // every or done[0] == q:
+                logger.log(level, "compliance: %d of %d right-hand sides solved (%.1f s)",
+                           done[0], q, time.perf_counter() - t0)
+
+    if n_threads == 1:
+        solve = solver.solve
+        for s in starts:
+            block(s)
+        return out
+    # the pool's BLAS limit is set once, around all threads (threadpoolctl's limits are
+    # process-wide: a per-solve limit entered and left by each thread would undo another's)
+    solve = replace(solver, blas_threads=None).solve
+    with blas_threads(1), ThreadPoolExecutor(max_workers=n_threads) as pool:
+        list(pool.map(block, starts))
     return out
 
 
@@ -486,7 +517,7 @@ def _check_and_symmetrise(A, P, route):
 def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike | None = None,
                       use_cache: bool = True, block_size: int = 256,
                       linear_solver=None, route: str | None = None,
-                      n_blas_threads: int | None = 1,
+                      n_blas_threads: int | None = 1, n_threads: int | None = None,
                       memory: MemorySettings | None = None) -> Compliance:
     """The dense compliance of a housing at the film dofs, u = C f.
 
@@ -510,6 +541,12 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     n_blas_threads : int or None
         BLAS threads for the factorisation, solves and checks (see
         :func:`~ehdfem.structure.housing.blas_threads`); None keeps the process's.
+    n_threads : int or None
+        Threads sharing the right-hand sides' block solves, each on a one-thread BLAS;
+        None: the size of the BLAS thread pool in effect at the call
+        (:func:`ehdfem.linalg.threads.solve_threads`).
+        Two threads halve the solves' time on two idle cores (the rod of the zone-resolved
+        running-in, 1140 solves on 51 795 dofs: 35 s on one thread).
     memory : MemorySettings, optional
         The memory check (None: the defaults): the n_film x n_film matrix and its
         eigen-decomposition (:meth:`Compliance.low_rank`) are estimated
@@ -542,17 +579,18 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
         solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
     t2 = time.perf_counter()
     n_film, n_bore = P.shape
+    threads = solve_threads(n_threads)
     if route is None:
         route = "film" if n_film <= n_bore else "bore"
     if route not in ("film", "bore"):
         raise ValueError(f"route must be 'film', 'bore' or None, got {route!r}")
     if route == "film":
         Bm = (P @ Nr).tocsr()
-        A = _solve_blocks(solver, Bm.T, Bm, block_size)
+        A = _solve_blocks(solver, Bm.T, Bm, block_size, threads)
         n_solves = n_film
     else:
         route = "bore"
-        A = _solve_blocks(solver, Nr.T, Nr, block_size)
+        A = _solve_blocks(solver, Nr.T, Nr, block_size, threads)
         n_solves = n_bore
     t3 = time.perf_counter()
     with blas_threads(n_blas_threads):
@@ -575,9 +613,10 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
                    z=np.asarray(film_mesh.z, dtype=float).copy(), symmetry_error=sym_err,
                    min_eigenvalue=lam_min, max_eigenvalue=lam_max, rank=min(n_film, n_bore),
                    key=key, info=info)
-    logger.info("compliance %s...: %d dofs, %d solves (%s), factorise %.2f s, solve %.2f s, "
-                "asymmetry %.1e, eigenvalues [%.3e, %.3e] m/N", key[:12], housing.n_dofs,
-                n_solves, route, info.factorize_time, info.solve_time, sym_err, lam_min, lam_max)
+    logger.info("compliance %s...: %d dofs, %d solves (%s) on %d thread(s), factorise %.2f s, "
+                "solve %.2f s, asymmetry %.1e, eigenvalues [%.3e, %.3e] m/N", key[:12],
+                housing.n_dofs, n_solves, route, threads, info.factorize_time, info.solve_time,
+                sym_err, lam_min, lam_max)
     if use_cache:
         _save(path, c)
     return c
