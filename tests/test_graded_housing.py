@@ -71,7 +71,7 @@ def test_axial_layers_without_grading_are_equal_and_bad_input_is_named(make_mesh
 
 
 def _responses(name):
-    """On the main job's film (96 x 24, grading 0.6): the mid-plane deflection at phi = 90 deg
+    """On the quick case's film (96 x 24, grading 0.6): the mid-plane deflection at phi = 90 deg
     under a smooth half-cosine pressure of 10 MPa peak there, and the edge deflection under a
     film-resolved edge patch (10 MPa, raised cosine over 30 deg, falling linearly to 0 over the
     outer 1 mm of the width at z = -B/2), m."""
@@ -166,7 +166,7 @@ def test_edge_layer_mesh_has_its_groups_and_stated_layers(name, make_meshes):
 def test_study_film_option_is_parsed_and_named():
     study = _study()
     assert study.parse_film("96x48:0.6") == (96, 48, 0.6)
-    assert study.run_name("rod_edge_030", "96x24:0.6") == "rod_edge_030"  # the main job's film
+    assert study.run_name("rod_edge_030", "96x24:0.6") == "rod_edge_030"  # the quick case's film
     assert study.run_name("rod_edge_015", "96x48:0.6") == "rod_edge_015_film96x48g0.6"
     with pytest.raises(ValueError, match="96x12"):
         study.parse_film("96x12")

@@ -231,7 +231,7 @@ def test_case_key_builds_the_housing_and_a_bad_value_names_the_key():
 # (meshes/README.md: the layers halve at every level, edge layers 4.87, 1.84, 0.75 mm; the
 # cross-section fixed, bore elements 4 mm)
 
-#: films: the main job's (edge cells 0.33 mm across, 1.56 mm around), one and two halvings
+#: films: the quick case's (edge cells 0.33 mm across, 1.56 mm around), one and two halvings
 #: coarser (the housing's edge layers then as fine as, or finer than, the film's cells)
 PROBE_FILMS = {"96x24": (96, 24), "48x12": (48, 12), "24x6": (24, 6)}
 _PROBES: dict = {}
@@ -284,7 +284,7 @@ def test_edge_compliance_stops_growing_with_the_distributed_transfer():
     # the same film cells as tractions: the housing's edge layers (4.87, 1.84 mm) reach the
     # 24 x 6 film's edge cell (1.15 mm across) and the responses settle: +4.7 % (2.898 ->
     # 3.033 nm/N) and +4.6 % (0.2222 -> 0.2325 um); on 48 x 12 the patch +12.5 % (0.1443 ->
-    # 0.1624 um), the main job's 96 x 24 cells (0.33 mm) are finer than either housing
+    # 0.1624 um), the quick case's 96 x 24 cells (0.33 mm) are finer than either housing
     # (6.04 -> 8.76 nm/N, x 1.45 against the nodal x 1.73; the patch 0.141 -> 0.168 um)
     assert growth("24x6", "distributed", 0) < 1.07 and growth("24x6", "distributed", 1) < 1.07
     assert growth("48x12", "distributed", 1) < 1.2

@@ -3,7 +3,7 @@
 The fast test refines the film of a small misaligned bearing (the journal tilted towards
 one edge: edge contact and edge wear only) twice and checks the observed orders of the
 integral outcomes; the slow one runs the convergence study's circumferential family on the
-README's main job (docs/running_in_convergence.md).
+quick case of the README's main job (docs/running_in_convergence.md).
 """
 
 import math
@@ -67,7 +67,7 @@ def test_running_in_outcome_converges_at_second_order_under_mesh_refinement():
 
 @pytest.mark.slow
 def test_main_job_circumferential_refinement(tmp_path):
-    """The convergence study's circumferential family on the README's main job, two levels:
+    """The convergence study's circumferential family on the quick case of the README's main job, two levels:
     the base's friction power within 5 % of the extrapolated value, wear at both edges and
     none on the mid-plane at both levels."""
     sys.path.insert(0, str(ROOT / "studies" / "running_in_convergence"))

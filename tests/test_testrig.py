@@ -28,7 +28,7 @@ def edge_and_middle(x, z, wear):
 
 
 def test_coarse_testrig_running_in_rigid(tmp_path):
-    """The quick variant of the README's main job (shaft bending, rigid housing, isoviscous
+    """The rigid variant of the README's main job (shaft bending, rigid housing, isoviscous
     oil, 48 x 12 film, ~1 min)."""
     s, x, z, wear = run_case("running_in_rigid.toml", tmp_path / "ri")
     lo, hi, mid = edge_and_middle(x, z, wear)
@@ -50,9 +50,9 @@ def test_coarse_testrig_running_in_rigid(tmp_path):
 
 @pytest.mark.slow
 def test_testrig_running_in_main_job(tmp_path):
-    """The README's main job at its converged resolution: the elastic shaft and connecting
-    rod, Roelands, the density, flow factors (minutes): wear only at the edges, nothing in
-    the middle, as the paper reports."""
+    """The quick case of the README's main job: the elastic shaft and connecting rod,
+    Roelands, the density, flow factors (minutes): wear only at the edges, nothing in the
+    middle, as the paper reports."""
     s, x, z, wear = run_case("running_in.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)
     # measured: 0.348 um at both edges (zones 0.85 and 0.77 mm from the edges), 0 on the mid-plane, after 3.28 h
@@ -69,3 +69,68 @@ def test_testrig_running_in_main_job(tmp_path):
     assert s["resolution"]["n_circumferential"] == 96 and s["resolution"]["n_axial"] == 24
     # the piezoviscous film carries the load: under 0.1 % on the asperities throughout
     assert max(s["history"]["asperity_load_share"]) < 1e-3
+
+
+README = TESTRIG.parents[1] / "README.md"
+
+
+def readme_main_job() -> list[str]:
+    """The arguments of ``ehdfem run`` in the README's first command (the main job)."""
+    text = README.read_text(encoding="utf-8")
+    start = text.index("Install and run the main job")
+    block = text[text.index("```sh", start) + len("```sh"):text.index("```", text.index("```sh", start) + 5)]
+    command = block.strip().split("&&")[-1].split()
+    assert command[:2] == ["ehdfem", "run"], command
+    return command[2:]
+
+
+def test_readme_main_job_is_the_converged_case_with_the_rod():
+    """The README's main job runs the case whose own convergence study puts its deepest wear
+    and friction power within 5 % of their extrapolated values and its worn zone within
+    0.3 mm (issue criteria), with the elastic connecting rod on: the edge-only wear of the
+    paper comes from the rod's local compliance."""
+    from ehdfem.cases import load_case
+    from ehdfem.cases.build import case_path
+
+    args = readme_main_job()
+    case = load_case(TESTRIG.parents[1] / args[0])
+    assert args[args.index("--out") + 1] == "out/running_in"
+    assert case.kind == "running_in"
+    housing = case.sections["housing"]
+    assert housing is not None and housing.n_modes is None  # the rod's full compliance
+    assert case.sections["shaft"] is not None
+    study = json.loads(case_path(case, case.running_in.error_estimate).read_text())
+    # the study's base is this case's resolution: the run gets the estimates as they are
+    res = study["resolution"]
+    assert (res["n_circumferential"], res["n_axial"]) == (case.mesh.n_circumferential,
+                                                          case.mesh.n_axial)
+    assert res["n_steps"] == case.running_in.n_steps
+    assert res["max_depth_increment"] == case.wear.max_depth_increment
+    head = study["headlines"]
+    assert abs(head["max_wear_depth"]["relative_error"]) <= 0.05  # measured +4.6 %
+    assert abs(head["friction_power"]["relative_error"]) <= 0.05  # measured +1.9 %
+    for edge in ("worn_zone_z0", "worn_zone_z1"):  # measured 0.03 mm
+        assert abs(head[edge]["base_error"]) <= 0.3e-3
+    assert all(v["ok"] for v in study["verdict"].values())
+
+
+@pytest.mark.slow
+def test_readme_main_job_runs_in_at_the_edges(tmp_path):
+    """The README's main job itself (about 3.5 min on two threads): edge-only wear,
+    within its study's uncertainty of the extrapolated deepest wear."""
+    args = readme_main_job()
+    out = tmp_path / "main"
+    options = args[args.index("--out") + 2:]
+    assert main(["run", str(TESTRIG.parents[1] / args[0]), "--out", str(out), "--quiet",
+                 *options]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    with np.load(out / "worn_profile.npz") as a:
+        x, z, wear = a["x"], a["z"], a["profile"]
+    lo, hi, mid = edge_and_middle(x, z, wear)
+    # measured: 1.443 um at both edges, nothing on the mid-plane, run in after 8 steps
+    assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
+    assert min(lo, hi) > 0.99 * s["max_wear_depth"]  # both edges alike (symmetric rig)
+    assert mid < 0.01 * s["max_wear_depth"]
+    est = s["discretisation_error"]["max_wear_depth"]
+    assert abs(s["max_wear_depth"] - est["extrapolated"]) <= est["uncertainty"]
+    assert s["run_in"] is True

@@ -19,8 +19,9 @@ Run from the repository root::
     PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --quick  # 60 x 16, 90 steps
     PYTHONPATH=. python studies/benchmarks/bench_load_cycle.py --profile  # + cProfile listing
 
-The running-in rig (``--rig``): one load cycle of ``studies/testrig/running_in.toml``
-(or the case file given) on the new shell, loaded with ``ehdfem.cases``: the elastic
+The running-in rig (``--rig``): one load cycle of ``studies/testrig/running_in.toml``, the
+quick case of the README's main job (or the case file given: the main job's is
+``studies/testrig/running_in_edge_zone.toml``) on the new shell, loaded with ``ehdfem.cases``: the elastic
 shaft and connecting rod (their modes global unknowns of the film Newton), Roelands and
 Dowson-Higginson oil with Cross thinning, Patir-Cheng flow factors, Greenwood-Tripp
 contact. From the coupled static equilibrium at t = 0 (timed apart), one cycle of the
@@ -76,6 +77,8 @@ from ehdfem.ehd.load_cycle import LoadCycle, run_load_cycle  # noqa: E402
 PEAK, MINIMUM, FREQUENCY = 20e3, 2e3, 80.0
 PARTS = ("assembly", "lu_factor", "newton", "jacobian_q", "gap", "post")
 RIG_CASE = HERE.parent / "testrig" / "running_in.toml"
+#: the README's main job's case, at its converged resolution
+MAIN_JOB_CASE = HERE.parent / "testrig" / "running_in_edge_zone.toml"
 RIG_PARTS = ("film_state", "contact", "flow_factors", "viscosity", "assembly", "lu_factor",
              "linear_solve", "structure", "schur", "coupling_jacobian", "newton", "post")
 
@@ -598,11 +601,11 @@ def benchmarks(quick: bool):
             "static start + cycles until periodic to 1e-4 (all timed)")
     if not quick:
         note += "; warm-up: the 60x16, 90-step cycle"
-    rig_n = (48, 12) if quick else None  # None: the main job's own resolution
+    rig_n = (48, 12) if quick else None  # None: the case's own resolution
     rig_label = "48x12, 24 steps" if quick else "the case's resolution"
 
-    def rig_run(_state):
-        r = bench_rig_cycle(RIG_CASE, rig_n)
+    def rig_run(case_file):
+        r = bench_rig_cycle(case_file, rig_n)
         return {"mesh": r["mesh"], "n_steps": r["n_steps"],
                 "structural_unknowns": r["structural_unknowns"],
                 "cpu_per_step_ms": 1e3 * r["cpu_per_step_mean"],
@@ -613,16 +616,22 @@ def benchmarks(quick: bool):
                 "cpu_static_start_s": r["cpu_static_start"],
                 "step_cpu_fractions": r["step_cpu_fractions"]}
 
-    return [Benchmark("load_cycle", f"testrig {n[0]}x{n[1]}, {steps} steps", run, setup=setup,
-                      warmup=None if quick else (lambda _state: wrun(wsetup())), repeats=3,
-                      show=("cycles", "newton_its_per_step"), note=note),
-            Benchmark("load_cycle_rig", f"studies/testrig/running_in.toml, {rig_label}", rig_run,
-                      setup=lambda: None, warmup=False, repeats=1,
-                      show=("mesh", "cpu_per_step_ms", "newton_per_step", "structural_unknowns"),
-                      note="one load cycle of the README main job's case on the new shell (shaft, "
-                           "rod modes, Roelands, flow factors, contact) from its static start; "
-                           "timed: case set-up (compliance from the cache), static start and "
-                           "cycle; cpu_per_step_ms is the steps' own CPU")]
+    out = [Benchmark("load_cycle", f"testrig {n[0]}x{n[1]}, {steps} steps", run, setup=setup,
+                     warmup=None if quick else (lambda _state: wrun(wsetup())), repeats=3,
+                     show=("cycles", "newton_its_per_step"), note=note)]
+    # the README's main job's case and its quick case (the quick suite: the quick case at 48 x 12)
+    rigs = [(RIG_CASE, "the README main job's quick case")]
+    if not quick:
+        rigs.insert(0, (MAIN_JOB_CASE, "the README main job's case"))
+    for case_file, what in rigs:
+        out.append(Benchmark(
+            "load_cycle_rig", f"studies/testrig/{case_file.name}, {rig_label}", rig_run,
+            setup=lambda f=case_file: f, warmup=False, repeats=1,
+            show=("mesh", "cpu_per_step_ms", "newton_per_step", "structural_unknowns"),
+            note=f"one load cycle of {what} on the new shell (shaft, rod modes, Roelands, flow "
+                 "factors, contact) from its static start; timed: case set-up (compliance from "
+                 "the cache), static start and cycle; cpu_per_step_ms is the steps' own CPU"))
+    return out
 
 
 def finalize(results):

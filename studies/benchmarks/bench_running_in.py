@@ -6,13 +6,14 @@
   per load cycle): the load cycle from the static start to its periodic state on the new
   shell, then the wear increment. The case is built from the file exactly as
   ``ehdfem run`` builds it (the CLI's own helpers), in the setup.
-* ``running_in_study`` (full suite only): the whole default study,
-  ``ehdfem run studies/testrig/running_in.toml --out <fresh temporary folder>``,
-  in a subprocess (its CPU time is the child's), once and without warm-up: a
-  repeat on the same folder would resume from the checkpoint (the README's main job:
-  the elastic rod, Roelands, flow factors). The same for the rigid variant,
-  ``running_in_rigid.toml``, and the fine study with the rod,
-  ``running_in_fine_housing.toml`` (96 x 24, 48 steps per cycle).
+* ``running_in_study`` (full suite only): the README's main job as its command runs it,
+  ``ehdfem run studies/testrig/running_in_edge_zone.toml --out <fresh temporary folder>
+  --blas-threads 2``, in a subprocess (its CPU time is the child's), once and without
+  warm-up: a repeat on the same folder would resume from the checkpoint (the elastic rod
+  with its edge layers, Roelands, flow factors, 128 x 48 film). The same for its quick
+  case ``running_in.toml`` (96 x 24), the rigid variant ``running_in_rigid.toml`` and the
+  quick case refined by two, ``running_in_fine_housing.toml`` (192 x 48, 48 steps per
+  cycle).
 * ``paper_study`` (full suite only): the paper's study,
   ``python studies/testrig_running_in/run.py`` into fresh folders, once.
 
@@ -33,11 +34,14 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 CASE = REPO / "studies" / "testrig" / "running_in_rigid.toml"
-#: the whole studies of the full suite: (case label, case file)
-STUDIES = [("running_in.toml", REPO / "studies" / "testrig" / "running_in.toml"),
-           ("running_in_rigid.toml", CASE),
+#: the whole studies of the full suite: (case label, case file, extra ``ehdfem run`` options);
+#: the README's main job first, with its command's options
+STUDIES = [("running_in_edge_zone.toml", REPO / "studies" / "testrig" / "running_in_edge_zone.toml",
+            ("--blas-threads", "2")),
+           ("running_in.toml", REPO / "studies" / "testrig" / "running_in.toml", ()),
+           ("running_in_rigid.toml", CASE, ()),
            ("running_in_fine_housing.toml",
-            REPO / "studies" / "testrig" / "running_in_fine_housing.toml")]
+            REPO / "studies" / "testrig" / "running_in_fine_housing.toml", ())]
 if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
@@ -77,10 +81,11 @@ def _step_run(s):
             "max_wear_depth_m": float(rec.max_wear_depth), "p_max_Pa": float(rec.p_max)}
 
 
-def _study_run(case_file):
+def _study_run(study):
+    case_file, options = study
     with tempfile.TemporaryDirectory(prefix="ehdfem_bench_ri_") as tmp:
-        proc = subprocess.run([sys.executable, "-m", "ehdfem", "run", str(case_file), "--out", tmp],
-                              cwd=REPO, capture_output=True, text=True)
+        proc = subprocess.run([sys.executable, "-m", "ehdfem", "run", str(case_file), "--out", tmp,
+                               *options], cwd=REPO, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"ehdfem run failed ({proc.returncode}): {proc.stderr[-2000:]}")
         summary = json.loads((Path(tmp) / "summary.json").read_text())
@@ -115,9 +120,10 @@ def benchmarks(quick: bool):
                      note="first step of ehdfem.running_in.loop.running_in (cold: static start, "
                           "cycles to periodic, wear); case built in setup")]
     if not quick:
-        for label, case_file in STUDIES:
-            out.append(Benchmark("running_in_study", f"ehdfem run studies/testrig/{label}",
-                                 _study_run, setup=lambda f=case_file: f, warmup=False, repeats=1,
+        for label, case_file, options in STUDIES:
+            command = " ".join((f"ehdfem run studies/testrig/{label}", *options))
+            out.append(Benchmark("running_in_study", command, _study_run,
+                                 setup=lambda f=case_file, o=options: (f, o), warmup=False, repeats=1,
                                  show=("steps", "max_wear_depth_m"),
                                  note="whole study in a subprocess (CPU = child), fresh output "
                                       "folder, no warm-up (a repeat would resume the checkpoint)"))

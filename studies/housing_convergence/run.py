@@ -1,7 +1,7 @@
 """Convergence of the connecting-rod mesh: ``python studies/housing_convergence/run.py``.
 
 For each rod mesh of ``meshes/`` (the shipped ``rod_coarse`` and ``rod_fine`` and the
-axially graded family ``rod_graded_*``), on the README's main job
+axially graded family ``rod_graded_*``), on the quick case of the README's main job
 (``studies/testrig/running_in.toml``: 96 x 24 film, axial grading 0.6, elastic shaft,
 full housing compliance, Roelands oil, flow factors, Greenwood-Tripp contact) with only
 ``housing.mesh`` changed:
@@ -63,7 +63,7 @@ MESHES = ("rod_coarse", "rod_graded_3", "rod_graded_6", "rod_graded_12", "rod_fi
 #: the refinement sequence for Richardson: axial layers 3, 6, 12 (ratio 2), formal order 2
 SEQUENCE = ("rod_graded_3", "rod_graded_6", "rod_graded_12")
 RATIO, FORMAL_ORDER = 2.0, 2.0
-#: the main job's film, ``NCxNA:G``
+#: the quick case's film, ``NCxNA:G``
 MAIN_FILM = "96x24:0.6"
 #: the paired family: (rod mesh, film); the housing's edge layer 0.6, 0.3, 0.15 mm
 #: (meshes/make_meshes.py, ``edge_layers``) with the film's 12, 24, 48 axial intervals at
@@ -119,7 +119,7 @@ def parse_film(text: str) -> tuple[int, int, float]:
 
 def run_name(mesh_name: str, film: str | None = None) -> str:
     """The record's key (and its file name in ``--work``): the mesh, and the film if not the
-    main job's."""
+    quick case's."""
     if film is None or parse_film(film) == parse_film(MAIN_FILM):
         return mesh_name
     nc, na, g = parse_film(film)
@@ -246,7 +246,7 @@ def measure(mesh_name: str, *, cycle_max_modes: int, load_transfer: str = "nodal
 
 
 def probe(mesh_name: str, load_transfer: str = "nodal", film: str | None = None) -> dict:
-    """The compliance's response to three loads on the main job's film at the loaded angle
+    """The compliance's response to three loads on the quick case's film at the loaded angle
     phi = 90 deg (the compliance read from the cache :func:`measure` filled), m: the
     mid-plane deflection under a smooth half-cosine pressure of 10 MPa peak; the edge
     deflection under a film-resolved edge patch (10 MPa, a raised cosine over 30 deg,
@@ -333,7 +333,7 @@ def family_report(families: dict) -> list[str]:
         return []
     lines = ["", "## Each side alone and both together", "",
              "Richardson on each family of three runs (ratio 2): the paired family, the",
-             "housing's edge layer alone at the main job's film, the film's axial intervals",
+             "housing's edge layer alone at the quick case's film, the film's axial intervals",
              "alone on `rod_edge_030` (12, 24, 48; and 24, 48, 96).", "",
              "| family | quantity | coarse | medium | fine | extrapolated | GCI | order |",
              "|---|---|---|---|---|---|---|---|"]
@@ -381,7 +381,7 @@ def report(records: dict, table: dict, load_transfer: str = "nodal", sequence=SE
                    "0.6 with the rod meshes of edge layer 0.6, 0.3, 0.15 mm)")
     lines = ["# Convergence of the connecting-rod mesh" + (": film and housing edge refined "
                                                            "together" if paired else ""), "",
-             f"From {run}: the main job",
+             f"From {run}: the quick case",
              f"(`studies/testrig/running_in.toml`, 96 x 24 film) with {changed};",
              "one coupled steady EHD solve at the rig's peak load, 80 kN towards the upper shell,",
              "3000 rpm, on the new shell.", "", "## Cost", "",
@@ -619,7 +619,7 @@ def truncated_report(records: dict, dev: dict, ref: str, frozen: dict | None = N
     peak pressures, the deviations from the full compliance and the costs."""
     r0 = records[ref]
     lines = ["# Truncated housing modes with a residual compliance", "",
-             "From `python studies/housing_convergence/run.py --modes ...`: the main job with",
+             "From `python studies/housing_convergence/run.py --modes ...`: the quick case with",
              f"`housing.mesh = {r0['mesh']}`, the {r0['film']} film and",
              "`housing.load_transfer = \"distributed\"` (the edge-resolved running-in's",
              "resolution), the housing's compliance truncated to `n_modes` eigen-modes with",

@@ -1,6 +1,6 @@
 """The convergence study of the running-in outcome (docs/running_in_convergence.md).
 
-The README's main job (``studies/testrig/running_in.toml``) is run with one
+The quick case of the README's main job (``studies/testrig/running_in.toml``) is run with one
 resolution refined at a time, the others at the case's values:
 
 ==================  ===============================  =======  ============
@@ -354,7 +354,7 @@ def report(rs, table, verdict_, edge, wall_times, families, case_path: Path = CA
         shown = case_path.relative_to(HERE.parents[1]).as_posix()
     except ValueError:
         shown = case_path.as_posix()
-    main = " (the README's main job)" if case_path == Path(CASE).resolve() else ""
+    main = " (the quick case of the README's main job)" if case_path == Path(CASE).resolve() else ""
     lines = ["# Convergence of the running-in outcome", "",
              "Every number from the runs of `python studies/running_in_convergence/run.py`; the",
              f"base is `{shown}`{main}. One resolution",

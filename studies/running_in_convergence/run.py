@@ -1,6 +1,6 @@
 """The convergence study of the running-in outcome: ``python studies/running_in_convergence/run.py``.
 
-Runs the README's main job (``studies/testrig/running_in.toml``) with each resolution
+Runs the quick case of the README's main job (``studies/testrig/running_in.toml``) with each resolution
 refined alone (film circumferentially and axially, time steps per load cycle, wear
 increment per running-in step, the housing mesh), estimates each headline number's
 discretisation error by Richardson extrapolation and writes ``report.md``,

@@ -17,7 +17,7 @@ before); the independent stage-2 cycles run on dask.distributed: a LocalCluster 
 thread each), ``--scheduler tcp://HOST:8786`` for the workers of a running dask
 scheduler, ``--scheduler serial`` for one after the other in this process.
 
-The default runs the elastic connecting rod in both stages on the main job's 96 x 24
+The default runs the elastic connecting rod in both stages on the quick case's 96 x 24
 film with 24 steps per load cycle. Options: ``--fine`` (192 x 48 film, 48 steps per cycle),
 ``--converged`` (the zone-resolved case ``studies/testrig/running_in_edge_zone.toml``: 128 x 48
 film, ``rod_edge_060`` with the distributed load transfer; within 5 % of its convergence

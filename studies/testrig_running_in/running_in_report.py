@@ -25,15 +25,15 @@ _CONVERGED_CASE = "running_in_edge_zone.toml"
 
 
 def _resolution_word(n_circumferential: int, case: str = "") -> str:
-    """What the film's resolution is, against the main job's 96 around."""
+    """What the film's resolution is, against the quick case's 96 around."""
     if case == _CONVERGED_CASE:
         return ("the zone-resolved case's, within 5 % of its convergence study's extrapolation "
                 "in the deepest wear and the friction power")
     if n_circumferential <= 48:
         return "coarse"
     if n_circumferential <= 96:
-        return "the main job's resolution, whose discretisation error the convergence study estimates"
-    return "twice the main job's resolution in space and time"
+        return "the quick case's resolution, whose discretisation error the convergence study estimates"
+    return "twice the quick case's resolution in space and time"
 
 
 def _resolution_note(n_circumferential: int, case: str = "") -> str:
@@ -53,7 +53,7 @@ def _resolution_note(n_circumferential: int, case: str = "") -> str:
                 "location and the fall over the running-in steps are robust, the absolute peaks are "
                 "not.")
     if n_circumferential <= 96:
-        return ("- The resolution is the README's main job's (96 x 24 film, 24 steps per cycle, "
+        return ("- The resolution is the quick case's (96 x 24 film, 24 steps per cycle, "
                 "`rod_coarse.msh`). Its discretisation error (`docs/running_in_convergence.md`): the "
                 "friction power within 5 % of its extrapolation; the new shell's edge contact, the "
                 "sharpest feature, is not converged: at the peak load the edge gap is about 0.1 um "
@@ -61,7 +61,7 @@ def _resolution_note(n_circumferential: int, case: str = "") -> str:
                 "edge layers, so the absolute peak asperity pressures and wear depths are low; the "
                 "trends, the edge location and the fall over the running-in steps do not depend on "
                 "the resolution.")
-    return ("- The film mesh has twice the main job's resolution in both directions and in time: "
+    return ("- The film mesh has twice the quick case's resolution in both directions and in time: "
             "the new shell's edge contact, the sharpest feature, still changes with it (compare "
             "the first step's peak asperity pressure with the default run's `results/report.md`), "
             "so the absolute peaks are not converged; the trends, the edge location and the fall "

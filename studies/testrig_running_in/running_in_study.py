@@ -88,7 +88,7 @@ class Settings:
     flag: str = ""
 
 
-#: the default run (elastic rod, the main job's 96 x 24 film, 24 steps per cycle)
+#: the default run (elastic rod, the quick case's 96 x 24 film, 24 steps per cycle)
 DEFAULT = Settings(label="rod96")
 #: ``--fine``: twice the resolution in space and time (192 x 48 film, 48 steps per cycle)
 FINE = Settings(n_circumferential=192, n_axial=48, n_steps=48, label="fine192", flag="--fine")
