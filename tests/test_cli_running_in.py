@@ -505,6 +505,43 @@ def test_resolution_and_error_estimate_in_the_summary(tmp_path):
     assert "discretisation error: the study's base resolution differs (n_steps)" in out
 
 
+def test_a_truncated_housing_gets_the_estimate_of_its_studys_variant(tmp_path):
+    # the housing's modes are part of the resolution: a run on fewer modes than the study's
+    # base gets no estimate from the base, but the estimate of the study's variant at its
+    # resolution (the base with housing.n_modes changed, one run: its difference from the
+    # base added to the base's estimated error)
+    from ehdfem.cases.runners import _error_estimate
+
+    base = {"n_circumferential": 24, "n_axial": 6, "axial_grading": 0.6,
+            "circumferential_zone_deg": None, "circumferential_refinement": 1.0, "n_steps": 8,
+            "max_depth_increment": 0.5e-6, "housing_mesh": "rod.msh", "housing_modes": 300}
+    entry = {"base": 1e-6, "base_error": 4e-8, "relative_error": 0.0417,
+             "extrapolated": 0.96e-6, "uncertainty": 1e-8}
+    study = {"resolution": base, "headlines": {"max_wear_depth": entry}}
+    (tmp_path / "conv.json").write_text(json.dumps(study))
+    text = RUNNING_IN.format(max_steps=1).replace(
+        "max_steps = 1\n", 'max_steps = 1\nerror_estimate = "conv.json"\n')
+    case = load_case(_write(tmp_path, text))
+    full = _error_estimate(case, {"resolution": base})
+    assert full["status"] == "from the convergence study at this resolution"
+    fewer = {**base, "housing_modes": 150}
+    e = _error_estimate(case, {"resolution": fewer})
+    assert e["status"] == "the study's base resolution differs (housing_modes)"
+    # -1e-9 m from the base: its error 4e-8 - 1e-9
+    var = {"resolution": fewer, "headlines": {"max_wear_depth": {
+        **entry, "base": 0.999e-6, "base_error": 3.9e-8, "relative_error": 3.9e-8 / 0.96e-6}}}
+    study["variants"] = {"housing.n_modes = 150": var}
+    (tmp_path / "conv.json").write_text(json.dumps(study))
+    e = _error_estimate(case, {"resolution": fewer})
+    assert e["status"] == ("from the convergence study: its variant housing.n_modes = 150 (one "
+                           "run against the base)")
+    assert e["max_wear_depth"]["base"] == 0.999e-6
+    assert e["max_wear_depth"]["base_error"] == 3.9e-8
+    assert e["max_wear_depth"]["extrapolated"] == 0.96e-6
+    # the base's own run still gets the base's estimates
+    assert _error_estimate(case, {"resolution": base})["max_wear_depth"]["base"] == 1e-6
+
+
 def test_worn_zone_contour_converges_at_second_order():
     """The interpolated contour of a smooth edge-worn field: the 5 % contour of
     w = exp(-((B/2 - z) / l)^2) lies at l sqrt(ln 20) from the edge; linear interpolation

@@ -164,6 +164,34 @@ def test_study_family_ratio_other_than_two():
         cs.family("housing", {"housing": 2.0})
 
 
+def test_study_variant_adds_its_difference_to_the_base_error():
+    # the study of test_study_analysis_sums_the_families_errors (deepest wear: base 1.15 um,
+    # extrapolated 1 um); a variant 0.01 um shallower has an estimated error of 0.14 um, 14 %
+    cs = _study()
+    rs = cs.runs(("circumferential", "wear"), 3)
+
+    def h(r):
+        return (rs[0]["mesh.n_circumferential"] / r["mesh.n_circumferential"],
+                r["wear.max_depth_increment"] / rs[0]["wear.max_depth_increment"])
+
+    summaries = [_summary(1e-6 + 0.1e-6 * h(r)[0] ** 2 + 0.05e-6 * h(r)[1],
+                          400.0 + 20.0 * h(r)[0] ** 2) for r in rs]
+    table = cs.analyse(rs, summaries, ("circumferential", "wear"))
+    doc = {"headlines": table, "edge_cell": 0.5e-3}
+    var = cs.variant_estimate(doc, _summary(1.14e-6, 421.0))
+    wear = var["headlines"]["max_wear_depth"]
+    assert wear["difference"] == pytest.approx(-0.01e-6, rel=1e-9)
+    assert wear["base_error"] == pytest.approx(0.14e-6, rel=1e-9)
+    assert wear["relative_error"] == pytest.approx(0.14, rel=1e-9)
+    assert wear["extrapolated"] == table["max_wear_depth"]["extrapolated"]
+    power = var["headlines"]["friction_power"]  # 421 W against 400 W: 5.25 %
+    assert power["relative_error"] == pytest.approx(21.0 / 400.0, rel=1e-9)
+    assert not var["verdict"]["friction_power"]["ok"]
+    lines = cs._variant_report({"housing.n_modes = 600": {"wall_time": 12.0, **var}})
+    assert "### `housing.n_modes = 600`" in lines
+    assert "| deepest wear depth (um) | 1.14 | -0.01 | 0.14 (14.0 %) |" in lines
+
+
 def test_study_refuses_a_run_stopped_before_running_in():
     cs = _study()
     rows = [{"folder": "a"}, {"folder": "b"}]

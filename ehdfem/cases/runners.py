@@ -953,16 +953,19 @@ def running_in_resolution(case: Case, housing_modes=None) -> dict:
 
 
 #: the resolution entries a convergence study's base must share with a run to lend it its
-#: error estimates (the housing's modes follow from its mesh and the film)
+#: error estimates (the housing's modes: the full compliance's rank, or ``housing.n_modes``)
 _RESOLUTION_MATCH = ("n_circumferential", "n_axial", "axial_grading", "circumferential_zone_deg",
                      "circumferential_refinement", "n_steps", "max_depth_increment",
-                     "housing_mesh")
+                     "housing_mesh", "housing_modes")
 
 
 def _error_estimate(case: Case, results: dict) -> dict | None:
     """The discretisation error estimates of ``running_in.error_estimate`` for this run's
     headline numbers: {"status", "source", and per headline its value, estimated error,
-    relative error, extrapolated value and uncertainty}; None without the key."""
+    relative error, extrapolated value and uncertainty}; None without the key. A run at the
+    study's base resolution gets the base's estimates, one at a study's variant (the base
+    with one setting changed, ``variants``) the variant's, one at a family's refined level
+    that level's."""
     name = case.running_in.error_estimate
     if not name:
         return None
@@ -982,6 +985,15 @@ def _error_estimate(case: Case, results: dict) -> dict | None:
             out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
                                                   "extrapolated", "uncertainty")}
         return out
+    for label, var in (doc.get("variants") or {}).items():
+        res = var.get("resolution") or {}
+        if all(res.get(k) == mine.get(k) for k in _RESOLUTION_MATCH):
+            out = {"status": f"from the convergence study: its variant {label} (one run against "
+                             "the base)", "source": str(name)}
+            for key, entry in (var.get("headlines") or {}).items():
+                out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
+                                                      "extrapolated", "uncertainty")}
+            return out
     level = _study_level(table, differ, mine) if len(differ) == 1 else None
     if level is None:
         return {"status": "the study's base resolution differs (" + ", ".join(differ) + ")",

@@ -400,6 +400,100 @@ def report(rs, table, verdict_, edge, wall_times, families, case_path: Path = CA
     return "\n".join(lines) + "\n"
 
 
+def variant_estimate(doc: dict, summary: dict) -> dict:
+    """A variant's headline estimates against a finished study ``doc``: per headline its value,
+    its difference from the study's base, its estimated error (the base's estimate plus that
+    difference, the additive error model the study checks) and the relative error against the
+    study's extrapolated value; and the variant's verdict on the study's criteria."""
+    values = headlines(summary)
+    table = {}
+    for name, entry in doc["headlines"].items():
+        v, b, err, extrap = values.get(name), entry.get("base"), entry.get("base_error"), \
+            entry.get("extrapolated")
+        if v is None or b is None or err is None:
+            table[name] = {"base": v, "difference": None, "base_error": None,
+                           "relative_error": None, "extrapolated": extrap,
+                           "uncertainty": entry.get("uncertainty")}
+            continue
+        e = err + (v - b)
+        table[name] = {"base": v, "difference": v - b, "base_error": e,
+                       "relative_error": abs(e / extrap) if extrap else None,
+                       "extrapolated": extrap, "uncertainty": entry.get("uncertainty")}
+    return {"headlines": table, "verdict": verdict(table, doc["edge_cell"])}
+
+
+def _variant_report(variants: dict) -> list[str]:
+    """report.md's section on the variants: per variant the headlines against the base."""
+    if not variants:
+        return []
+    lines = ["## Variants", "",
+             "The base with one setting changed, one run each: the difference from the base is",
+             "the variant's own error, added to the base's estimated error (the additive model).",
+             ""]
+    for label, var in variants.items():
+        lines += [f"### `{label}`", "", f"Wall time {var['wall_time']:.0f} s.", "",
+                  "| headline | value | difference from the base | estimated error |",
+                  "|---|---|---|---|"]
+        for name, (_, unit, what) in HEADLINES.items():
+            h = var["headlines"].get(name)
+            if h is None:
+                continue
+            rel = h["relative_error"]
+            err = _fmt(h["base_error"], unit) + ("" if rel is None else f" ({100 * rel:.1f} %)")
+            lines.append(f"| {what} ({unit}) | {_fmt(h['base'], unit)} | "
+                         f"{_fmt(h['difference'], unit)} | {err} |")
+        met = all(v["ok"] for v in var["verdict"].values())
+        lines += ["", f"Criteria of the verdict met: {'yes' if met else 'no'}.", ""]
+    return lines
+
+
+def variant(key: str, value, out: Path | None = None, work: Path | None = None, *,
+            scheduler=None, n_workers=None, progress: bool = True,
+            case_path: Path = CASE) -> dict:
+    """The base of a finished study (``out/convergence.json``) run once with ``key`` set to
+    ``value`` (e.g. ``housing.n_modes`` = 600: a truncated housing compliance), its estimates
+    (:func:`variant_estimate`) added to the study's ``variants`` and its report. A run whose
+    resolution is the variant's then gets those estimates
+    (``ehdfem.cases.runners.run_case``, ``[running_in] error_estimate``)."""
+    from ehdfem.cases.sweep import sweep
+
+    out = HERE / "results" if out is None else Path(out)
+    work = HERE / "output" if work is None else Path(work)
+    path = out / "convergence.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: run the study first (a variant is measured against "
+                                "its base)")
+    doc = json.loads(path.read_text())
+    base_run = next(r for r in doc["runs"] if r["family"] == "base")
+    params = {k: [v] for k, v in base_run.items() if k not in ("family", "level")}
+    if key in params:
+        raise ValueError(f"variant key {key!r} is one of the study's families' keys: refine it "
+                         "as a family instead")
+    params[key] = [value]
+    res = sweep(str(case_path), params, out_dir=work, scheduler=scheduler, n_workers=n_workers,
+                progress=progress, mode="zip")
+    if res.failed:
+        raise RuntimeError(f"the variant {key} = {value!r} failed: {res.failed[0].get('error')}")
+    (row,) = res.rows
+    summary = json.loads((work / row["folder"] / "summary.json").read_text())
+    check_run_in([row], [summary])
+    (pt,) = sweep_points(str(case_path), params, mode="zip")
+    summary = refresh_worn_zone(summary, work / row["folder"], pt.case)
+    mine = summary.get("resolution") or {}
+    if all(mine.get(k) == v for k, v in (doc.get("resolution") or {}).items()):
+        raise ValueError(f"the variant {key} = {value!r} has the study's base resolution: "
+                         "nothing to measure")
+    label = f"{key} = {value}"
+    doc.setdefault("variants", {})[label] = {
+        "key": key, "value": value, "resolution": mine,
+        "wall_time": float(row.get("wall_time") or 0.0), **variant_estimate(doc, summary)}
+    path.write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    text = report(doc["runs"], doc["headlines"], doc["verdict"], doc["edge_cell"],
+                  doc["wall_times"], doc["families"], case_path)
+    (out / "report.md").write_text(text + "\n".join(["", *_variant_report(doc["variants"])]))
+    return doc
+
+
 def run(families=tuple(FAMILIES), n_levels=3, out: Path | None = None,
         work: Path | None = None, *, scheduler=None, n_workers=None, progress: bool = True,
         case_path: Path = CASE, ratios: dict | None = None) -> dict:

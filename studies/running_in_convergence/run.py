@@ -7,7 +7,9 @@ discretisation error by Richardson extrapolation and writes ``report.md``,
 ``convergence.json`` and ``convergence.png`` into ``--out`` (default
 ``studies/running_in_convergence/results/``). The runs' folders go to ``--work``
 (default ``studies/running_in_convergence/output/``, not committed); a killed study
-started again reuses every finished run. Page: docs/running_in_convergence.md.
+started again reuses every finished run. ``--variant KEY=VALUE`` runs the base of the
+study in ``--out`` once with one case key changed (a truncated housing, say) and adds its
+estimates to that study. Page: docs/running_in_convergence.md.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import logging
 import os
 import sys
 from pathlib import Path
+
+import tomllib
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -42,6 +46,10 @@ def main(argv=None) -> int:
                     help="'serial', a dask scheduler address; default: a LocalCluster")
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--variant", default=None, metavar="KEY=VALUE",
+                    help="instead of the study: the base of the study in --out run once with one "
+                         "case key changed (e.g. housing.n_modes=600), its estimates added to "
+                         "--out's convergence.json and report.md")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     families = tuple(f.strip() for f in args.families.split(",") if f.strip())
@@ -67,6 +75,17 @@ def main(argv=None) -> int:
             study.family(f, ratios)
     except (ValueError, KeyError) as err:
         ap.error(f"--ratio: FAMILY=R,... with known families and R > 1, got {args.ratio!r} ({err})")
+    if args.variant is not None:
+        key, sep, text = args.variant.partition("=")
+        if not sep or not key.strip() or not text.strip():
+            ap.error(f"--variant: KEY=VALUE, got {args.variant!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        study.variant(key.strip(), value, args.out, args.work, scheduler=args.scheduler,
+                      n_workers=args.workers, progress=not args.no_progress, case_path=args.case)
+        return 0
     study.run(families, levels, args.out, args.work, scheduler=args.scheduler,
               n_workers=args.workers, progress=not args.no_progress, case_path=args.case,
               ratios=ratios or None)
