@@ -85,39 +85,35 @@ def readme_main_job() -> list[str]:
 
 
 def test_readme_main_job_is_the_converged_case_with_the_rod():
-    """The README's main job runs the case whose own convergence study puts its deepest wear
-    and friction power within 5 % of their extrapolated values and its worn zone within
-    0.3 mm (issue criteria), with the elastic connecting rod on: the edge-only wear of the
-    paper comes from the rod's local compliance."""
+    """The README's main job runs a case whose error estimate, at its own resolution, puts
+    its deepest wear and friction power within 5 % of their extrapolated values and its worn
+    zone within 0.3 mm (the issue's criteria), with the elastic connecting rod on: the
+    edge-only wear of the paper comes from the rod's local compliance. The estimate is the
+    one the run itself prints (``running_in.error_estimate`` at the run's resolution)."""
     from ehdfem.cases import load_case
-    from ehdfem.cases.build import case_path
+    from ehdfem.cases.runners import _error_estimate, running_in_resolution
 
     args = readme_main_job()
     case = load_case(TESTRIG.parents[1] / args[0])
     assert args[args.index("--out") + 1] == "out/running_in"
     assert case.kind == "running_in"
     housing = case.sections["housing"]
-    assert housing is not None and housing.n_modes is None  # the rod's full compliance
-    assert case.sections["shaft"] is not None
-    study = json.loads(case_path(case, case.running_in.error_estimate).read_text())
-    # the study's base is this case's resolution: the run gets the estimates as they are
-    res = study["resolution"]
-    assert (res["n_circumferential"], res["n_axial"]) == (case.mesh.n_circumferential,
-                                                          case.mesh.n_axial)
-    assert res["n_steps"] == case.running_in.n_steps
-    assert res["max_depth_increment"] == case.wear.max_depth_increment
-    head = study["headlines"]
-    assert abs(head["max_wear_depth"]["relative_error"]) <= 0.05  # measured +4.6 %
-    assert abs(head["friction_power"]["relative_error"]) <= 0.05  # measured +1.9 %
-    for edge in ("worn_zone_z0", "worn_zone_z1"):  # measured 0.03 mm
-        assert abs(head[edge]["base_error"]) <= 0.3e-3
-    assert all(v["ok"] for v in study["verdict"].values())
+    assert housing is not None and case.sections["shaft"] is not None
+    assert housing.load_transfer == "distributed"
+    # the modes the run keeps: housing.n_modes (600 of the rod's 1140)
+    resolution = running_in_resolution(case, housing.n_modes)
+    est = _error_estimate(case, {"resolution": resolution})
+    assert est["status"].startswith("from the convergence study"), est["status"]
+    assert abs(est["max_wear_depth"]["relative_error"]) <= 0.05  # measured +4.5 %
+    assert abs(est["friction_power"]["relative_error"]) <= 0.05  # measured +1.9 %
+    for edge in ("worn_zone_z0", "worn_zone_z1"):  # measured 0.02 mm
+        assert abs(est[edge]["base_error"]) <= 0.3e-3
 
 
 @pytest.mark.slow
 def test_readme_main_job_runs_in_at_the_edges(tmp_path):
-    """The README's main job itself (about 3.5 min on two threads): edge-only wear,
-    within its study's uncertainty of the extrapolated deepest wear."""
+    """The README's main job itself (about 2 min on two threads): edge-only wear, within
+    its study's uncertainty of the extrapolated deepest wear."""
     args = readme_main_job()
     out = tmp_path / "main"
     options = args[args.index("--out") + 2:]
@@ -127,7 +123,7 @@ def test_readme_main_job_runs_in_at_the_edges(tmp_path):
     with np.load(out / "worn_profile.npz") as a:
         x, z, wear = a["x"], a["z"], a["profile"]
     lo, hi, mid = edge_and_middle(x, z, wear)
-    # measured: 1.443 um at both edges, nothing on the mid-plane, run in after 8 steps
+    # measured: 1.441 um at both edges, nothing on the mid-plane, run in after 8 steps
     assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
     assert min(lo, hi) > 0.99 * s["max_wear_depth"]  # both edges alike (symmetric rig)
     assert mid < 0.01 * s["max_wear_depth"]

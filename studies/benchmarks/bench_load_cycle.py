@@ -21,7 +21,7 @@ Run from the repository root::
 
 The running-in rig (``--rig``): one load cycle of ``studies/testrig/running_in.toml``, the
 quick case of the README's main job (or the case file given: the main job's is
-``studies/testrig/running_in_edge_zone.toml``) on the new shell, loaded with ``ehdfem.cases``: the elastic
+``studies/testrig/running_in_edge_zone_600.toml``) on the new shell, loaded with ``ehdfem.cases``: the elastic
 shaft and connecting rod (their modes global unknowns of the film Newton), Roelands and
 Dowson-Higginson oil with Cross thinning, Patir-Cheng flow factors, Greenwood-Tripp
 contact. From the coupled static equilibrium at t = 0 (timed apart), one cycle of the
@@ -78,7 +78,7 @@ PEAK, MINIMUM, FREQUENCY = 20e3, 2e3, 80.0
 PARTS = ("assembly", "lu_factor", "newton", "jacobian_q", "gap", "post")
 RIG_CASE = HERE.parent / "testrig" / "running_in.toml"
 #: the README's main job's case, at its converged resolution
-MAIN_JOB_CASE = HERE.parent / "testrig" / "running_in_edge_zone.toml"
+MAIN_JOB_CASE = HERE.parent / "testrig" / "running_in_edge_zone_600.toml"
 RIG_PARTS = ("film_state", "contact", "flow_factors", "viscosity", "assembly", "lu_factor",
              "linear_solve", "structure", "schur", "coupling_jacobian", "newton", "post")
 

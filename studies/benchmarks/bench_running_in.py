@@ -7,11 +7,12 @@
   shell, then the wear increment. The case is built from the file exactly as
   ``ehdfem run`` builds it (the CLI's own helpers), in the setup.
 * ``running_in_study`` (full suite only): the README's main job as its command runs it,
-  ``ehdfem run studies/testrig/running_in_edge_zone.toml --out <fresh temporary folder>
-  --blas-threads 2``, in a subprocess (its CPU time is the child's), once and without
-  warm-up: a repeat on the same folder would resume from the checkpoint (the elastic rod
-  with its edge layers, Roelands, flow factors, 128 x 48 film). The same for its quick
-  case ``running_in.toml`` (96 x 24), the rigid variant ``running_in_rigid.toml`` and the
+  ``ehdfem run studies/testrig/running_in_edge_zone_600.toml --out <fresh temporary
+  folder> --blas-threads 2``, in a subprocess (its CPU time is the child's), once and
+  without warm-up: a repeat on the same folder would resume from the checkpoint (the
+  elastic rod with its edge layers on 600 modes, Roelands, flow factors, 128 x 48 film;
+  the rod's compliance from the cache once built). The same for its quick case
+  ``running_in.toml`` (96 x 24), the rigid variant ``running_in_rigid.toml`` and the
   quick case refined by two, ``running_in_fine_housing.toml`` (192 x 48, 48 steps per
   cycle).
 * ``paper_study`` (full suite only): the paper's study,
@@ -36,8 +37,8 @@ REPO = HERE.parents[1]
 CASE = REPO / "studies" / "testrig" / "running_in_rigid.toml"
 #: the whole studies of the full suite: (case label, case file, extra ``ehdfem run`` options);
 #: the README's main job first, with its command's options
-STUDIES = [("running_in_edge_zone.toml", REPO / "studies" / "testrig" / "running_in_edge_zone.toml",
-            ("--blas-threads", "2")),
+STUDIES = [("running_in_edge_zone_600.toml",
+            REPO / "studies" / "testrig" / "running_in_edge_zone_600.toml", ("--blas-threads", "2")),
            ("running_in.toml", REPO / "studies" / "testrig" / "running_in.toml", ()),
            ("running_in_rigid.toml", CASE, ()),
            ("running_in_fine_housing.toml",
