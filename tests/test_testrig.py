@@ -77,8 +77,8 @@ README = TESTRIG.parents[1] / "README.md"
 def readme_main_job() -> list[str]:
     """The arguments of ``ehdfem run`` in the README's first command (the main job)."""
     text = README.read_text(encoding="utf-8")
-    start = text.index("Install and run the main job")
-    block = text[text.index("```sh", start) + len("```sh"):text.index("```", text.index("```sh", start) + 5)]
+    start = text.index("```sh", text.index("Install and run the main job")) + len("```sh")
+    block = text[start:text.index("```", start)]
     command = block.strip().split("&&")[-1].split()
     assert command[:2] == ["ehdfem", "run"], command
     return command[2:]
