@@ -158,6 +158,17 @@ def test_cache_returns_the_same_matrix_and_keys_follow_the_content(ring, film, t
     assert c2.key == c1.key
     assert np.array_equal(c2.matrix, c1.matrix)
     assert c2.symmetry_error == c1.symmetry_error
+    # 432 film dofs on 260 bore nodes: kept and cached as the factors P and S_b
+    from ehdfem.structure.compliance import FactoredCompliance
+
+    assert isinstance(c2, FactoredCompliance) and c2.bore.shape == (c2.rank, c2.rank)
+    assert np.array_equal(c2.bore, c1.bore) and (c2.transfer != c1.transfer).nnz == 0
+    # the film route (forced) is cached dense, under its own key's file
+    d = compliance_matrix(ring, film, cache_dir=tmp_path / "film", route="film")
+    d2 = compliance_matrix(ring, film, cache_dir=tmp_path / "film", route="film")
+    assert d2.info.from_cache and not isinstance(d2, FactoredCompliance)
+    assert np.array_equal(d2.matrix, d.matrix)
+    assert_allclose(d.matrix, c1.matrix, rtol=0, atol=1e-10 * np.abs(c1.matrix).max())
     # a changed material, support or film changes the key; the same content keeps it
     same = load_housing(MESHES / "ring_coarse.msh", ElasticMaterial(E, NU), supports=SLIDING_ENDS)
     assert compliance_key(same, film) == c1.key
@@ -292,24 +303,26 @@ def test_full_rod_compliance_is_kept_to_its_numerical_rank():
 
 
 def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
-    """A film finer than the bore's trace (1248 dofs, rank 380): the eigenpairs from C's
-    range (two products with C) are those of the dense eigh to round-off, not an
-    approximation (measured: eigenvalues 8e-16 of lam_1 apart, the rank-380 C rebuilt to
-    3e-14, the 16 surplus eigenvalues below 1e-18 lam_1)."""
+    """A film finer than the bore's trace (1248 dofs, rank 380): C = P S_b P^T is kept
+    factored, and its eigenpairs from the QR of P are those of the dense eigh to round-off,
+    not an approximation; the dense route's range probes (two products with C) give the same
+    (measured: eigenvalues 8e-16 of lam_1 apart, the rank-380 C rebuilt to 3e-14, the
+    eigenvalues beyond the rank below 1e-18 lam_1)."""
     from ehdfem.cases.build import FULL_RANK_RTOL
-    from ehdfem.structure.compliance import RANGE_OVERSAMPLING
+    from ehdfem.structure.compliance import RANGE_OVERSAMPLING, Compliance, FactoredCompliance
 
     mats = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
     h = load_housing(MESHES / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
     fm = ef.film_mesh(GEOM, 96, 12, axial_grading=0.6)
     C = compliance_matrix(h, fm, use_cache=False)
+    assert isinstance(C, FactoredCompliance) and C.info.route == "bore"
     w, V = C._range_eig
-    assert w.size == C.rank + RANGE_OVERSAMPLING < C.n  # the range path was taken
-    wf, _ = C._eig
     r = C.rank
-    assert np.abs(w[:r] - wf[:r]).max() < 1e-12 * wf[0]
-    assert np.abs(w[r:]).max() < 1e-14 * wf[0]
-    assert_allclose(V.T @ V, np.eye(w.size), rtol=0, atol=1e-12)
+    assert w.size == r < C.n
+    wf = np.linalg.eigvalsh(C.matrix)[::-1]
+    assert np.abs(w - wf[:r]).max() < 1e-12 * wf[0]
+    assert np.abs(wf[r:]).max() < 1e-14 * wf[0]  # beyond the rank: zero
+    assert_allclose(V.T @ V, np.eye(r), rtol=0, atol=1e-12)
     full = C.low_rank(C.modes_for(FULL_RANK_RTOL))
     assert full.modes.shape[1] == r  # the numerical rank, as from the dense eigh
     assert np.abs(full.matrix - C.matrix).max() < 1e-12 * np.abs(C.matrix).max()
@@ -317,5 +330,16 @@ def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
     lr = C.low_rank(50)
     assert_allclose(lr.error, np.linalg.norm(C.matrix - lr.matrix, 2) / np.linalg.norm(C.matrix, 2),
                     rtol=1e-8)
-    # more modes than the range holds: the dense decomposition
-    assert C.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1
+    # more modes than the rank: the rank's (the others have eigenvalue zero)
+    assert C.low_rank(r + 17).modes.shape[1] == r
+    # the factors' products are the dense matrix's
+    f = half_cosine(fm)
+    assert_allclose(C.apply(f), C.matrix @ f, rtol=0, atol=1e-12 * np.abs(C.matrix @ f).max())
+    assert_allclose(C.diagonal(), np.diagonal(C.matrix), rtol=1e-12)
+    # the dense route's probes of the range of the same matrix
+    D = Compliance(matrix=C.matrix, x=C.x, z=C.z, symmetry_error=0.0,
+                   min_eigenvalue=C.min_eigenvalue, max_eigenvalue=C.max_eigenvalue, rank=r)
+    wd, _ = D._range_eig
+    assert wd.size == r + RANGE_OVERSAMPLING
+    assert np.abs(wd[:r] - w).max() < 1e-12 * w[0]
+    assert D.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1

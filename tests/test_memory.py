@@ -194,13 +194,32 @@ def test_solve_reynolds_refused_and_the_opt_out(monkeypatch):
     ef.solve_reynolds(mesh2, 1e-5, 1.0, 0.01, {"x0": 0.0, "x1": 0.0})
 
 
-def test_compliance_build_refused_before_anything_is_built(monkeypatch):
-    from ehdfem.structure.compliance import compliance_matrix
+def test_compliance_build_refused_before_the_housing_is_factorised(monkeypatch):
+    from pathlib import Path
 
+    from ehdfem.structure.compliance import compliance_matrix
+    from ehdfem.structure.housing import ElasticMaterial, Support, load_housing
+
+    meshes = Path(__file__).resolve().parents[1] / "meshes"
+    ring = load_housing(meshes / "ring_coarse.msh", ElasticMaterial(210e9, 0.3),
+                        supports=(Support("end_neg", "z"), Support("end_pos", "z")))
+
+    def factorize(*args, **kwargs):
+        raise AssertionError("factorised before the memory check")
+
+    monkeypatch.setattr(type(ring), "factorize", factorize)
+    mesh = ef.film_mesh(GEOM, 240, 60)  # 14 640 dofs on 260 bore nodes
+    n_bore = ring.transfer(mesh).shape[1]
+    # the dense film route: 5 n^2 doubles, 8.6 GB
     monkeypatch.setattr(memory, "available_memory", lambda: 10**9)
-    mesh = ef.film_mesh(GEOM, 240, 60)  # 14 640 dofs: 8.6 GB for the dense matrix's peak
     with pytest.raises(ef.InsufficientMemoryError, match="housing compliance on 14640 film nodes"):
-        compliance_matrix(None, mesh)  # refused before the housing is read
+        compliance_matrix(ring, mesh, use_cache=False, route="film")
+    # the factored bore route: 5 n n_bore + 5 n_bore^2 doubles, 0.15 GB, fits in 1 GB
+    need = memory.compliance_memory(14640, n_bore=n_bore).compliance
+    assert need == pytest.approx(5 * 8 * 14640 * n_bore + 5 * 8 * n_bore**2)
+    monkeypatch.setattr(memory, "available_memory", lambda: int(need))
+    with pytest.raises(ef.InsufficientMemoryError, match="housing compliance on 14640 film nodes"):
+        compliance_matrix(ring, mesh, use_cache=False)
 
 
 SMALL = """

@@ -66,15 +66,17 @@ def bearing_from_case(case: Case):
 def case_memory(case: Case) -> MemoryEstimate:
     """The memory a case's run will hold at its peak, from its sections alone (before the
     mesh is built): the film of ``[mesh]`` with the direct solver the runners use, the
-    full housing compliance and its modes (``[housing]``), the shaft (``[shaft]``); see
-    :func:`ehdfem.linalg.memory.estimate_memory`."""
+    housing's modes (``[housing]``; at most one per film node), the shaft (``[shaft]``);
+    see :func:`ehdfem.linalg.memory.estimate_memory`. The housing compliance itself is
+    checked when it is built, once its route is known
+    (:func:`ehdfem.structure.compliance.compliance_matrix`: n_film^2 dense, or n_film x
+    n_bore kept factored on a film finer than the bore)."""
     sec = case.mesh
     housing = case.sections.get("housing")
     n = sec.nodes
     modes = 0 if housing is None else (n if housing.n_modes is None else min(housing.n_modes, n))
     shaft = 0 if case.sections.get("shaft") is None else 2 * (sec.n_axial + 1)
-    return estimate_memory(n, linear_solver="direct", n_modes=modes,
-                           dense_compliance=housing is not None, n_shaft_dofs=shaft)
+    return estimate_memory(n, linear_solver="direct", n_modes=modes, n_shaft_dofs=shaft)
 
 
 def contact_from_case(case: Case):

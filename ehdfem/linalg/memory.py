@@ -58,6 +58,10 @@ AMG_BYTES_PER_NONZERO = 40.0
 #: eigenvectors and their copy in descending order (the build itself holds up to 4: the
 #: solved block, its transpose sum, the symmetrised matrix and its Cholesky factor)
 COMPLIANCE_DENSE_COPIES = 5.0
+#: n_film x n_bore arrays of a factored compliance at its eigen-decomposition
+#: (``FactoredCompliance._range_eig``): P made dense, its QR's Q and LAPACK's copy, the
+#: eigenvectors Q U, and the kept modes' copy
+COMPLIANCE_FACTORED_COPIES = 5.0
 #: dense (2 stations)^2 arrays of the shaft: its compliance at the film's axial stations and
 #: the coupled solve's copy (:func:`ehdfem.structure.coupling.shaft_elastic`)
 SHAFT_COPIES = 2.0
@@ -209,15 +213,23 @@ def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature
     )
 
 
-def compliance_memory(n_film_dofs: int, n_modes: int = 0) -> MemoryEstimate:
+def compliance_memory(n_film_dofs: int, n_modes: int = 0,
+                      n_bore: int | None = None) -> MemoryEstimate:
     """The bytes of a full housing compliance on ``n_film_dofs`` film dofs at its peak (its
     eigen-decomposition), and of ``n_modes`` kept modes: the compliance part of
-    :func:`estimate_memory` alone, for the compliance build before any film solve."""
+    :func:`estimate_memory` alone, for the compliance build before any film solve. With
+    ``n_bore`` (the bore's nodes, fewer than the film dofs) the compliance is kept factored
+    (:class:`ehdfem.structure.compliance.FactoredCompliance`): n_film x n_bore arrays
+    (:data:`COMPLIANCE_FACTORED_COPIES`) and n_bore^2 ones instead of n_film^2."""
     n = _count("n_film_dofs", n_film_dofs, 1)
     m = _count("n_modes", n_modes)
+    if n_bore is None:
+        dense = COMPLIANCE_DENSE_COPIES * 8.0 * n * n
+    else:
+        b = _count("n_bore", n_bore, 1)
+        dense = COMPLIANCE_FACTORED_COPIES * 8.0 * n * b + COMPLIANCE_DENSE_COPIES * 8.0 * b * b
     return MemoryEstimate(n_nodes=n, n_modes=m, film_mesh=0.0, film_fields=0.0, factorization=0.0,
-                          amg=0.0, compliance=COMPLIANCE_DENSE_COPIES * 8.0 * n * n + 16.0 * n * m,
-                          shaft=0.0)
+                          amg=0.0, compliance=dense + 16.0 * n * m, shaft=0.0)
 
 
 def _meminfo(path: str = "/proc/meminfo") -> int | None:

@@ -21,6 +21,7 @@ The models here, all with ``apply(f)`` and ``matrix``:
 
 ============================  ==================================================
 :class:`Compliance`           dense C of a 3-D housing, checked and cached
+:class:`FactoredCompliance`   C = P S_b P^T kept factored (a film finer than the bore)
 :class:`LowRankCompliance`    C ~ V diag(lam) V^T, from the eigen-decomposition or
                               a randomised Nystrom range finder (few solves)
 :class:`CirculantCompliance`  block-circulant C of an axisymmetric housing,
@@ -63,6 +64,7 @@ __all__ = [
     "CirculantCompliance",
     "Compliance",
     "DiagonalCompliance",
+    "FactoredCompliance",
     "LowRankCompliance",
     "compliance_key",
     "compliance_matrix",
@@ -76,7 +78,7 @@ __all__ = [
 ]
 
 #: bump when the meaning of a cached matrix changes
-_CACHE_VERSION = "ehdfem.compliance/1"
+_CACHE_VERSION = "ehdfem.compliance/2"
 
 
 def _as_forces(f, n):
@@ -199,6 +201,10 @@ class Compliance:
         """
         return self.matrix @ _as_forces(f, self.n)
 
+    def diagonal(self) -> np.ndarray:
+        """C's diagonal, m/N: the response at each film dof to its own point force."""
+        return np.diagonal(self.matrix).copy()
+
     @cached_property
     def _eig(self):
         # the full eigen-decomposition, computed once on first use (descending order);
@@ -270,6 +276,101 @@ class Compliance:
 
 #: surplus probes of the range of a rank-deficient compliance (Compliance._range_eig)
 RANGE_OVERSAMPLING = 16
+
+
+@dataclass(frozen=True, eq=False)
+class FactoredCompliance:
+    """A compliance through the bore nodes kept as its factors, C = P S_b P^T.
+
+    Where the film has more dofs than the bore has nodes (the "bore" route of
+    :func:`compliance_matrix`), C has rank n_bore_nodes and is the product of the sparse
+    transfer P (n_film x n_bore) and the dense bore compliance S_b (n_bore x n_bore). Kept
+    so, it costs n_film n_bore of memory instead of n_film^2 (on a 256 x 96 film of the
+    rod: 0.23 GB against 4.9 GB for C alone), and its eigenpairs follow from a QR
+    factorisation of P, P = Q R: the eigen-decomposition of the small R S_b R^T = U L U^T
+    gives C = (Q U) L (Q U)^T exactly (n_film n_bore^2 operations, against the
+    4 n_film^2 (n_bore + 16) of the dense route's range probes). ``matrix`` is formed on
+    first use (the symmetrised P S_b P^T of the dense route).
+
+    Attributes
+    ----------
+    transfer : scipy.sparse.csr_matrix, shape (n_film, n_bore)
+        P (:meth:`~ehdfem.structure.housing.Housing.transfer`).
+    bore : ndarray, shape (n_bore, n_bore)
+        The symmetrised bore compliance S_b, m/N.
+    x, z, symmetry_error, min_eigenvalue, max_eigenvalue, rank, key, info
+        As for :class:`Compliance` (``symmetry_error`` and ``min_eigenvalue`` those of S_b).
+    """
+
+    transfer: sp.csr_matrix
+    bore: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    symmetry_error: float
+    min_eigenvalue: float
+    max_eigenvalue: float
+    rank: int
+    key: str = ""
+    info: BuildInfo = field(default_factory=BuildInfo)
+
+    @property
+    def positive_definite(self) -> bool:
+        """True when S_b's smallest eigenvalue is positive (C is definite on its range)."""
+        return self.min_eigenvalue > 0.0
+
+    @property
+    def n(self) -> int:
+        return self.transfer.shape[0]
+
+    @cached_property
+    def matrix(self) -> np.ndarray:
+        P, S = self.transfer, self.bore
+        C = np.asarray(P @ (P @ S).T).T
+        return 0.5 * (C + C.T)
+
+    def apply(self, f: np.ndarray) -> np.ndarray:
+        f = _as_forces(f, self.n)
+        P = self.transfer
+        return P @ (self.bore @ (P.T @ f))
+
+    def diagonal(self) -> np.ndarray:
+        P = self.transfer
+        return np.asarray(P.multiply(P @ self.bore).sum(axis=1)).ravel()
+
+    @cached_property
+    def _range_eig(self):
+        """All ``rank`` eigenpairs of C on its range, descending, from the QR of P; the
+        eigenvalues beyond them are exactly zero."""
+        with blas_threads(solve_threads()):
+            Q, R = np.linalg.qr(self.transfer.toarray())
+            M = R @ self.bore @ R.T
+            w, U = np.linalg.eigh(0.5 * (M + M.T))
+        return np.maximum(w[::-1], 0.0), Q @ U[:, ::-1]
+
+    @property
+    def _eig(self):
+        return self._range_eig
+
+    def _pairs(self, k: int):
+        return self._range_eig
+
+    def low_rank(self, n_modes: int) -> LowRankCompliance:
+        """Truncated eigen-decomposition with ``n_modes`` modes (at most the rank: the others
+        have eigenvalue zero and are not kept); ``error`` is lam_{k+1} / lam_1."""
+        k = int(n_modes)
+        if not (1 <= k <= self.n):
+            raise ValueError(f"n_modes must lie in [1, {self.n}], got {n_modes!r}")
+        t0 = time.perf_counter()
+        w, V = self._range_eig
+        k = min(k, w.size)
+        err = float(w[k] / w[0]) if k < w.size else 0.0
+        return LowRankCompliance(modes=V[:, :k].copy(), values=w[:k].copy(), error=err,
+                                 build_time=time.perf_counter() - t0, method="eigh")
+
+    def modes_for(self, rtol: float) -> int:
+        w, _ = self._range_eig
+        below = np.flatnonzero(w / w[0] < rtol)
+        return int(below[0]) if below.size else int(w.size)
 
 
 @dataclass(frozen=True, eq=False)
@@ -364,17 +465,17 @@ def residual_compliance(C, low: LowRankCompliance, kind: str, areas=None) -> np.
     choice("kind", kind, RESIDUALS)
     if kind == "none":
         return None
-    A = np.asarray(C.matrix, dtype=float)
+    n = C.n
     V, lam = np.asarray(low.modes, dtype=float), np.asarray(low.values, dtype=float)
-    if V.shape[0] != A.shape[0]:
-        raise ValueError(f"low has {V.shape[0]} rows, C {A.shape[0]}")
+    if V.shape[0] != n:
+        raise ValueError(f"low has {V.shape[0]} rows, C {n}")
     if kind == "diagonal":
-        r = np.diagonal(A) - np.einsum("ik,k,ik->i", V, lam, V)
+        r = C.diagonal() - np.einsum("ik,k,ik->i", V, lam, V)
     else:
-        w = np.ones(A.shape[0]) if areas is None else finite_array("areas", areas, (A.shape[0],))
+        w = np.ones(n) if areas is None else finite_array("areas", areas, (n,))
         if np.any(w <= 0):
             raise ValueError(f"areas must be positive, smallest {w.min()!r} m^2")
-        r = (A @ w - V @ (lam * (V.T @ w))) / w
+        r = (C.apply(w) - V @ (lam * (V.T @ w))) / w
     return np.maximum(r, 0.0)
 
 
@@ -412,8 +513,14 @@ def _save(path: Path, c: Compliance):
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
     meta = {k: getattr(c.info, k) for k in BuildInfo.__dataclass_fields__}
+    if isinstance(c, FactoredCompliance):
+        P = sp.csr_matrix(c.transfer)
+        arrays = {"bore": c.bore, "P_data": P.data, "P_indices": P.indices,
+                  "P_indptr": P.indptr, "P_shape": np.array(P.shape)}
+    else:
+        arrays = {"matrix": c.matrix}
     with open(tmp, "wb") as fh:
-        np.savez(fh, matrix=c.matrix, x=c.x, z=c.z,
+        np.savez(fh, **arrays, x=c.x, z=c.z,
                  scalars=np.array([c.symmetry_error, c.min_eigenvalue, c.max_eigenvalue, c.rank]),
                  meta=np.array(json.dumps(meta)))
     os.replace(tmp, path)  # atomic: a reader never sees half a file
@@ -425,9 +532,14 @@ def _load(path: Path, key: str) -> Compliance | None:
             s = d["scalars"]
             meta = json.loads(str(d["meta"]))
             meta["from_cache"] = True
-            return Compliance(matrix=d["matrix"], x=d["x"], z=d["z"], symmetry_error=float(s[0]),
-                              min_eigenvalue=float(s[1]), max_eigenvalue=float(s[2]),
-                              rank=int(s[3]), key=key, info=BuildInfo(**meta))
+            common = {"x": d["x"], "z": d["z"], "symmetry_error": float(s[0]),
+                      "min_eigenvalue": float(s[1]), "max_eigenvalue": float(s[2]),
+                      "rank": int(s[3]), "key": key, "info": BuildInfo(**meta)}
+            if "bore" in d.files:
+                P = sp.csr_matrix((d["P_data"], d["P_indices"], d["P_indptr"]),
+                                  shape=tuple(int(v) for v in d["P_shape"]))
+                return FactoredCompliance(transfer=P, bore=d["bore"], **common)
+            return Compliance(matrix=d["matrix"], **common)
     except (OSError, KeyError, ValueError, TypeError) as exc:
         logger.warning("ignoring unreadable compliance cache %s (%s)", path, exc)
         return None
@@ -501,17 +613,19 @@ def _extreme_eigenvalues(A: np.ndarray) -> tuple[float, float]:
 
 
 def _check_and_symmetrise(A, P, route):
-    """Symmetrised C, the symmetry error and the eigenvalue bounds (see Compliance)."""
+    """The symmetrised C (film route) or S_b (bore route), the symmetry error and the
+    eigenvalue bounds (see Compliance and FactoredCompliance)."""
     sym_err = float(np.linalg.norm(A - A.T) / np.linalg.norm(A))
     A = 0.5 * (A + A.T)
     lam_min, lam_max = _extreme_eigenvalues(A)
     if route == "film":
         return A, sym_err, lam_min, lam_max
-    C = np.asarray(P @ (P @ A).T).T
-    C = 0.5 * (C + C.T)
-    # P is not orthogonal: C's largest eigenvalue is not S_b's
-    lam_max = float(eigsh(C, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0])
-    return C, sym_err, lam_min, lam_max
+    # the bore route keeps S_b (C = P S_b P^T is not formed); P is not orthogonal, so C's
+    # largest eigenvalue is not S_b's: by its operator
+    n = P.shape[0]
+    op = LinearOperator((n, n), matvec=lambda v: P @ (A @ (P.T @ v)), dtype=float)
+    lam_max = float(eigsh(op, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0])
+    return A, sym_err, lam_min, lam_max
 
 
 def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike | None = None,
@@ -519,7 +633,9 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
                       linear_solver=None, route: str | None = None,
                       n_blas_threads: int | None = 1, n_threads: int | None = None,
                       memory: MemorySettings | None = None) -> Compliance:
-    """The dense compliance of a housing at the film dofs, u = C f.
+    """The compliance of a housing at the film dofs, u = C f: dense (:class:`Compliance`)
+    where the film has at most as many dofs as the bore has nodes, else kept as its factors
+    P S_b P^T (:class:`FactoredCompliance`, the "bore" route).
 
     Parameters
     ----------
@@ -548,48 +664,51 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
         Two threads halve the solves' time on two idle cores (the rod of the zone-resolved
         running-in, 1140 solves on 51 795 dofs: 35 s on one thread).
     memory : MemorySettings, optional
-        The memory check (None: the defaults): the n_film x n_film matrix and its
+        The memory check (None: the defaults): the route's matrices and their
         eigen-decomposition (:meth:`Compliance.low_rank`) are estimated
-        (:func:`ehdfem.linalg.memory.estimate_memory`) before anything is built or read.
+        (:func:`ehdfem.linalg.memory.compliance_memory`) once the transfer P is built,
+        before the cache is read or the housing factorised.
 
     Returns
     -------
-    Compliance
+    Compliance or FactoredCompliance
         Symmetrised; ``symmetry_error`` and the eigenvalue bounds report the
         checks. A housing whose C is not positive definite (on its rank) raises.
 
     Raises
     ------
     ehdfem.linalg.memory.InsufficientMemoryError
-        When the dense matrix would not fit in ``memory.fraction`` of the available memory.
+        When the route's matrices would not fit in ``memory.fraction`` of the available
+        memory.
     """
-    check_memory(compliance_memory(int(film_mesh.n_dofs)), memory, what="housing compliance")
+    if route not in (None, "film", "bore"):
+        raise ValueError(f"route must be 'film', 'bore' or None, got {route!r}")
     key = compliance_key(housing, film_mesh)
     path = _cache_path(default_cache_dir() if cache_dir is None else cache_dir, key)
+    t0 = time.perf_counter()
+    P = housing.transfer(film_mesh)
+    n_film, n_bore = P.shape
+    if route is None:
+        route = "film" if n_film <= n_bore else "bore"
+    # the route's own size: n_film^2 (film) or n_film n_bore (bore, kept factored)
+    check_memory(compliance_memory(n_film, n_bore=n_bore if route == "bore" else None), memory,
+                 what="housing compliance")
     if use_cache and path.exists():
         c = _load(path, key)
         if c is not None:
             logger.info("compliance %s... read from %s", key[:12], path)
             return c
-    t0 = time.perf_counter()
-    P = housing.transfer(film_mesh)
     Nr = housing.radial_operator()
     t1 = time.perf_counter()
     with setup_phase(logger, "housing factorisation", housing.n_dofs):
         solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
     t2 = time.perf_counter()
-    n_film, n_bore = P.shape
     threads = solve_threads(n_threads)
-    if route is None:
-        route = "film" if n_film <= n_bore else "bore"
-    if route not in ("film", "bore"):
-        raise ValueError(f"route must be 'film', 'bore' or None, got {route!r}")
     if route == "film":
         Bm = (P @ Nr).tocsr()
         A = _solve_blocks(solver, Bm.T, Bm, block_size, threads)
         n_solves = n_film
     else:
-        route = "bore"
         A = _solve_blocks(solver, Nr.T, Nr, block_size, threads)
         n_solves = n_bore
     t3 = time.perf_counter()
@@ -609,10 +728,14 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     info = BuildInfo(n_dofs=housing.n_dofs, n_bore_nodes=n_bore, n_film_dofs=n_film,
                      n_solves=n_solves, route=route, assemble_time=t1 - t0,
                      factorize_time=t2 - t1, solve_time=t3 - t2, check_time=t4 - t3)
-    c = Compliance(matrix=C, x=np.asarray(film_mesh.x, dtype=float).copy(),
-                   z=np.asarray(film_mesh.z, dtype=float).copy(), symmetry_error=sym_err,
-                   min_eigenvalue=lam_min, max_eigenvalue=lam_max, rank=min(n_film, n_bore),
-                   key=key, info=info)
+    common = {"x": np.asarray(film_mesh.x, dtype=float).copy(),
+              "z": np.asarray(film_mesh.z, dtype=float).copy(), "symmetry_error": sym_err,
+              "min_eigenvalue": lam_min, "max_eigenvalue": lam_max,
+              "rank": min(n_film, n_bore), "key": key, "info": info}
+    if route == "bore":
+        c = FactoredCompliance(transfer=sp.csr_matrix(P), bore=C, **common)
+    else:
+        c = Compliance(matrix=C, **common)
     logger.info("compliance %s...: %d dofs, %d solves (%s) on %d thread(s), factorise %.2f s, "
                 "solve %.2f s, asymmetry %.1e, eigenvalues [%.3e, %.3e] m/N", key[:12],
                 housing.n_dofs, n_solves, route, threads, info.factorize_time, info.solve_time,
