@@ -149,8 +149,29 @@ class LowRankCompliance:
         return self.modes @ c
 
 
-@dataclass(frozen=True, eq=False)
-class Compliance:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class _Checked:
+    """What a built compliance carries besides its numbers: the film dofs it was built for,
+    its checks and its cache identity (see :class:`Compliance`)."""
+
+    x: np.ndarray
+    z: np.ndarray
+    symmetry_error: float
+    min_eigenvalue: float
+    max_eigenvalue: float
+    rank: int
+    key: str = ""
+    info: BuildInfo = field(default_factory=BuildInfo)
+
+    @property
+    def positive_definite(self) -> bool:
+        """True when the smallest eigenvalue of the symmetric part (of S_b for a compliance
+        through the bore nodes) is positive."""
+        return self.min_eigenvalue > 0.0
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Compliance(_Checked):
     """Dense compliance of a housing at the film dofs, u = C f.
 
     Attributes
@@ -176,23 +197,10 @@ class Compliance:
     """
 
     matrix: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    symmetry_error: float
-    min_eigenvalue: float
-    max_eigenvalue: float
-    rank: int
-    key: str = ""
-    info: BuildInfo = field(default_factory=BuildInfo)
 
     @property
     def n(self) -> int:
         return self.matrix.shape[0]
-
-    @property
-    def positive_definite(self) -> bool:
-        """True when the smallest eigenvalue of the symmetric part is positive."""
-        return self.min_eigenvalue > 0.0
 
     def apply(self, f: np.ndarray) -> np.ndarray:
         """Radial displacement (m) at the film dofs for radial nodal forces ``f`` (N).
@@ -278,8 +286,8 @@ class Compliance:
 RANGE_OVERSAMPLING = 16
 
 
-@dataclass(frozen=True, eq=False)
-class FactoredCompliance:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class FactoredCompliance(_Checked):
     """A compliance through the bore nodes kept as its factors, C = P S_b P^T.
 
     Where the film has more dofs than the bore has nodes (the "bore" route of
@@ -304,19 +312,6 @@ class FactoredCompliance:
 
     transfer: sp.csr_matrix
     bore: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    symmetry_error: float
-    min_eigenvalue: float
-    max_eigenvalue: float
-    rank: int
-    key: str = ""
-    info: BuildInfo = field(default_factory=BuildInfo)
-
-    @property
-    def positive_definite(self) -> bool:
-        """True when S_b's smallest eigenvalue is positive (C is definite on its range)."""
-        return self.min_eigenvalue > 0.0
 
     @property
     def n(self) -> int:
