@@ -39,9 +39,7 @@ import hashlib
 import json
 import logging
 import os
-import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from os import PathLike
@@ -55,7 +53,7 @@ from scipy.sparse.linalg import LinearOperator, eigsh
 from .._validation import choice, finite_array, positive
 from ..linalg.memory import check_memory, compliance_memory, setup_phase
 from ..linalg.settings import MemorySettings
-from ..linalg.threads import solve_threads
+from ..linalg.threads import solve_columns, solve_threads
 from .housing import Housing, blas_threads
 
 logger = logging.getLogger(__name__)
@@ -152,7 +150,8 @@ class LowRankCompliance:
 @dataclass(frozen=True, eq=False, kw_only=True)
 class _Checked:
     """What a built compliance carries besides its numbers: the film dofs it was built for,
-    its checks and its cache identity (see :class:`Compliance`)."""
+    its checks, its cache identity (see :class:`Compliance`), and its truncation by the
+    eigenpairs its subclass provides (``n``, ``_range_eig``, ``_eig``)."""
 
     x: np.ndarray
     z: np.ndarray
@@ -168,6 +167,44 @@ class _Checked:
         """True when the smallest eigenvalue of the symmetric part (of S_b for a compliance
         through the bore nodes) is positive."""
         return self.min_eigenvalue > 0.0
+
+    def _pairs(self, k: int):
+        """Eigenpairs holding the ``k`` largest and the (k+1)-th eigenvalue (if k < n): those
+        on C's range where they do (:attr:`_range_eig`), else the full decomposition."""
+        w, V = self._range_eig
+        return (w, V) if k < w.size or w.size == self.n else self._eig
+
+    def low_rank(self, n_modes: int) -> LowRankCompliance:
+        """Truncated eigen-decomposition with ``n_modes`` modes.
+
+        The reported ``error`` is lam_{k+1} / lam_1, the exact relative error in
+        the spectral norm. The eigenpairs are computed on the first call and
+        reused: on C's range where C is rank-deficient enough (:attr:`_range_eig`;
+        up to rank + 16 modes), else (or for more modes) the full dense
+        eigen-decomposition (O(n^3)). A :class:`FactoredCompliance` keeps at most its
+        rank: the other eigenvalues are zero.
+        """
+        k = int(n_modes)
+        if not (1 <= k <= self.n):
+            raise ValueError(f"n_modes must lie in [1, {self.n}], got {n_modes!r}")
+        t0 = time.perf_counter()
+        w, V = self._pairs(k)
+        kept = min(k, V.shape[1])  # beyond a factored C's rank the eigenvalues are zero
+        err = float(max(w[kept], 0.0) / w[0]) if kept < w.size else 0.0
+        return LowRankCompliance(modes=V[:, :kept].copy(), values=w[:kept].copy(), error=err,
+                                 build_time=time.perf_counter() - t0, method="eigh")
+
+    def modes_for(self, rtol: float) -> int:
+        """Smallest number of modes whose spectral truncation error is below ``rtol``."""
+        def first_below(w):
+            below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
+            return int(below[0]) if below.size else None
+
+        w, _ = self._range_eig
+        k = first_below(w)
+        if k is None and w.size < self.n:  # every pair on the range above rtol
+            k = first_below(self._eig[0])
+        return self.n if k is None else k
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -245,42 +282,6 @@ class Compliance(_Checked):
             w, U = np.linalg.eigh(0.5 * (B + B.T))
         return w[::-1].copy(), Q @ U[:, ::-1]
 
-    def _pairs(self, k: int):
-        """Eigenpairs holding the ``k`` largest and the (k+1)-th eigenvalue (if k < n): those
-        on C's range where they do (:attr:`_range_eig`), else the full decomposition."""
-        w, V = self._range_eig
-        return (w, V) if k < w.size or w.size == self.n else self._eig
-
-    def low_rank(self, n_modes: int) -> LowRankCompliance:
-        """Truncated eigen-decomposition with ``n_modes`` modes.
-
-        The reported ``error`` is lam_{k+1} / lam_1, the exact relative error in
-        the spectral norm. The eigenpairs are computed on the first call and
-        reused: on C's range where C is rank-deficient enough (:attr:`_range_eig`;
-        up to rank + 16 modes), else (or for more modes) the full dense
-        eigen-decomposition (O(n^3)).
-        """
-        k = int(n_modes)
-        if not (1 <= k <= self.n):
-            raise ValueError(f"n_modes must lie in [1, {self.n}], got {n_modes!r}")
-        t0 = time.perf_counter()
-        w, V = self._pairs(k)
-        err = float(max(w[k], 0.0) / w[0]) if k < self.n else 0.0
-        return LowRankCompliance(modes=V[:, :k].copy(), values=w[:k].copy(), error=err,
-                                 build_time=time.perf_counter() - t0, method="eigh")
-
-    def modes_for(self, rtol: float) -> int:
-        """Smallest number of modes whose spectral truncation error is below ``rtol``."""
-        def first_below(w):
-            below = np.flatnonzero(np.maximum(w, 0.0) / w[0] < rtol)
-            return int(below[0]) if below.size else None
-
-        w, _ = self._range_eig
-        k = first_below(w)
-        if k is None and w.size < self.n:  # every pair on the range above rtol
-            k = first_below(self._eig[0])
-        return self.n if k is None else k
-
 
 #: surplus probes of the range of a rank-deficient compliance (Compliance._range_eig)
 RANGE_OVERSAMPLING = 16
@@ -342,30 +343,11 @@ class FactoredCompliance(_Checked):
             w, U = np.linalg.eigh(0.5 * (M + M.T))
         return np.maximum(w[::-1], 0.0), Q @ U[:, ::-1]
 
-    @property
+    @cached_property
     def _eig(self):
-        return self._range_eig
-
-    def _pairs(self, k: int):
-        return self._range_eig
-
-    def low_rank(self, n_modes: int) -> LowRankCompliance:
-        """Truncated eigen-decomposition with ``n_modes`` modes (at most the rank: the others
-        have eigenvalue zero and are not kept); ``error`` is lam_{k+1} / lam_1."""
-        k = int(n_modes)
-        if not (1 <= k <= self.n):
-            raise ValueError(f"n_modes must lie in [1, {self.n}], got {n_modes!r}")
-        t0 = time.perf_counter()
+        """All n eigenvalues (zero beyond the rank) and the rank's eigenvectors."""
         w, V = self._range_eig
-        k = min(k, w.size)
-        err = float(w[k] / w[0]) if k < w.size else 0.0
-        return LowRankCompliance(modes=V[:, :k].copy(), values=w[:k].copy(), error=err,
-                                 build_time=time.perf_counter() - t0, method="eigh")
-
-    def modes_for(self, rtol: float) -> int:
-        w, _ = self._range_eig
-        below = np.flatnonzero(w / w[0] < rtol)
-        return int(below[0]) if below.size else int(w.size)
+        return np.concatenate([w, np.zeros(self.n - w.size)]), V
 
 
 @dataclass(frozen=True, eq=False)
@@ -547,45 +529,29 @@ def _solve_blocks(solver, B_T: sp.spmatrix, B: sp.spmatrix, block_size: int,
                   n_threads: int = 1) -> np.ndarray:
     """B S B_T, solving the columns of B_T in blocks; B (m x n_dofs), B_T (n_dofs x q).
 
-    With ``n_threads`` > 1 the blocks are shared out to that many threads, each solving
-    with a one-thread BLAS (see :mod:`ehdfem.linalg.threads`).
+    With ``n_threads`` > 1 each block holds ``n_threads`` times ``block_size`` columns,
+    shared out to the threads by :func:`ehdfem.linalg.threads.solve_columns` (each part
+    on a one-thread BLAS).
     """
     B_T = sp.csc_matrix(B_T)
     q = B_T.shape[1]
     out = np.empty((B.shape[0], q))
     # about ten progress lines for the long builds (many right-hand sides), none for small ones
     level = logging.INFO if q * B.shape[0] >= 10**8 else logging.DEBUG
-    every = max(block_size, -(-q // 10))
-    n_threads = max(1, min(int(n_threads), -(-q // block_size)))
-    if n_threads > 1:  # as many blocks for every thread, none larger than block_size
-        n_blocks = -(-q // block_size)
-        n_blocks = -(-n_blocks // n_threads) * n_threads
-        block_size = -(-q // n_blocks)
-    starts = range(0, q, block_size)
-    t0 = time.perf_counter()
-    lock = threading.Lock()
-    done = [0]
-
-    def block(s):
-        F = B_T[:, s:s + block_size].toarray()
-        out[:, s:s + block_size] = B @ solve(F)
-        with lock:
-            before = done[0]
-            done[0] += F.shape[1]
-            if done[0] // every > before // every or done[0] == q:
-                logger.log(level, "compliance: %d of %d right-hand sides solved (%.1f s)",
-                           done[0], q, time.perf_counter() - t0)
-
-    if n_threads == 1:
-        solve = solver.solve
-        for s in starts:
-            block(s)
-        return out
-    # the pool's BLAS limit is set once, around all threads (threadpoolctl's limits are
+    n_threads = max(1, int(n_threads))
+    step = block_size * n_threads
+    every = max(step, -(-q // 10))
+    # solve_columns sets the BLAS limit once around its threads (threadpoolctl's limits are
     # process-wide: a per-solve limit entered and left by each thread would undo another's)
-    solve = replace(solver, blas_threads=None).solve
-    with blas_threads(1), ThreadPoolExecutor(max_workers=n_threads) as pool:
-        list(pool.map(block, starts))
+    solve = solver.solve if n_threads == 1 else replace(solver, blas_threads=None).solve
+    t0 = time.perf_counter()
+    for s in range(0, q, step):
+        F = B_T[:, s:s + step].toarray()
+        out[:, s:s + step] = B @ solve_columns(solve, F, n_threads)
+        done = min(s + step, q)
+        if done % every < step or done == q:
+            logger.log(level, "compliance: %d of %d right-hand sides solved (%.1f s)", done, q,
+                       time.perf_counter() - t0)
     return out
 
 
