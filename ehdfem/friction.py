@@ -140,25 +140,28 @@ def couette_stress_factor(H) -> np.ndarray:
     """
     H = np.asarray(H, dtype=float)
     z = H / 3.0
-    low = z <= 1.0
-    zl = np.clip(z, -1.0, 1.0)
+    psi = np.zeros_like(z)  # 0 below z = -1 (no wetted area); each branch on its points only
+    low = np.flatnonzero((z > -1.0) & (z <= 1.0))
+    zl = z.ravel()[low]
     poly = -55.0 + zl * (132.0 + zl * (345.0 + zl * (-160.0 + zl * (-405.0 + zl * (60.0 + 147.0 * zl)))))
     # the log term only where the wetted band is wider than the cut-off (exact: 0 else)
     log_cut = np.log(np.maximum((zl + 1.0) / _EPS_STAR, 1.0))
-    psi_low = 35.0 / 96.0 * ((1.0 - zl * zl) ** 3 * log_cut + poly / 60.0)
-    mid = (z > 1.0) & (z <= _Z_SERIES)
-    zm = np.where(mid, z, 1.5)  # a safe value off the branch (no log of 0)
+    flat = psi.reshape(-1)
+    flat[low] = 35.0 / 96.0 * ((1.0 - zl * zl) ** 3 * log_cut + poly / 60.0)
+    mid = np.flatnonzero((z > 1.0) & (z <= _Z_SERIES))
+    zm = z.ravel()[mid]
     log_mid = np.log((zm + 1.0) / (zm - 1.0))
     tail = zm / 15.0 * (66.0 + zm * zm * (30.0 * zm * zm - 80.0))
-    psi_mid = 35.0 / 96.0 * ((1.0 - zm * zm) ** 3 * log_mid + tail)
-    zs = np.maximum(z, _Z_SERIES)
+    flat[mid] = 35.0 / 96.0 * ((1.0 - zm * zm) ** 3 * log_mid + tail)
+    high = np.flatnonzero(z > _Z_SERIES)
+    zs = z.ravel()[high]
     inv2 = 1.0 / (zs * zs)
     series = np.zeros_like(zs)
     for m in _MOMENTS[::-1]:
         series = series * inv2 + m
-    psi_high = series / (3.0 * zs)
-    psi = np.where(low, psi_low, np.where(mid, psi_mid, psi_high))
-    return np.where(z <= -1.0, 0.0, np.maximum(psi, 0.0))
+    flat[high] = series / (3.0 * zs)
+    flat[np.isnan(z.ravel())] = np.nan
+    return np.maximum(psi, 0.0)
 
 
 def shear_stress_factors(H, gamma: float = 1.0, variance_ratio_difference: float = 1.0) -> tuple:

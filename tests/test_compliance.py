@@ -332,6 +332,12 @@ def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
                     rtol=1e-8)
     # more modes than the rank: the rank's (the others have eigenvalue zero)
     assert C.low_rank(r + 17).modes.shape[1] == r
+    # the modes' factors through the bore nodes: V = P X to round-off (the QR's R is well
+    # conditioned here), for the truncated and the full set; the dense route has none
+    for low in (lr, full):
+        P, X = low.factors
+        assert P is C.transfer and X.shape == (C.transfer.shape[1], low.n_modes)
+        assert np.abs(P @ X - low.modes).max() < 1e-12 * np.abs(low.modes).max()
     # the factors' products are the dense matrix's
     f = half_cosine(fm)
     assert_allclose(C.apply(f), C.matrix @ f, rtol=0, atol=1e-12 * np.abs(C.matrix @ f).max())
@@ -343,3 +349,4 @@ def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
     assert wd.size == r + RANGE_OVERSAMPLING
     assert np.abs(wd[:r] - w).max() < 1e-12 * w[0]
     assert D.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1
+    assert D.low_rank(50).factors is None

@@ -10,12 +10,14 @@ import dataclasses
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import ehdfem as ef
 from ehdfem.contact import ContactModel
 from ehdfem.ehd.instant import BearingFilm, FilmCoupling, ehd_equilibrium
 from ehdfem.ehd.load_cycle import LoadCycle, run_load_cycle
 from ehdfem.film.reynolds import gap_derivative_vector
+from ehdfem.linalg.sparse import FactoredColumns, RowStack, dense
 from ehdfem.structure.coupling import ElasticModel, StructureBlock, axial_stations
 
 C = 24e-6
@@ -70,7 +72,7 @@ def reference_jacobians(cpl, prob, p, s):
         fx, fy, fr = ops.load(d * blk.cq), ops.load(d * blk.sq), ops.load(d)
         dQdq[2:, k] += np.concatenate([blk.Cs @ (blk.S @ fx) / c, blk.Cs @ (blk.S @ fy) / c,
                                        -blk.lam * (blk.V.T @ fr) / c])
-    dQdp = np.vstack([cpl.f / cpl.scale, blk.Ap])
+    dQdp = np.vstack([cpl.f / cpl.scale, dense(blk.Ap)])
     return dR, dQdp, dQdq
 
 
@@ -79,14 +81,33 @@ class _Previous:
         self.film_content_nodal = content
 
 
-@pytest.mark.parametrize("flow_factors", [False, True])
-def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_factors):
+def factored_modes(mesh, V, n_bore=40, seed=5):
+    """Modes through a sparse film-from-bore transfer P (n x n_bore, three entries a row):
+    (P X, X) with X the least-squares bore coefficients of V, so that P X is exact."""
+    rng = np.random.default_rng(seed)
+    n = mesh.n_dofs
+    rows = np.repeat(np.arange(n), 3)
+    P = sp.csr_matrix((rng.random(3 * n), (rows, rng.integers(0, n_bore, 3 * n))), shape=(n, n_bore))
+    X = np.linalg.lstsq(P.toarray(), V, rcond=None)[0]
+    return P @ X, X, P
+
+
+@pytest.mark.parametrize("flow_factors,factored", [(False, False), (True, False), (True, True)])
+def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_factors, factored):
+    """The coupling's Jacobian blocks, built from the generators' products (dense modes, or
+    modes kept as the factors P X of a compliance through the bore nodes), against the
+    column-by-column reference."""
     geom, oil, mesh = bearing
     n = mesh.n_dofs
     zs, _ = axial_stations(mesh)
     Cs = 1e-10 * np.exp(-np.abs(zs[:, None] - zs[None, :]) / 0.01)  # m/N, a smooth SPD kernel
     V, lam = smooth_compliance(mesh, 10)
-    el = ElasticModel(shaft_compliance=Cs, housing_modes=V[:, -10:], housing_values=lam[-10:])
+    V, lam = V[:, -10:], lam[-10:]
+    factors = None
+    if factored:
+        V, X, P = factored_modes(mesh, V)
+        factors = (P, X)
+    el = ElasticModel(shaft_compliance=Cs, housing_modes=V, housing_values=lam, housing_factors=factors)
     contact = ContactModel.from_surfaces(0.13e-6, 0.28e-6, 0.05, 1e-3, 210e9, 0.3, 70e9, 0.33,
                                          flow_factors=flow_factors)
     rng = np.random.default_rng(3)
@@ -103,6 +124,9 @@ def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_fact
     assert np.abs(cpl.state_of(prob).dpc_q).max() > 1e10  # contact (Pa/m): the asperity blocks count
     dR, dQdp, dQds, dQdq = cpl.jacobians(prob, p, s, q)
     rR, rQdp, rQdq = reference_jacobians(cpl, prob, p, s)
+    if factored:  # the products go through the factors (RowStack, FactoredColumns)
+        assert isinstance(cpl.struct.Ap, RowStack)
+        assert isinstance(cpl.struct.Vc, FactoredColumns)
     # round-off: the sums run in another order (tolerance relative to each block's size)
     np.testing.assert_allclose(dR, rR, rtol=0, atol=1e-11 * np.abs(rR).max())
     np.testing.assert_allclose(dQdp, rQdp, rtol=0, atol=1e-13 * np.abs(rQdp).max())
@@ -123,6 +147,14 @@ def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_fact
     np.testing.assert_allclose(lazy_q @ V, dQdq @ V, rtol=0, atol=1e-12 * np.abs(dQdq @ V).max())
     np.testing.assert_allclose(lazy_q @ V[:, 0], dQdq @ V[:, 0], rtol=0,
                                atol=1e-12 * np.abs(dQdq @ V[:, 0]).max())
+    # dQ/dp as it is kept (factored rows where the structure has them): the same matrix,
+    # its products, and its columns on a subset of the dofs (the Newton's free dofs)
+    lazy_p = cpl.jacobians(prob, p, s, q, lazy=True)[1]
+    W = rng.standard_normal((n, 2))
+    cols = np.arange(0, n, 3)
+    np.testing.assert_allclose(dense(lazy_p), dQdp, rtol=0, atol=1e-14 * np.abs(dQdp).max())
+    np.testing.assert_allclose(lazy_p @ W, dQdp @ W, rtol=0, atol=1e-13 * np.abs(dQdp @ W).max())
+    np.testing.assert_allclose(dense(lazy_p[:, cols]), dQdp[:, cols], rtol=0, atol=1e-14 * np.abs(dQdp).max())
 
 
 def test_round_off_modes_are_dropped_and_the_answer_is_unchanged(bearing):

@@ -16,7 +16,17 @@ import ehdfem as ef
 from ehdfem.linalg import ordering, solvers
 from ehdfem.linalg.ordering import OrderedLU, PermutedPattern, permuted
 from ehdfem.linalg.settings import DirectSettings, NestedSettings, NewtonSettings, SolverSettings
-from ehdfem.linalg.sparse import ColumnScaled, ColumnScaledSum, GeneratedColumns, ProductTerms, RowScaled
+from ehdfem.linalg.sparse import (
+    ColumnScaled,
+    ColumnScaledSum,
+    FactoredColumns,
+    FactoredRows,
+    GeneratedColumns,
+    ProductTerms,
+    RowScaled,
+    RowStack,
+    is_zero,
+)
 
 #: the ROSS comparison's bearing (studies/benchmarks/bench_ross.py): L/D = 1, c = 0.1 mm,
 #: eps = 0.6, 100 rad/s, a supply line of zero gauge pressure at h_max
@@ -117,6 +127,68 @@ def test_border_operators_are_their_dense_matrices(seed):
         assert np.abs(A @ v - ref @ v).max() <= tol * np.abs(v).max()
         assert np.abs(A @ V - ref @ V).max() <= tol * np.abs(V).max()
     assert not np.any(op.toarray()[:, [3, 7]])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_factored_blocks_are_their_dense_matrices(seed):
+    """Dense blocks kept as factors (the housing modes through the bore nodes):
+    FactoredColumns P X (sparse n x b times dense b x k) and FactoredRows L S (dense m x b
+    times sparse b x n), side by side and stacked with dense rows (RowStack), give the
+    dense matrices' products from either side, rows, columns and the matrices themselves
+    to round-off (1e-13 of the largest entry times the inner dimension: sums in another
+    order); in the border's products (GeneratedColumns, ColumnScaled) they stand for the
+    dense arrays."""
+    rng = np.random.default_rng(seed)
+    n, b, k, m = 50, 12, 7, 9
+    P = sp.random(n, b, density=0.25, random_state=seed, format="csr")
+    X = rng.standard_normal((b, k))
+    G = FactoredColumns(P, X)
+    Gd = P.toarray() @ X
+    tol = 1e-13 * np.abs(Gd).max() * b
+    v, V, w = rng.standard_normal(k), rng.standard_normal((k, 3)), rng.standard_normal(n)
+    rows = np.array([3, 7, 7, 20])
+    assert G.shape == Gd.shape
+    assert np.abs(G.toarray() - Gd).max() <= tol
+    assert np.abs(G @ v - Gd @ v).max() <= tol * np.abs(v).max() * k
+    assert np.abs(G @ V - Gd @ V).max() <= tol * np.abs(V).max() * k
+    assert np.abs(w @ G - w @ Gd).max() <= tol * np.abs(w).max() * n
+    assert np.abs(G.rmatvec(w) - Gd.T @ w).max() <= tol * np.abs(w).max() * n
+    assert np.abs(G[rows] - Gd[rows]).max() <= tol
+    J = sp.random(n, n, density=0.1, random_state=seed + 1, format="csr")
+    assert np.abs(G.premultiplied(J) - J.toarray() @ Gd).max() <= tol * n
+    H = FactoredColumns(sp.csr_matrix(np.ones((n, 1))), np.array([[-2.0]]))
+    both = H.hstack(G)
+    assert np.abs(both.toarray() - np.hstack([-2.0 * np.ones((n, 1)), Gd])).max() <= tol
+    # in GeneratedColumns: the same as the dense generator
+    gen, gen_d = (GeneratedColumns(n, k + 1, [(J, np.arange(k + 1), g)]) for g in (both, both.toarray()))
+    assert np.abs(gen.toarray() - gen_d.toarray()).max() <= tol * n
+    u = rng.standard_normal(k + 1)
+    assert np.abs(gen @ u - gen_d @ u).max() <= tol * n * np.abs(u).max() * k
+    # FactoredRows and a RowStack with a dense block
+    L, S = rng.standard_normal((m, b)), sp.random(b, n, density=0.25, random_state=seed + 2, format="csr")
+    R = FactoredRows(L, S)
+    D = rng.standard_normal((2, n))
+    st = RowStack([D, R])
+    ref = np.vstack([D, L @ S.toarray()])
+    cols = np.array([0, 5, 6, 30, 49])
+    W = rng.standard_normal((n, 4))
+    assert st.shape == ref.shape
+    for A, Ad in ((R, ref[2:]), (st, ref)):
+        t = 1e-13 * np.abs(Ad).max() * b
+        assert np.abs(A.toarray() - Ad).max() <= t
+        assert np.abs(A @ w - Ad @ w).max() <= t * np.abs(w).max() * n
+        assert np.abs(A @ W - Ad @ W).max() <= t * np.abs(W).max() * n
+        assert np.abs(A[:, cols].toarray() - Ad[:, cols]).max() <= t
+        assert not is_zero(A)
+    sc = rng.standard_normal(n) * (np.arange(n) % 2)
+    cs, cs_d = ColumnScaled([(st, sc)]), ColumnScaled([(ref, sc)])
+    assert np.abs(cs @ W - cs_d @ W).max() <= 1e-12 * np.abs(cs_d @ W).max()
+    assert np.abs(cs.toarray() - cs_d.toarray()).max() <= 1e-13 * np.abs(ref).max() * b
+    assert is_zero(FactoredRows(np.zeros((2, b)), S)) and is_zero(np.zeros((2, 3)))
+    with pytest.raises(IndexError, match=r"\[:, columns\]"):
+        R[0]
+    with pytest.raises(ValueError, match="X has 3 rows, P 12 columns"):
+        FactoredColumns(P, X[:3])
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -24,7 +24,7 @@ from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS
-from ..linalg.sparse import GeneratedColumns, ProductTerms
+from ..linalg.sparse import FactoredColumns, GeneratedColumns, ProductTerms, RowStack, dense
 from ..structure.coupling import ElasticModel, StructureBlock, axial_stations
 from .options import FilmOptions, as_options
 
@@ -409,15 +409,20 @@ class FilmCoupling:
         # is a . interp(G[:, k]) with a = cos phi, sin phi or 1 (StructureBlock.column_groups)
         groups = []
         if self.solve_position:
-            one = -c * np.ones((phin.size, 1))
+            one = FactoredColumns(sp.csr_matrix(np.ones((phin.size, 1))), np.array([[-c]]))
             groups += [("cos", np.array([0]), one), ("sin", np.array([1]), one)]
         if self.struct is not None:
             groups += self.struct.column_groups(self.nj)
         # one group per weight (fewer sparse assemblies per Newton step)
         merged = {}
         for name, cols, G in groups:
-            mc, mg = merged.get(name, (np.zeros(0, dtype=int), np.zeros((phin.size, 0))))
-            merged[name] = (np.concatenate([mc, cols]), np.hstack([mg, G]))
+            if name not in merged:
+                merged[name] = (cols, G)  # a factored generator stays factored
+                continue
+            mc, mg = merged[name]
+            both = isinstance(mg, FactoredColumns) and isinstance(G, FactoredColumns)
+            merged[name] = (np.concatenate([mc, cols]),
+                            mg.hstack(G) if both else np.hstack([dense(mg), dense(G)]))
         self._groups = [(name, cols, G) for name, (cols, G) in merged.items()]
         self._dQdp = None  # the global rows' pressure coefficients (constant)
 
@@ -575,8 +580,11 @@ class FilmCoupling:
                 rows_p.append(self.f / self.scale)
             if self.struct is not None and self.struct.m:
                 rows_p.append(self.struct.Ap)
-            self._dQdp = np.vstack(rows_p)
-            self._dQds = np.zeros_like(self._dQdp)
+            if all(isinstance(r, np.ndarray) for r in rows_p):
+                self._dQdp = np.vstack(rows_p)
+            else:  # the housing modes' rows as factors (RowStack)
+                self._dQdp = RowStack(rows_p)
+            self._dQds = np.zeros(self._dQdp.shape)
         dQdp, dQds = self._dQdp, self._dQds
         # dQ/dq: the structure's identity, the journal's dense rows and the contact's rows
         # of the structure as products on the dofs in contact (ProductTerms; dense unless lazy)
@@ -595,7 +603,7 @@ class FilmCoupling:
             terms = self.struct.contact_jacobian(st.dpc_q, self._groups, m, offset=self.nj, lazy=True)
         dQdq = ProductTerms(base, terms)
         if not lazy:
-            dQdq = dQdq.toarray()
+            dQdq, dQdp = dQdq.toarray(), dense(dQdp)
         return dR, dQdp, dQds, dQdq
 
 
@@ -1197,7 +1205,8 @@ def _scaled(elastic, kappa):
         housing_values=None if elastic.housing_values is None else kappa * elastic.housing_values,
         housing_diagonal=None if elastic.housing_diagonal is None else kappa * elastic.housing_diagonal,
         mode_rtol=elastic.mode_rtol,
-        housing_residual=None if elastic.housing_residual is None else kappa * elastic.housing_residual)
+        housing_residual=None if elastic.housing_residual is None else kappa * elastic.housing_residual,
+        housing_factors=elastic.housing_factors)
 
 
 def ehd_equilibrium(mesh: FilmMesh, geom: BearingGeometry, oil, load, speed: float, elastic, *,

@@ -31,6 +31,7 @@ from ..linalg.sparse import (
     RowScaled,
     col_scaled_csc,
     dense,
+    is_zero,
     principal_block,
     rings,
 )
@@ -510,7 +511,7 @@ def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.nd
     if kept is None or kept[0] is not D:
         if len(state.free_columns) >= 4:  # a coupling with new arrays at every step
             state.free_columns.pop(next(iter(state.free_columns)))
-        kept = state.free_columns[id(D)] = (D, D[:, free] if np.any(D) else None)
+        kept = state.free_columns[id(D)] = (D, None if is_zero(D) else D[:, free])
     return kept[1]
 
 

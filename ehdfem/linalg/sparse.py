@@ -1,7 +1,9 @@
 """Sparse helpers: graph rings, row gathers and principal blocks (the local active-set rounds),
 fixed-pattern sums of column-scaled matrices (the Newton matrices), and the border's dense
 blocks as products (:class:`GeneratedColumns`, :class:`RowScaled`, :class:`ColumnScaled`,
-:class:`ProductTerms`)."""
+:class:`ProductTerms`), and dense blocks kept as a sparse times a small dense factor
+(:class:`FactoredColumns`, :class:`FactoredRows`, :class:`RowStack`: the housing modes through
+the bore nodes)."""
 
 from __future__ import annotations
 
@@ -129,6 +131,157 @@ def dense(X) -> np.ndarray:
     return X if isinstance(X, np.ndarray) else X.toarray()
 
 
+def premultiplied(J, G) -> np.ndarray:
+    """``J @ G`` as a dense array for a sparse ``J`` and a dense or factored ``G``
+    (:class:`FactoredColumns`: ``(J P) X``)."""
+    if isinstance(G, FactoredColumns):
+        return G.premultiplied(J)
+    return np.asarray(J @ G)
+
+
+def is_zero(D) -> bool:
+    """Whether a dense or factored block is zero."""
+    return not D.any() if hasattr(D, "any") else not np.any(D)
+
+
+class FactoredColumns:
+    """An n x k dense matrix kept as ``P X``: a sparse n x b ``P`` times a dense b x k ``X``
+    with b much smaller than n.
+
+    The housing modes on the film's dofs are this where the compliance comes through the
+    bore nodes (C = P S_b P^T, :class:`~ehdfem.structure.compliance.FactoredCompliance`):
+    their range is P's, so V = P X with X = R^-1 U from the QR of P. A product with a
+    vector then reads the b x k factor (on the rod's bore 1 140 x 600, 5.5 MB, held in the
+    cache) and P's nnz instead of the n x k array (6 272 x 600, 30 MB, from memory): about
+    8 times faster on the main job's film.
+
+    Parameters
+    ----------
+    P : sparse matrix, shape (n, b)
+    X : ndarray, shape (b, k)
+    """
+
+    __array_ufunc__ = None  # ``ndarray @ self`` calls __rmatmul__
+
+    def __init__(self, P, X):
+        self.P = sp.csr_matrix(P)
+        self.X = np.ascontiguousarray(X, dtype=float)
+        if self.P.shape[1] != self.X.shape[0]:
+            raise ValueError(f"X has {self.X.shape[0]} rows, P {self.P.shape[1]} columns")
+        self.shape = (self.P.shape[0], self.X.shape[1])
+        self._PT = None
+
+    def __matmul__(self, v):
+        return self.P @ (self.X @ np.asarray(v, dtype=float))
+
+    def __rmatmul__(self, w):
+        """``w @ (P X)`` for w of shape (n,) or (r, n)."""
+        w = np.asarray(w, dtype=float)
+        return (self.PT @ w.T).T @ self.X
+
+    @property
+    def PT(self) -> sp.csr_matrix:
+        """P^T in CSR (built once)."""
+        if self._PT is None:
+            self._PT = self.P.T.tocsr()
+        return self._PT
+
+    def rmatvec(self, w) -> np.ndarray:
+        """``(P X)^T w``."""
+        return self.X.T @ (self.PT @ np.asarray(w, dtype=float))
+
+    def __getitem__(self, rows) -> np.ndarray:
+        """The rows ``rows`` (an index array) as a dense array."""
+        return np.asarray(self.P[rows] @ self.X)
+
+    def premultiplied(self, J) -> np.ndarray:
+        """``J (P X)`` as a dense array, as ``(J P) X``."""
+        return np.asarray((J @ self.P) @ self.X)
+
+    def scaled(self, a: float) -> FactoredColumns:
+        """``a P X``."""
+        return FactoredColumns(self.P, a * self.X)
+
+    def hstack(self, other: FactoredColumns) -> FactoredColumns:
+        """``[self, other]`` side by side: ``[P1 P2] diag(X1, X2)``."""
+        X = np.zeros((self.X.shape[0] + other.X.shape[0], self.shape[1] + other.shape[1]))
+        X[:self.X.shape[0], :self.shape[1]] = self.X
+        X[self.X.shape[0]:, self.shape[1]:] = other.X
+        return FactoredColumns(sp.hstack([self.P, other.P], format="csr"), X)
+
+    def toarray(self) -> np.ndarray:
+        return np.asarray(self.P @ self.X)
+
+
+class FactoredRows:
+    """An m x n dense matrix kept as ``L S``: a dense m x b ``L`` times a sparse b x n ``S``.
+
+    The housing modes' rows of the structural residual in the film pressure,
+    -(lam / c) V^T M = -(lam / c) X^T (P^T M) with the modes V = P X (:class:`FactoredColumns`).
+
+    Parameters
+    ----------
+    L : ndarray, shape (m, b)
+    S : sparse matrix, shape (b, n)
+    """
+
+    __array_ufunc__ = None
+
+    def __init__(self, L, S):
+        self.L = np.ascontiguousarray(L, dtype=float)
+        self.S = sp.csr_matrix(S)
+        if self.L.shape[1] != self.S.shape[0]:
+            raise ValueError(f"L has {self.L.shape[1]} columns, S {self.S.shape[0]} rows")
+        self.shape = (self.L.shape[0], self.S.shape[1])
+
+    def __matmul__(self, v):
+        v = np.asarray(v, dtype=float)
+        return self.L @ np.asarray(self.S @ v)
+
+    def __getitem__(self, key) -> FactoredRows:
+        """``self[:, cols]`` (the only indexing the border uses)."""
+        if not (isinstance(key, tuple) and len(key) == 2 and key[0] == slice(None)):
+            raise IndexError("FactoredRows supports [:, columns] only")
+        return FactoredRows(self.L, self.S[:, key[1]])
+
+    def any(self) -> bool:
+        return bool(np.any(self.L)) and self.S.count_nonzero() > 0
+
+    def toarray(self) -> np.ndarray:
+        return np.asarray((self.S.T @ self.L.T).T)
+
+
+class RowStack:
+    """Blocks of rows, dense arrays or :class:`FactoredRows`, stacked: the border's global rows
+    in the film pressure (the journal's and the shaft's dense rows, the housing modes'
+    factored ones)."""
+
+    __array_ufunc__ = None
+
+    def __init__(self, blocks):
+        self.blocks = tuple(b for b in blocks if b.shape[0])
+        n = {b.shape[1] for b in self.blocks}
+        if len(n) != 1:
+            raise ValueError(f"the blocks have different numbers of columns: {sorted(n)}")
+        self.shape = (sum(b.shape[0] for b in self.blocks), n.pop())
+
+    def __matmul__(self, v):
+        v = np.asarray(v, dtype=float)
+        return np.concatenate([np.asarray(b @ v) for b in self.blocks], axis=0)
+
+    def __getitem__(self, key) -> RowStack:
+        """``self[:, cols]``."""
+        if not (isinstance(key, tuple) and len(key) == 2 and key[0] == slice(None)):
+            raise IndexError("RowStack supports [:, columns] only")
+        return RowStack([b[:, key[1]] for b in self.blocks])
+
+    def any(self) -> bool:
+        return any(not is_zero(b) for b in self.blocks)
+
+    def toarray(self) -> np.ndarray:
+        return np.vstack([dense(b) for b in self.blocks])
+
+
 class GeneratedColumns:
     """An n x m dense matrix kept as the sum of products ``J_g G_g`` placed in the columns
     ``cols_g``: sparse n x n matrices ``J_g`` times dense n x k_g generators ``G_g``.
@@ -144,8 +297,9 @@ class GeneratedColumns:
     ----------
     n, m : int
         The shape.
-    terms : sequence of (sparse matrix, ndarray of int, ndarray)
-        ``(J_g, cols_g, G_g)``; columns in no term are zero.
+    terms : sequence of (sparse matrix, ndarray of int, ndarray or FactoredColumns)
+        ``(J_g, cols_g, G_g)``; columns in no term are zero. A factored ``G_g = P X``
+        (:class:`FactoredColumns`) costs b k_g + nnz(P) + nnz(J_g) per product.
     """
 
     def __init__(self, n: int, m: int, terms):
@@ -164,7 +318,7 @@ class GeneratedColumns:
         """The dense matrix."""
         out = np.zeros(self.shape)
         for J, cols, G in self.terms:
-            out[:, cols] = J @ G
+            out[:, cols] = premultiplied(J, G)
         return out
 
 
@@ -214,6 +368,8 @@ class ColumnScaled:
         for D, sc in self.parts:
             if X.ndim == 1:
                 term = D @ (sc * X)
+            elif not isinstance(D, np.ndarray):  # factored: its product costs nnz, not m n
+                term = D @ (sc[:, None] * X)
             else:  # a matrix product: the columns of zero scale (a film's cavity) left out
                 nz = np.flatnonzero(sc)
                 if nz.size < ZERO_COLUMNS_SKIPPED * sc.size:
@@ -227,7 +383,7 @@ class ColumnScaled:
         """The dense matrix."""
         out = None
         for D, sc in self.parts:
-            term = D * sc
+            term = dense(D) * sc
             out = term if out is None else out + term
         return out
 

@@ -58,6 +58,12 @@ from .housing import Housing, blas_threads
 
 logger = logging.getLogger(__name__)
 
+#: a factored compliance keeps its modes' bore coefficients X (V = P X) where the QR of the
+#: transfer P has no pivot below FACTOR_MIN_PIVOT of the largest and P X meets V to
+#: FACTOR_TOL of its largest entry (the rod's bore: pivots within a factor 16, 1.7e-15)
+FACTOR_MIN_PIVOT = 1e-8
+FACTOR_TOL = 1e-12
+
 __all__ = [
     "CirculantCompliance",
     "Compliance",
@@ -118,6 +124,12 @@ class LowRankCompliance:
         for the randomised form).
     build_time : float
         Wall-clock time to build it, s.
+    factors : tuple (scipy.sparse.csr_matrix, ndarray) or None
+        ``(P, X)`` with ``modes = P X`` to round-off, where the compliance comes through the
+        bore nodes (:class:`FactoredCompliance`): the sparse film-from-bore transfer P
+        (n_film x n_bore) and the modes' bore coefficients X (n_bore x k). The coupling's
+        products with the modes then cost n_bore k instead of n_film k
+        (:class:`~ehdfem.linalg.sparse.FactoredColumns`). None otherwise.
     """
 
     modes: np.ndarray
@@ -125,6 +137,7 @@ class LowRankCompliance:
     error: float
     build_time: float = 0.0
     method: str = "eigh"
+    factors: tuple | None = None
 
     @property
     def n(self) -> int:
@@ -337,11 +350,38 @@ class FactoredCompliance(_Checked):
     def _range_eig(self):
         """All ``rank`` eigenpairs of C on its range, descending, from the QR of P; the
         eigenvalues beyond them are exactly zero."""
+        w, V, _ = self._range_factors
+        return w, V
+
+    @cached_property
+    def _range_factors(self):
+        """(eigenvalues, eigenvectors V = Q U, their bore coefficients X = R^-1 U with
+        V = P X, or None where R is too ill-conditioned for that to hold to round-off)."""
         with blas_threads(solve_threads()):
             Q, R = np.linalg.qr(self.transfer.toarray())
             M = R @ self.bore @ R.T
             w, U = np.linalg.eigh(0.5 * (M + M.T))
-        return np.maximum(w[::-1], 0.0), Q @ U[:, ::-1]
+            U = U[:, ::-1]
+            V = Q @ U
+            X = None
+            d = np.abs(np.diagonal(R))
+            if d.size and d.min() > FACTOR_MIN_PIVOT * d.max():
+                X = sla.solve_triangular(R, U, check_finite=False)
+                err = float(np.abs(self.transfer @ X - V).max()) / max(float(np.abs(V).max()), 1e-300)
+                if not err <= FACTOR_TOL:
+                    logger.debug("the modes' bore coefficients miss P X = V by %.2e: not kept", err)
+                    X = None
+        return np.maximum(w[::-1], 0.0), V, X
+
+    def low_rank(self, n_modes: int) -> LowRankCompliance:
+        """As :meth:`Compliance.low_rank`, with the modes' factors ``(P, X)`` (V = P X) where
+        they hold to round-off (:attr:`LowRankCompliance.factors`)."""
+        low = super().low_rank(n_modes)
+        w, V, X = self._range_factors
+        k = low.n_modes
+        if X is None or k > V.shape[1] or low.modes.shape[1] != k:
+            return low
+        return replace(low, factors=(self.transfer, X[:, :k].copy()))
 
     @cached_property
     def _eig(self):

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 
 from .._validation import finite_array
 from ..film.mesh import FilmMesh
-from ..linalg.sparse import ProductTerms
+from ..linalg.sparse import FactoredColumns, FactoredRows, ProductTerms, RowStack
 
 
 def axial_stations(mesh: FilmMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -70,6 +70,11 @@ class ElasticModel:
         Housing modes with an eigenvalue at or below ``mode_rtol`` times the largest are
         left out of the unknowns: round-off of the eigen-decomposition (about n eps),
         whose amplitude is zero to round-off. Default 1e-12; negative keeps every mode.
+    housing_factors : tuple (sparse matrix, ndarray), optional
+        ``(P, X)`` with ``housing_modes = P X`` (:attr:`~ehdfem.structure.compliance.
+        LowRankCompliance.factors`: a compliance through the bore nodes): the coupling then
+        applies the modes as these factors, b k + nnz(P) operations per product instead of
+        n k (:class:`~ehdfem.linalg.sparse.FactoredColumns`).
     """
 
     shaft_compliance: np.ndarray | None = None
@@ -78,6 +83,7 @@ class ElasticModel:
     housing_diagonal: np.ndarray | None = None
     mode_rtol: float = 1e-12
     housing_residual: np.ndarray | None = None
+    housing_factors: tuple | None = None
     #: the model's StructureBlocks, keyed by (id(mesh), clearance): built once per film
     #: mesh by StructureBlock.cached and dropped with the model
     _blocks: dict = field(default_factory=dict, init=False, repr=False, compare=False)
@@ -99,6 +105,15 @@ class ElasticModel:
                                  f"smallest {lam.min()!r} m/N")
             # round-off of the eigen-decomposition: clip to zero
             object.__setattr__(self, "housing_values", np.maximum(lam, 0.0))
+        if self.housing_factors is not None:
+            if self.housing_modes is None:
+                raise ValueError("housing_factors need housing_modes")
+            P, X = self.housing_factors
+            X = finite_array("housing_factors", X)
+            if (not sp.issparse(P) or X.ndim != 2 or P.shape != (self.housing_modes.shape[0], X.shape[0])
+                    or X.shape[1] != self.housing_modes.shape[1]):
+                raise ValueError(f"housing_factors: P of shape {getattr(P, 'shape', None)} (sparse) and X "
+                                 f"of shape {X.shape} do not give modes of shape {self.housing_modes.shape}")
         if self.housing_diagonal is not None:
             d = finite_array("housing_diagonal", self.housing_diagonal)
             if np.any(d < 0):
@@ -121,7 +136,8 @@ class ElasticModel:
         kw = {"shaft_compliance": shaft_compliance, "housing_residual": residual}
         if compliance is not None:
             if hasattr(compliance, "modes"):
-                kw.update(housing_modes=compliance.modes, housing_values=compliance.values)
+                kw.update(housing_modes=compliance.modes, housing_values=compliance.values,
+                          housing_factors=getattr(compliance, "factors", None))
             elif hasattr(compliance, "diagonal"):
                 kw.update(housing_diagonal=compliance.diagonal)
             else:
@@ -172,6 +188,8 @@ class StructureBlock:
             self.S, self.Cs, self.station = S, Cs, st
             self.n_shaft = 2 * zs.size
             self.H = -c * (st[:, None] == np.arange(zs.size)[None, :]).astype(float)
+            # the same as factors (the stations' indicator times -c I): the coupling's products
+            self.Hop = FactoredColumns(S.T, -c * np.eye(zs.size))
         self.n_modes = 0
         self.n_modes_model = 0
         self.mode_index = np.zeros(0, dtype=int)
@@ -188,7 +206,12 @@ class StructureBlock:
             self.mode_index = np.flatnonzero(lam > model.mode_rtol * lmax) if lmax > 0 else self.mode_index
             self.V, self.lam = V[:, self.mode_index], lam[self.mode_index]
             self.n_modes = self.mode_index.size
-            self.Vc = c * self.V  # nodal gap fields of the modes
+            # the modes as an operator: V itself, or its factors P X through the bore nodes
+            self.modes = self.V
+            if model.housing_factors is not None:
+                P, X = model.housing_factors
+                self.modes = FactoredColumns(P, np.asarray(X, dtype=float)[:, self.mode_index])
+            self.Vc = c * self.V if isinstance(self.modes, np.ndarray) else self.modes.scaled(c)
         self.m = self.n_shaft + self.n_modes
         self.n_full = self.n_shaft + self.n_modes_model
         self.diagonal = None if model.housing_diagonal is None else np.asarray(model.housing_diagonal)
@@ -203,14 +226,27 @@ class StructureBlock:
         # dense p-coefficient of the structural residual rows (scaled by 1/c)
         blocks = []
         if self.n_shaft:
-            # w_X - Cs S F_X = 0 with F_X = -Nx p - fc_X: coefficient of p is +Cs S Nx
-            blocks.append(self.Cs @ (self.S @ self.Nx).toarray() / c)
-            blocks.append(self.Cs @ (self.S @ self.Ny).toarray() / c)
+            # w_X - Cs S F_X = 0 with F_X = -Nx p - fc_X: coefficient of p is +Cs S Nx, kept
+            # as its factors (Cs / c, the sparse station sums S Nx)
+            blocks.append(FactoredRows(self.Cs / c, self.S @ self.Nx))
+            blocks.append(FactoredRows(self.Cs / c, self.S @ self.Ny))
+        factored = None
         if self.n_modes:
             # a - lam V^T r = 0 with r = Mc p + int p_c phi: coefficient of p is -lam V^T Mc
-            # (Mc is symmetric: V^T Mc = (Mc V)^T)
-            blocks.append(-(self.lam[:, None] * (self.Mc @ self.V).T) / c)
-        self.Ap = np.vstack(blocks) if blocks else np.zeros((0, n))
+            # (Mc is symmetric: V^T Mc = (Mc V)^T); with V = P X: -(lam / c) X^T (P^T Mc)
+            if isinstance(self.modes, np.ndarray):
+                blocks.append(-(self.lam[:, None] * (self.Mc @ self.V).T) / c)
+            else:
+                factored = FactoredRows(-(self.lam[:, None] / c) * self.modes.X.T,
+                                        (self.modes.PT @ self.Mc).tocsr())
+        if factored is not None:
+            blocks.append(factored)
+        if not blocks:
+            self.Ap = np.zeros((0, n))
+        elif all(isinstance(b, np.ndarray) for b in blocks):
+            self.Ap = np.vstack(blocks)
+        else:
+            self.Ap = RowStack(blocks)
 
     @classmethod
     def cached(cls, mesh: FilmMesh, model: ElasticModel, c: float) -> StructureBlock:
@@ -254,7 +290,7 @@ class StructureBlock:
         gn = np.zeros(self.mesh.n_dofs)
         gq = np.zeros_like(self.cq)
         if ns:
-            wx, wy = self.H @ y[:ns], self.H @ y[ns:self.n_shaft]
+            wx, wy = self.Hop @ y[:ns], self.Hop @ y[ns:self.n_shaft]
             gn = wx * self.cos_n + wy * self.sin_n
             ops = self.mesh.ops
             gq = ops.interpolate(wx) * self.cq + ops.interpolate(wy) * self.sq
@@ -280,9 +316,15 @@ class StructureBlock:
             if self.n_shaft:
                 parts += [self.Cs @ (self.S @ fx) / self.c, self.Cs @ (self.S @ fy) / self.c]
             if self.n_modes:
-                parts.append(-self.lam * (self.V.T @ fr) / self.c)
+                parts.append(-self.lam * self.modes_transpose(fr) / self.c)
             out = out + np.concatenate(parts)
         return out
+
+    def modes_transpose(self, f) -> np.ndarray:
+        """V^T f (the kept modes' components of nodal forces f)."""
+        if isinstance(self.modes, np.ndarray):
+            return self.V.T @ f
+        return self.modes.rmatvec(f)
 
     def column_groups(self, offset: int = 0) -> list:
         """The structure's unknowns as gap generators: (weight name, column indices, G)
@@ -293,7 +335,7 @@ class StructureBlock:
         ns = self.n_shaft // 2
         out = []
         if ns:
-            out += [("cos", offset + np.arange(ns), self.H), ("sin", offset + ns + np.arange(ns), self.H)]
+            out += [("cos", offset + np.arange(ns), self.Hop), ("sin", offset + ns + np.arange(ns), self.Hop)]
         if self.n_modes:
             out.append(("one", offset + self.n_shaft + np.arange(self.n_modes), self.Vc))
         return out
@@ -390,7 +432,7 @@ class StructureBlock:
             row_ops += [(offset + np.arange(ns), Us, "cos"), (offset + ns + np.arange(ns), Us, "sin")]
         if self.n_modes:
             row_ops.append((offset + self.n_shaft + np.arange(self.n_modes),
-                            -(self.lam[:, None] / self.c) * self.V[dofs].T, "one"))
+                            -(self.lam[:, None] / self.c) * self.modes[dofs].T, "one"))
         terms = []
         for name, cols, G in groups:
             Gs = G[dofs]
@@ -428,7 +470,7 @@ class StructureBlock:
         if not self.n_modes:
             u = np.zeros(self.mesh.n_dofs)
         else:
-            u = self.c * self.V @ np.asarray(y)[self.n_shaft:self.m]
+            u = self.c * (self.modes @ np.asarray(y)[self.n_shaft:self.m])
         if p is not None and self.residual_operator is not None:
             u = u + self.residual_displacement(p)
         return u
