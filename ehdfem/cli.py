@@ -72,6 +72,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="threads of the BLAS behind the dense and multi-column solves (default 1)",
     )
+    run.add_argument(
+        "--threads",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="threads sharing the multi-column solves and the compliance's decompositions, "
+             "the BLAS left at --blas-threads (default: as many as --blas-threads)",
+    )
     check = sub.add_parser("check", help="validate a case file and print the resolved case as JSON")
     check.add_argument("case", type=Path, metavar="CASE.toml")
     sw = sub.add_parser(
@@ -166,7 +174,8 @@ def _run(args) -> int:
                 return 1
             return 0
         out_dir = args.out if args.out is not None else Path("out") / args.case.stem
-        summary = run_case(case, out_dir, progress=not args.quiet, blas_threads=args.blas_threads)
+        summary = run_case(case, out_dir, progress=not args.quiet, blas_threads=args.blas_threads,
+                           threads=args.threads)
     except CaseError as err:
         where = f"{args.case}: " if err.key is not None else ""  # file-level messages name it
         print(f"ehdfem: error: {where}{_one_line(err)}", file=sys.stderr)

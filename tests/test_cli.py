@@ -228,12 +228,16 @@ def test_builders_from_a_case_match_the_case(tmp_path):
     assert elastic_from_case(static, m2) == (None, {})
 
 
-@pytest.mark.parametrize("flag, expected", [([], 1), (["--blas-threads", "2"], 2)])
+@pytest.mark.parametrize("flag, expected", [([], (1, 1)), (["--blas-threads", "2"], (2, 2)),
+                                           (["--threads", "2"], (1, 2)),
+                                           (["--threads", "3", "--blas-threads", "2"], (2, 3))])
 def test_run_sizes_the_blas_pools(tmp_path, monkeypatch, flag, expected):
-    """``--blas-threads`` (default 1) holds while the runner computes."""
+    """``--blas-threads`` (default 1) and ``--threads`` (default: the BLAS pool's size) hold
+    while the runner computes: (BLAS pool, thread budget of the multi-column solves)."""
     from threadpoolctl import threadpool_info
 
     from ehdfem.cases import runners
+    from ehdfem.linalg.threads import solve_threads
 
     if not any(d["user_api"] == "blas" for d in threadpool_info()):
         pytest.skip("no BLAS thread pool visible to threadpoolctl")
@@ -241,7 +245,8 @@ def test_run_sizes_the_blas_pools(tmp_path, monkeypatch, flag, expected):
     real = runners.RUNNERS["static"]
 
     def spy(case, out_dir):
-        seen.append(max(d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"))
+        seen.append((max(d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"),
+                     solve_threads()))
         return real(case, out_dir)
 
     monkeypatch.setitem(runners.RUNNERS, "static", spy)

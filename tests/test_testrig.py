@@ -112,7 +112,7 @@ def test_readme_main_job_is_the_converged_case_with_the_rod():
 
 @pytest.mark.slow
 def test_readme_main_job_runs_in_at_the_edges(tmp_path):
-    """The README's main job itself (about 2 min on two threads): edge-only wear, within
+    """The README's main job itself (about 1.5 min): edge-only wear, within
     its study's uncertainty of the extrapolated deepest wear."""
     args = readme_main_job()
     out = tmp_path / "main"

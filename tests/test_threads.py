@@ -68,8 +68,32 @@ def test_the_budget_is_the_blas_pool_or_the_given_number():
     with threadpool_limits(limits=1, user_api="blas"):
         assert solve_threads() == 1
     assert solve_threads(3) == 3
-    with pytest.raises(ValueError, match="n_threads must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="n_threads must be an integer >= 1, got 0"):
         solve_threads(0)
+
+
+def test_a_thread_budget_sizes_the_solves_not_the_blas_pool():
+    """thread_budget(n) sets what solve_threads() gives inside the block (the BLAS pool
+    unchanged) and restores the one before it; a bad budget names itself."""
+    from threadpoolctl import threadpool_info
+
+    from ehdfem.linalg.threads import thread_budget
+
+    def blas():
+        return max((int(d["num_threads"]) for d in threadpool_info() if d["user_api"] == "blas"), default=1)
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        with thread_budget(3):
+            assert solve_threads() == 3 and blas() == 1
+            with thread_budget(2):
+                assert solve_threads() == 2
+            assert solve_threads() == 3
+            with thread_budget(None):  # leaves it
+                assert solve_threads() == 3
+        assert solve_threads() == 1
+    for bad in (0, 1.5, "two"):
+        with pytest.raises(ValueError, match="n_threads must be an integer >= 1"), thread_budget(bad):
+            pass
 
 
 def test_compliance_built_on_two_threads_is_the_one_built_on_one():

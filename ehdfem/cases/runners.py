@@ -42,6 +42,7 @@ from ..io import (
     write_vtu,
     write_vtu_series,
 )
+from ..linalg.threads import thread_budget
 from ..running_in.checkpoint import CHECKPOINT_CASE_NAME, CheckpointMismatchError, open_case_checkpoint
 from ..running_in.loop import running_in, save_profile
 from ..running_in.summary import WORN_ZONE_THRESHOLD, step_history, summarize
@@ -1106,7 +1107,8 @@ def _takes_progress(runner) -> bool:
     return "progress" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int | None = 1) -> dict:
+def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int | None = 1,
+             threads: int | None = None) -> dict:
     """Run a validated case; write summary.json and the other files into ``out_dir``.
 
     ``progress``: show the runner's progress bar (tqdm, on stderr), if it has one.
@@ -1116,6 +1118,10 @@ def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int |
     only adds overhead there; beside other work its threads wait for each other
     (measured on 2 cores under load: one time step of the rig's running-in with the
     rod, 17 s with two threads against 2.4 s with one).
+    ``threads``: the run's thread budget (:func:`ehdfem.linalg.threads.thread_budget`): the
+    housing compliance's and a fresh Schur complement's multi-column solves shared out to
+    that many threads, each on a one-thread BLAS, and the compliance's QR and eigenpairs on
+    that many BLAS threads; None: the BLAS pools' size.
     """
     out_dir = Path(out_dir)
     runner = RUNNERS.get(case.kind)
@@ -1128,7 +1134,7 @@ def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int |
         logger.warning("matplotlib is not installed (pip install 'ehdfem[plot]'): the run writes "
                        "its data, summary.json and VTU files but no PNG figures")
     limits = threadpool_limits(limits=blas_threads, user_api="blas") if blas_threads else nullcontext()
-    with limits:
+    with limits, thread_budget(threads):
         if _takes_progress(runner):
             results, files = runner(case, out_dir, progress=progress)
         else:

@@ -544,7 +544,7 @@ class FilmCoupling:
             for w_flux, vg in fluxes:
                 E = E + vg[:, None, :] * (phi @ (w_flux * a_q).T)[None]
             if w_mass is not None:
-                E = E + np.einsum("eq,iq,jq->ije", w_mass * a_q, phi, phi)
+                E = E + ops.element_mass(w_mass * a_q)
             return ops.matrix(E)
 
         nodal = s if st.dfilm_n is None else s * st.dfilm_n

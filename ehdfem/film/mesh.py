@@ -332,8 +332,11 @@ def _tensor_cut_coordinates(x: np.ndarray, z: np.ndarray) -> np.ndarray:
 class P1Operators:
     """Vectorised assembly of P1 forms on the dofs of a film mesh.
 
-    P1 gradients are constant per element, so every form of the film problem is an
-    einsum over elements followed by one scatter into a precomputed sparse pattern.
+    P1 gradients are constant per element, so every form of the film problem is a
+    product over elements followed by one scatter into a precomputed sparse pattern. The
+    quadrature sums are matrix products with the shape functions' values (BLAS; on the
+    main job's 12 288 elements of six points 5 to 20 times faster than the equivalent
+    einsums).
     scikit-fem's generic assembly gives the same matrices (checked in the tests)
     but spent most of a transient step in Python overhead.
 
@@ -369,6 +372,9 @@ class P1Operators:
         self.grad = g
         X = fm.basis.X
         self.phi_q = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
+        #: phi_i phi_j at the quadrature points, (9, n_quad): the element mass matrices'
+        #: quadrature sums as one matrix product
+        self._phi_phi = (self.phi_q[:, None, :] * self.phi_q[None, :, :]).reshape(9, -1)
         self.dx = np.asarray(fm.basis.dx)
         self._pattern, self._slot, self._transpose = _p1_pattern(self.dofs, self.n)
         #: the data positions of the diagonal, row by row (the entries that are their own transpose)
@@ -387,7 +393,8 @@ class P1Operators:
     def stiffness(self, k_q: np.ndarray) -> sp.csr_matrix:
         """int k grad phi_i . grad phi_j for k at the quadrature points."""
         wk = np.sum(k_q * self.dx, axis=1)
-        return self.matrix(np.einsum("e,kie,kje->ije", wk, self.grad, self.grad))
+        g0, g1 = self.grad
+        return self.matrix((g0[:, None, :] * g0[None] + g1[:, None, :] * g1[None]) * wk)
 
     def convection_x(self, speed: float) -> sp.csr_matrix:
         """C_ij = -int (speed/2) phi_j dphi_i/dx."""
@@ -396,7 +403,7 @@ class P1Operators:
 
     def load(self, f_q: np.ndarray) -> np.ndarray:
         """int f phi_i for f at the quadrature points."""
-        vals = np.einsum("eq,iq->ie", f_q * self.dx, self.phi_q)
+        vals = self.phi_q @ (f_q * self.dx).T
         return np.bincount(self.dofs.ravel(), weights=vals.ravel(), minlength=self.n)
 
     def load_grad(self, f_q: np.ndarray, k: int = 0) -> np.ndarray:
@@ -413,7 +420,7 @@ class P1Operators:
     def element_mass(self, wdx_q: np.ndarray) -> np.ndarray:
         """Element matrices int w phi_i phi_j, shape (3, 3, n), for ``wdx_q`` = w times
         the quadrature weights ``dx`` of n elements, (n, n_quad)."""
-        return np.einsum("eq,iq,jq->ije", wdx_q, self.phi_q, self.phi_q)
+        return (self._phi_phi @ wdx_q.T).reshape(3, 3, -1)
 
     def mass(self, w_q: np.ndarray) -> sp.csr_matrix:
         """Weighted mass matrix int w phi_i phi_j for w at the quadrature points."""
@@ -422,13 +429,13 @@ class P1Operators:
     def flux_matrix(self, c_q: np.ndarray, v: np.ndarray) -> sp.csr_matrix:
         """M_ij = int c phi_j (v . grad phi_i) for c at the quadrature points and v
         (shape (2, n_elements)) constant per element."""
-        wphi = np.einsum("eq,jq->je", c_q * self.dx, self.phi_q)  # int c phi_j per element
+        wphi = self.phi_q @ (c_q * self.dx).T  # int c phi_j per element, (3, n_elements)
         vg = self.grad[0] * v[0] + self.grad[1] * v[1]  # (3, n_elements): v . grad phi_i
-        return self.matrix(np.einsum("ie,je->ije", vg, wphi))
+        return self.matrix(vg[:, None, :] * wphi[None])
 
     def interpolate(self, u: np.ndarray) -> np.ndarray:
         """Dof values -> values at the quadrature points (n_elements, n_quad)."""
-        return np.einsum("ie,iq->eq", u[self.dofs], self.phi_q)
+        return u[self.dofs].T @ self.phi_q
 
     def gradient(self, u: np.ndarray) -> np.ndarray:
         """Dof values -> element gradients, shape (2, n_elements)."""

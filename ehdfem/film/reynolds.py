@@ -113,8 +113,8 @@ def poiseuille_matrix(fm: FilmMesh, coefficient) -> sp.csr_matrix:
     if isinstance(coefficient, tuple):
         ops = fm.ops
         wx, wz = (np.sum(np.asarray(c) * ops.dx, axis=1) for c in coefficient)
-        K = ops.matrix(np.einsum("e,ie,je->ije", wx, ops.grad[0], ops.grad[0])
-                       + np.einsum("e,ie,je->ije", wz, ops.grad[1], ops.grad[1]))
+        g0, g1 = ops.grad
+        K = ops.matrix(g0[:, None, :] * g0[None] * wx + g1[:, None, :] * g1[None] * wz)
     else:
         K = fm.ops.stiffness(coefficient)
     # entries across the diagonal of a right-angled cell are exactly zero: dropping

@@ -7,34 +7,69 @@ measured 1.98 times faster on two idle cores for two 128-column solves of a
 are small: 1.09 times on the same solves), and beside other work its threads wait
 for each other.
 
-The thread budget is the size of the BLAS thread pool in effect
-(:func:`solve_threads`): ``ehdfem run --blas-threads N`` and
-:func:`ehdfem.cases.runners.run_case` set it, so one setting sizes both.
+The thread budget (:func:`solve_threads`) is the one :func:`thread_budget` sets
+(``ehdfem run --threads N`` and :func:`ehdfem.cases.runners.run_case`), else the size of
+the BLAS thread pool in effect. The budget does not raise the BLAS pool itself: the
+load cycles' products and small dense factorisations run faster on a one-thread BLAS
+(the README's main job, 2 cores: 85 s with the budget's two solve threads on a one-thread
+BLAS, 123 s on a two-thread one), while the dense decompositions that are large enough
+(the compliance's QR and eigenpairs) ask for the budget's BLAS threads themselves.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
-__all__ = ["solve_columns", "solve_threads"]
+__all__ = ["solve_columns", "solve_threads", "thread_budget"]
 
 #: fewer columns per thread than this are solved in one call: a thread's start and
 #: the BLAS limit's switch (about a millisecond) would cost more than they save
 MIN_COLUMNS_PER_THREAD = 16
 
 
+#: the budget thread_budget() sets (None: the BLAS pool's size)
+_BUDGET: list[int | None] = [None]
+
+
+def _checked(name: str, n) -> int:
+    try:
+        k = int(n)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an integer >= 1, got {n!r}") from None
+    if k < 1 or k != n:
+        raise ValueError(f"{name} must be an integer >= 1, got {n!r}")
+    return k
+
+
+@contextlib.contextmanager
+def thread_budget(n_threads: int | None) -> Iterator[None]:
+    """Within the block, :func:`solve_threads` gives ``n_threads`` (None: leave the budget
+    as it is). The BLAS pool is not changed."""
+    if n_threads is None:
+        yield
+        return
+    k = _checked("n_threads", n_threads)
+    old = _BUDGET[0]
+    _BUDGET[0] = k
+    try:
+        yield
+    finally:
+        _BUDGET[0] = old
+
+
 def solve_threads(n_threads: int | None = None) -> int:
-    """The threads for multi-column solves: ``n_threads``, or (None) the size of the BLAS
+    """The threads for multi-column solves and large dense decompositions: ``n_threads``,
+    or (None) the budget of :func:`thread_budget` if one is set, else the size of the BLAS
     thread pool in effect (threadpoolctl), at least 1."""
     if n_threads is not None:
-        n = int(n_threads)
-        if n < 1:
-            raise ValueError(f"n_threads must be >= 1, got {n_threads!r}")
-        return n
+        return _checked("n_threads", n_threads)
+    if _BUDGET[0] is not None:
+        return _BUDGET[0]
     pools = [int(p.get("num_threads") or 1) for p in threadpool_info() if p.get("user_api") == "blas"]
     return max(pools, default=1)
 

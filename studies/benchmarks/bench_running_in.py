@@ -8,7 +8,7 @@
   ``ehdfem run`` builds it (the CLI's own helpers), in the setup.
 * ``running_in_study`` (full suite only): the README's main job as its command runs it,
   ``ehdfem run studies/testrig/running_in_edge_zone_600.toml --out <fresh temporary
-  folder> --blas-threads 2``, in a subprocess (its CPU time is the child's), once and
+  folder> --threads 2``, in a subprocess (its CPU time is the child's), once and
   without warm-up: a repeat on the same folder would resume from the checkpoint (the
   elastic rod with its edge layers on 600 modes, Roelands, flow factors, 128 x 48 film;
   the rod's compliance from the cache once built). The same for its quick case
@@ -38,7 +38,7 @@ CASE = REPO / "studies" / "testrig" / "running_in_rigid.toml"
 #: the whole studies of the full suite: (case label, case file, extra ``ehdfem run`` options);
 #: the README's main job first, with its command's options
 STUDIES = [("running_in_edge_zone_600.toml",
-            REPO / "studies" / "testrig" / "running_in_edge_zone_600.toml", ("--blas-threads", "2")),
+            REPO / "studies" / "testrig" / "running_in_edge_zone_600.toml", ("--threads", "2")),
            ("running_in.toml", REPO / "studies" / "testrig" / "running_in.toml", ()),
            ("running_in_rigid.toml", CASE, ()),
            ("running_in_fine_housing.toml",
