@@ -350,3 +350,28 @@ def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
     assert np.abs(wd[:r] - w).max() < 1e-12 * w[0]
     assert D.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1
     assert D.low_rank(50).factors is None
+
+
+@pytest.mark.parametrize("n_circ, n_axial, route", [(32, 8, "film"), (96, 12, "bore")])
+def test_trailing_block_gives_the_compliance_of_the_solves(n_circ, n_axial, route):
+    """A housing held against every rigid mode (the rod, clamped at its shank): one
+    factorisation with the bore's radial dofs ordered last gives B K^-1 B^T from its
+    trailing block, no right-hand side solved; it is the compliance of one solve per
+    right-hand side (the route a custom linear solver takes) to round-off (1e-10 of the
+    largest entry: the two eliminations sum in other orders; measured 7.5e-13 on the main
+    job's rod), on both routes."""
+    from ehdfem.structure.housing import splu_factorization
+
+    mats = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
+    h = load_housing(MESHES / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
+    assert h.free_modes.shape[1] == 0  # clamped: no inertia relief
+    fm = ef.film_mesh(GEOM, n_circ, n_axial, axial_grading=0.6)
+    fast = compliance_matrix(h, fm, use_cache=False)
+    ref = compliance_matrix(h, fm, use_cache=False, linear_solver=lambda K: splu_factorization(K))
+    assert fast.info.route == ref.info.route == route
+    assert fast.info.elimination == "trailing" and ref.info.elimination == "solves"
+    a, b = (c.bore if route == "bore" else c.matrix for c in (fast, ref))
+    assert np.abs(a - b).max() <= 1e-10 * np.abs(b).max()
+    # positive semi-definite to round-off (the film route's C on more film dofs than the
+    # coarse film's bore sees has eigenvalues of round-off size, either sign)
+    assert fast.min_eigenvalue > -1e-10 * fast.max_eigenvalue and fast.symmetry_error < 1e-10

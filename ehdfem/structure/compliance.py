@@ -48,10 +48,11 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, eigsh
+from scipy.sparse.linalg import LinearOperator, eigsh, splu
 
 from .._validation import choice, finite_array, positive
 from ..linalg.memory import check_memory, compliance_memory, setup_phase
+from ..linalg.ordering import nested_dissection
 from ..linalg.settings import MemorySettings
 from ..linalg.threads import solve_columns, solve_threads
 from .housing import Housing, blas_threads
@@ -106,6 +107,9 @@ class BuildInfo:
     solve_time: float = 0.0
     check_time: float = 0.0
     from_cache: bool = False
+    #: "trailing": one factorisation with the loaded dofs ordered last, C from its trailing
+    #: block (:func:`_trailing_compliance`); "solves": one solve per right-hand side
+    elimination: str = "solves"
 
 
 @dataclass(frozen=True, eq=False)
@@ -595,6 +599,59 @@ def _solve_blocks(solver, B_T: sp.spmatrix, B: sp.spmatrix, block_size: int,
     return out
 
 
+#: the trailing-block elimination serves where the loaded dofs are at most this many (its
+#: dense trailing block, n^2 doubles twice and 2/3 n^3 operations in the factorisation; the
+#: main job's rod: 2 280 dofs)
+TRAILING_MAX_DOFS = 6000
+
+
+def _trailing_applies(housing: Housing, B: sp.spmatrix) -> bool:
+    """Whether :func:`_trailing_compliance` serves ``B K^-1 B^T``: supports that hold every
+    rigid mode (no inertia relief: the solve is then K_ff^-1 alone) and at most
+    :data:`TRAILING_MAX_DOFS` loaded dofs."""
+    if housing.free_modes.shape[1] > 0:
+        return False
+    loaded = np.unique(sp.csr_matrix(B).indices)
+    return 0 < loaded.size <= TRAILING_MAX_DOFS
+
+
+def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int | None):
+    """``B K_ff^-1 B^T`` from one factorisation, the dofs that B loads ordered last.
+
+    With the free dofs ordered (interior in nested dissection, then the b loaded ones)
+    and K = L U, diagonal pivots, the trailing b x b blocks L_bb U_bb are the LU of the
+    Schur complement of the interior, and (K^-1)_bb = (L_bb U_bb)^-1: B K^-1 B^T =
+    B_b U_bb^-1 L_bb^-1 B_b^T, two dense triangular solves of B's rows. No sparse
+    right-hand side is solved. Measured on the main job's rod (51 390 free dofs, 1 140
+    bore nodes on 2 280 radial dofs): the factorisation 18.5 s and the trailing solves
+    0.5 s on one thread against 15.0 s and 23.2 s (two threads) for the solves' route,
+    the same S_b to 7.5e-13. Returns (B K^-1 B^T, the time after the factorisation)."""
+    held = np.union1d(housing.fixed_dofs, housing.anchor_dofs)
+    free = np.setdiff1d(np.arange(housing.n_dofs), held)
+    Bf = sp.csr_matrix(B)[:, free]
+    loaded = np.unique(Bf.indices)
+    interior = np.setdiff1d(np.arange(free.size), loaded)
+    K = housing.stiffness[free][:, free].tocsr()
+    coords = housing.doflocs[:, free // 3].T
+    Ki = K[interior][:, interior]
+    order = interior[nested_dissection(Ki, coords[interior])] if interior.size else interior
+    order = np.concatenate([order, loaded])
+    with blas_threads(n_blas_threads):
+        lu = splu(K[order][:, order].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+        t2 = time.perf_counter()
+        n, b = free.size, loaded.size
+        if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):
+            raise RuntimeError("SuperLU reordered the trailing block: its factors are not those "
+                               "of the loaded dofs")  # (not with diagonal pivots and NATURAL)
+        L = lu.L.tocsc()[n - b:, n - b:].toarray()
+        U = lu.U.tocsc()[n - b:, n - b:].toarray()
+        Bb = Bf[:, loaded].toarray()
+        Y = sla.solve_triangular(L, Bb.T, lower=True, unit_diagonal=True, check_finite=False)
+        X = sla.solve_triangular(U, Y, lower=False, check_finite=False)
+        return Bb @ X, t2
+
+
 def _extreme_eigenvalues(A: np.ndarray) -> tuple[float, float]:
     """(smallest, largest) eigenvalue of a symmetric matrix, cheaply when it is SPD."""
     n = A.shape[0]
@@ -638,6 +695,11 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     where the film has at most as many dofs as the bore has nodes, else kept as its factors
     P S_b P^T (:class:`FactoredCompliance`, the "bore" route).
 
+    A housing held against every rigid mode with at most :data:`TRAILING_MAX_DOFS` loaded
+    dofs is factorised once with those dofs ordered last and its compliance read from the
+    trailing block (:func:`_trailing_compliance`, ``info.elimination = "trailing"``);
+    otherwise (or with a ``linear_solver``) the right-hand sides are solved in blocks.
+
     Parameters
     ----------
     housing : Housing
@@ -663,7 +725,8 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
         None: the size of the BLAS thread pool in effect at the call
         (:func:`ehdfem.linalg.threads.solve_threads`).
         Two threads halve the solves' time on two idle cores (the rod of the zone-resolved
-        running-in, 1140 solves on 51 795 dofs: 35 s on one thread).
+        running-in by solves, 1140 of them on 51 795 dofs: 35 s on one thread; its
+        trailing block takes 0.64 times the two threads' wall time on one).
     memory : MemorySettings, optional
         The memory check (None: the defaults): the route's matrices and their
         eigen-decomposition (:meth:`Compliance.low_rank`) are estimated
@@ -700,18 +763,19 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
             logger.info("compliance %s... read from %s", key[:12], path)
             return c
     Nr = housing.radial_operator()
+    B = (P @ Nr).tocsr() if route == "film" else Nr
+    n_solves = B.shape[0]
     t1 = time.perf_counter()
-    with setup_phase(logger, "housing factorisation", housing.n_dofs):
-        solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
-    t2 = time.perf_counter()
     threads = solve_threads(n_threads)
-    if route == "film":
-        Bm = (P @ Nr).tocsr()
-        A = _solve_blocks(solver, Bm.T, Bm, block_size, threads)
-        n_solves = n_film
+    trailing = linear_solver is None and _trailing_applies(housing, B)
+    if trailing:
+        with setup_phase(logger, "housing factorisation (the bore's dofs last)", housing.n_dofs):
+            A, t2 = _trailing_compliance(housing, B, n_blas_threads)
     else:
-        A = _solve_blocks(solver, Nr.T, Nr, block_size, threads)
-        n_solves = n_bore
+        with setup_phase(logger, "housing factorisation", housing.n_dofs):
+            solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
+        t2 = time.perf_counter()
+        A = _solve_blocks(solver, B.T, B, block_size, threads)
     t3 = time.perf_counter()
     with blas_threads(n_blas_threads):
         C, sym_err, lam_min, lam_max = _check_and_symmetrise(A, P, route)
@@ -728,7 +792,8 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
                          f"{lam_min!r} m/N): check the supports")
     info = BuildInfo(n_dofs=housing.n_dofs, n_bore_nodes=n_bore, n_film_dofs=n_film,
                      n_solves=n_solves, route=route, assemble_time=t1 - t0,
-                     factorize_time=t2 - t1, solve_time=t3 - t2, check_time=t4 - t3)
+                     factorize_time=t2 - t1, solve_time=t3 - t2, check_time=t4 - t3,
+                     elimination="trailing" if trailing else "solves")
     common = {"x": np.asarray(film_mesh.x, dtype=float).copy(),
               "z": np.asarray(film_mesh.z, dtype=float).copy(), "symmetry_error": sym_err,
               "min_eigenvalue": lam_min, "max_eigenvalue": lam_max,
@@ -737,10 +802,11 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
         c = FactoredCompliance(transfer=sp.csr_matrix(P), bore=C, **common)
     else:
         c = Compliance(matrix=C, **common)
-    logger.info("compliance %s...: %d dofs, %d solves (%s) on %d thread(s), factorise %.2f s, "
-                "solve %.2f s, asymmetry %.1e, eigenvalues [%.3e, %.3e] m/N", key[:12],
-                housing.n_dofs, n_solves, route, threads, info.factorize_time, info.solve_time,
-                sym_err, lam_min, lam_max)
+    logger.info("compliance %s...: %d dofs, %d right-hand sides (%s, %s) on %d thread(s), "
+                "factorise %.2f s, solve %.2f s, asymmetry %.1e, eigenvalues [%.3e, %.3e] m/N",
+                key[:12], housing.n_dofs, n_solves, route, info.elimination,
+                1 if trailing else threads, info.factorize_time, info.solve_time, sym_err,
+                lam_min, lam_max)
     if use_cache:
         _save(path, c)
     return c
