@@ -25,6 +25,13 @@ def positive(name: str, value, *, allow_zero: bool = False) -> float:
     return v
 
 
+def count(name: str, value, minimum: int = 1) -> int:
+    """Return ``value`` as int after checking it is an integer (not a bool) >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def finite(name: str, value) -> float:
     """Return ``value`` as float after checking it is finite."""
     try:

@@ -980,21 +980,20 @@ def _error_estimate(case: Case, results: dict) -> dict | None:
         return {"status": f"not read: {err}", "source": str(name)}
     mine = results["resolution"]
     differ = [k for k in _RESOLUTION_MATCH if base.get(k) != mine.get(k)]
-    if not differ:
-        out = {"status": "from the convergence study at this resolution", "source": str(name)}
-        for key, entry in table.items():
+    def estimates(status: str, headlines: dict) -> dict:
+        out = {"status": status, "source": str(name)}
+        for key, entry in headlines.items():
             out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
                                                   "extrapolated", "uncertainty")}
         return out
+
+    if not differ:
+        return estimates("from the convergence study at this resolution", table)
     for label, var in (doc.get("variants") or {}).items():
         res = var.get("resolution") or {}
         if all(res.get(k) == mine.get(k) for k in _RESOLUTION_MATCH):
-            out = {"status": f"from the convergence study: its variant {label} (one run against "
-                             "the base)", "source": str(name)}
-            for key, entry in (var.get("headlines") or {}).items():
-                out[key] = {k: entry.get(k) for k in ("base", "base_error", "relative_error",
-                                                      "extrapolated", "uncertainty")}
-            return out
+            return estimates(f"from the convergence study: its variant {label} (one run against "
+                             "the base)", var.get("headlines") or {})
     level = _study_level(table, differ, mine) if len(differ) == 1 else None
     if level is None:
         return {"status": "the study's base resolution differs (" + ", ".join(differ) + ")",

@@ -24,7 +24,7 @@ from ..film.reynolds import CAVITATION_MODELS, assemble
 from ..geometry import BearingGeometry
 from ..linalg.settings import SolverSettings
 from ..linalg.solvers import LINEAR_SOLVERS
-from ..linalg.sparse import FactoredColumns, GeneratedColumns, ProductTerms, RowStack, dense
+from ..linalg.sparse import FactoredColumns, GeneratedColumns, ProductTerms, dense, stack_rows
 from ..structure.coupling import ElasticModel, StructureBlock, axial_stations
 from .options import FilmOptions, as_options
 
@@ -580,10 +580,7 @@ class FilmCoupling:
                 rows_p.append(self.f / self.scale)
             if self.struct is not None and self.struct.m:
                 rows_p.append(self.struct.Ap)
-            if all(isinstance(r, np.ndarray) for r in rows_p):
-                self._dQdp = np.vstack(rows_p)
-            else:  # the housing modes' rows as factors (RowStack)
-                self._dQdp = RowStack(rows_p)
+            self._dQdp = stack_rows(rows_p)  # the housing modes' rows may be factored
             self._dQds = np.zeros(self._dQdp.shape)
         dQdp, dQds = self._dQdp, self._dQds
         # dQ/dq: the structure's identity, the journal's dense rows and the contact's rows

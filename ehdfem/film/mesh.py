@@ -19,6 +19,7 @@ import scipy.sparse as sp
 from skfem import Basis, CellBasis, ElementTriP1, MeshTri1
 from skfem.assembly.basis.abstract_basis import AbstractBasis
 
+from .._validation import count as _count
 from .._validation import positive
 from ..geometry import BearingGeometry, SupplyGroove, SupplyHole
 from ..linalg.memory import MemoryEstimate, check_memory, estimate_memory, setup_phase
@@ -704,12 +705,6 @@ def rectangle_mesh(length: float, width: float, n_x: int, n_z: int, *, x0: float
     }
     return FilmMesh(mesh=mesh, basis=basis, T=T, boundaries=b, length=float(length),
                     width=float(width), z_min=float(z0), periodic=False)
-
-
-def _count(name, n, minimum=1):
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {n!r}")
-    return int(n)
 
 
 def film_mesh(geom: BearingGeometry, n_circumferential: int, n_axial: int, *,

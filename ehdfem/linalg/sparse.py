@@ -251,6 +251,15 @@ class FactoredRows:
         return np.asarray((self.S.T @ self.L.T).T)
 
 
+def stack_rows(blocks):
+    """Row blocks stacked: one dense array where every block is one, else a :class:`RowStack`
+    (the factored blocks stay factored)."""
+    blocks = list(blocks)
+    if all(isinstance(b, np.ndarray) for b in blocks):
+        return np.vstack(blocks)
+    return RowStack(blocks)
+
+
 class RowStack:
     """Blocks of rows, dense arrays or :class:`FactoredRows`, stacked: the border's global rows
     in the film pressure (the journal's and the shaft's dense rows, the housing modes'

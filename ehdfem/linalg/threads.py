@@ -25,6 +25,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
+from .._validation import count
+
 __all__ = ["solve_columns", "solve_threads", "thread_budget"]
 
 #: fewer columns per thread than this are solved in one call: a thread's start and
@@ -36,16 +38,6 @@ MIN_COLUMNS_PER_THREAD = 16
 _BUDGET: list[int | None] = [None]
 
 
-def _checked(name: str, n) -> int:
-    try:
-        k = int(n)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an integer >= 1, got {n!r}") from None
-    if k < 1 or k != n:
-        raise ValueError(f"{name} must be an integer >= 1, got {n!r}")
-    return k
-
-
 @contextlib.contextmanager
 def thread_budget(n_threads: int | None) -> Iterator[None]:
     """Within the block, :func:`solve_threads` gives ``n_threads`` (None: leave the budget
@@ -53,7 +45,7 @@ def thread_budget(n_threads: int | None) -> Iterator[None]:
     if n_threads is None:
         yield
         return
-    k = _checked("n_threads", n_threads)
+    k = count("n_threads", n_threads)
     old = _BUDGET[0]
     _BUDGET[0] = k
     try:
@@ -67,7 +59,7 @@ def solve_threads(n_threads: int | None = None) -> int:
     or (None) the budget of :func:`thread_budget` if one is set, else the size of the BLAS
     thread pool in effect (threadpoolctl), at least 1."""
     if n_threads is not None:
-        return _checked("n_threads", n_threads)
+        return count("n_threads", n_threads)
     if _BUDGET[0] is not None:
         return _BUDGET[0]
     pools = [int(p.get("num_threads") or 1) for p in threadpool_info() if p.get("user_api") == "blas"]

@@ -48,11 +48,11 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, eigsh, splu
+from scipy.sparse.linalg import LinearOperator, eigsh
 
 from .._validation import choice, finite_array, positive
 from ..linalg.memory import check_memory, compliance_memory, setup_phase
-from ..linalg.ordering import nested_dissection
+from ..linalg.ordering import OrderedLU, nested_dissection
 from ..linalg.settings import MemorySettings
 from ..linalg.threads import solve_columns, solve_threads
 from .housing import Housing, blas_threads
@@ -626,8 +626,7 @@ def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int |
     bore nodes on 2 280 radial dofs): the factorisation 18.5 s and the trailing solves
     0.5 s on one thread against 15.0 s and 23.2 s (two threads) for the solves' route,
     the same S_b to 7.5e-13. Returns (B K^-1 B^T, the time after the factorisation)."""
-    held = np.union1d(housing.fixed_dofs, housing.anchor_dofs)
-    free = np.setdiff1d(np.arange(housing.n_dofs), held)
+    free = housing.free_dofs
     Bf = sp.csr_matrix(B)[:, free]
     loaded = np.unique(Bf.indices)
     interior = np.setdiff1d(np.arange(free.size), loaded)
@@ -637,8 +636,7 @@ def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int |
     order = interior[nested_dissection(Ki, coords[interior])] if interior.size else interior
     order = np.concatenate([order, loaded])
     with blas_threads(n_blas_threads):
-        lu = splu(K[order][:, order].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
+        lu = OrderedLU(K, order, diag_pivot_thresh=0.0).lu  # natural order: the trailing block stays
         t2 = time.perf_counter()
         n, b = free.size, loaded.size
         if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):

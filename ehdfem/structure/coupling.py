@@ -24,7 +24,7 @@ import scipy.sparse as sp
 
 from .._validation import finite_array
 from ..film.mesh import FilmMesh
-from ..linalg.sparse import FactoredColumns, FactoredRows, ProductTerms, RowStack
+from ..linalg.sparse import FactoredColumns, FactoredRows, ProductTerms, stack_rows
 
 
 def axial_stations(mesh: FilmMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -241,12 +241,7 @@ class StructureBlock:
                                         (self.modes.PT @ self.Mc).tocsr())
         if factored is not None:
             blocks.append(factored)
-        if not blocks:
-            self.Ap = np.zeros((0, n))
-        elif all(isinstance(b, np.ndarray) for b in blocks):
-            self.Ap = np.vstack(blocks)
-        else:
-            self.Ap = RowStack(blocks)
+        self.Ap = stack_rows(blocks) if blocks else np.zeros((0, n))
 
     @classmethod
     def cached(cls, mesh: FilmMesh, model: ElasticModel, c: float) -> StructureBlock:

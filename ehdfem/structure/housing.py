@@ -369,6 +369,12 @@ class Housing:
         """
         return (self.transfer(film_mesh) @ self.radial_operator()).tocsr()
 
+    @property
+    def free_dofs(self) -> np.ndarray:
+        """The dofs neither a support nor a rigid-mode anchor holds, sorted: the unknowns
+        of the constrained stiffness."""
+        return np.setdiff1d(np.arange(self.n_dofs), np.union1d(self.fixed_dofs, self.anchor_dofs))
+
     def factorize(self, linear_solver: Callable | None = None, *,
                   n_blas_threads: int | None = 1) -> StaticSolver:
         """Factorise the constrained stiffness once (setup once, solve many).
@@ -383,8 +389,7 @@ class Housing:
             BLAS threads during factorisation and solves (see :func:`blas_threads`);
             None leaves the process's setting.
         """
-        held = np.union1d(self.fixed_dofs, self.anchor_dofs)
-        free = np.setdiff1d(np.arange(self.n_dofs), held)
+        free = self.free_dofs
         K = self.stiffness[free][:, free].tocsc()
         with blas_threads(n_blas_threads):
             if linear_solver is None:  # nested dissection on the dofs' node positions
