@@ -33,7 +33,7 @@ law of summit pairs.
 
 Evaluation of F_n
 -----------------
-Exact, no fits and no tables. With :math:`\\lambda > 0` and
+To full double precision, no fits. With :math:`\\lambda > 0` and
 :math:`z = \\lambda^2/4`, the parabolic-cylinder representation
 :math:`F_n(\\lambda) = \\Gamma(n+1)/\\sqrt{2\\pi}\\, e^{-\\lambda^2/4}
 U(n+\\tfrac12, \\lambda)` reduces for :math:`n = \\mp 1/2` to modified Bessel
@@ -52,9 +52,16 @@ and the derivative is :math:`dF_n/d\\lambda = -n F_{n-1}` (``n > 0``;
 :math:`\\lambda^2` per step for large :math:`\\lambda`, so from
 :math:`\\lambda = 2` on the ratios :math:`F_k/F_{k-1}` come from their
 (stable, backward-evaluated) continued fraction instead, and the factor
-:math:`e^{-\\lambda^2/2}` is applied last. Measured against 40-digit mpmath
+:math:`e^{-\\lambda^2/2}` is applied last. The continued fraction needs 40 to
+120 terms; so that a film's quadrature points do not pay them at every Newton
+step, its values on [2, 40) are interpolated once per order:
+:math:`\\log(F_n e^{\\lambda^2/2})` is smooth in :math:`\\log\\lambda`, and 64 equal
+pieces of :math:`\\log\\lambda`, each a polynomial of degree 5 through the
+continued fraction's values at its Chebyshev points, reproduce them to 1e-13
+(3.3 to 3.5 times faster to evaluate). Measured against 40-digit mpmath
 values: relative error below 4e-13 for :math:`\\lambda` in [-10, 37] and
-n <= 5; :math:`F_n` underflows to 0 near :math:`\\lambda = 38.6`. For
+n <= 5 (below 6e-14 on [2, 37], the interpolant and the continued fraction
+alike); :math:`F_n` underflows to 0 near :math:`\\lambda = 38.6`. For
 comparison, scipy's ``pbdv`` (the same function through D_v) was found off by
 up to 3.4e-9 near :math:`\\lambda = 5.8` for half-integer orders, which is why it
 is not used.
@@ -72,6 +79,7 @@ about 0.1, where the independent-summit model leaves its range.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -102,11 +110,16 @@ _LAM_ZERO = 40.0
 # From this lam on, F_n comes from the continued fraction of F_k / F_{k-1}
 # (the upward recurrence loses about lam^2 per step there).
 _LAM_CF = 2.0
-# The continued fraction's bands (lower edges), each with the depth its smallest lam
-# needs (at most 120 and 40 terms): 1.05 times faster on a running-in film's quadrature
-# points (a quarter of them in the continued fraction's range, 1900 of 6912), 1.25
-# times on 2.8e4 points spread over lam in [4, 40]; more bands cost more than they save.
-_CF_BANDS = np.array([_LAM_CF, 4.5])
+# On [_LAM_CF, _LAM_ZERO) F_{n-1} and F_n come from an interpolant of the continued
+# fraction's values: log(F e^{lam^2/2}) is smooth in log(lam), and 64 equal pieces of
+# log(lam) of degree 5 meet the continued fraction to 7e-14 relative (n = 5/2; the
+# continued fraction itself is within 1.7e-14 of 40-digit values). Evaluated by Horner,
+# 3.5 times faster than the continued fraction's 40 terms above lam = 4.5, 3.3 times
+# than its 120 terms below (2e4 points).
+_TAIL_PIECES = 64
+_TAIL_DEGREE = 5
+_LOG_LAM_CF = math.log(_LAM_CF)
+_LOG_LAM_ZERO = math.log(_LAM_ZERO)
 # Below this lam, F_n comes from its expansion in 1/lam^2 (scipy's ive fails
 # for arguments beyond about 1e11, i.e. lam < -6e5).
 _LAM_ASYMPTOTIC = -1e4
@@ -201,14 +214,22 @@ def _forward(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _continued_fraction(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F_{n-1}, F_n) for lam >= _LAM_CF from the ratios r_k = F_k / F_{k-1}.
+    """(F_{n-1}, F_n) for lam >= _LAM_CF from the continued fraction (see
+    :func:`_scaled_continued_fraction`), the factor exp(-lam^2/2) applied in log space,
+    so that results near underflow are correctly rounded."""
+    scaled_prev, scaled = _scaled_continued_fraction(twice_n, lam)
+    half_sq = 0.5 * lam * lam
+    return np.exp(np.log(scaled_prev) - half_sq), np.exp(np.log(scaled) - half_sq)
+
+
+def _scaled_continued_fraction(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F_{n-1}, F_n) e^{lam^2/2} for lam >= _LAM_CF from the ratios r_k = F_k / F_{k-1}.
 
     The recurrence gives r_k = k / (lam + r_{k+1}), evaluated downwards from
     r_{n + depth + 1} = 0 (F_n is the minimal solution, so this is stable). The
     depth 20 + 400 / lam_min^2 was measured to give full double precision
     (110 terms suffice at lam = 2, 55 at 3, 40 at 4, 25 at 6). The
-    start values are taken without their factor exp(-lam^2/2), which is applied
-    last in log space, so that results near underflow are correctly rounded:
+    start values are taken without their factor exp(-lam^2/2):
     F_0 e^{lam^2/2} = erfcx(lam/sqrt2)/2, F_{-1/2} e^{lam^2/2} =
     sqrt(lam)/(2 sqrt(pi)) kve(1/4, lam^2/4), phi e^{lam^2/2} = 1/sqrt(2 pi).
     """
@@ -235,27 +256,65 @@ def _continued_fraction(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.n
         k += 1.0
     if twice_n == -1:
         scaled_prev = np.full_like(lam, np.nan)
-    half_sq = 0.5 * lam * lam
-    return np.exp(np.log(scaled_prev) - half_sq), np.exp(np.log(scaled) - half_sq)
+    return scaled_prev, scaled
+
+
+@functools.lru_cache(maxsize=None)
+def _tail_table(twice_n: int) -> np.ndarray:
+    """The tail's interpolant of order n: coefficients, shape (d + 1, 2, pieces).
+
+    On each of :data:`_TAIL_PIECES` equal pieces of log(lam) over [_LAM_CF, _LAM_ZERO],
+    log(F_{n-1} e^{lam^2/2}) and log(F_n e^{lam^2/2}) are interpolated at the
+    :data:`_TAIL_DEGREE` + 1 Chebyshev points of the piece by a polynomial in the
+    piece's local coordinate x in [-1, 1] (power basis, highest power first), the
+    values from the continued fraction. Built once per order, in about a millisecond.
+    """
+    d, pieces = _TAIL_DEGREE, _TAIL_PIECES
+    nodes = np.cos(np.pi * (np.arange(d + 1) + 0.5) / (d + 1))  # Chebyshev points in [-1, 1]
+    width = (_LOG_LAM_ZERO - _LOG_LAM_CF) / pieces
+    centres = _LOG_LAM_CF + width * (np.arange(pieces) + 0.5)
+    coef = np.empty((d + 1, 2, pieces))
+    for piece in range(pieces):
+        lam = np.exp(centres[piece] + 0.5 * width * nodes)
+        scaled = _scaled_continued_fraction(twice_n, lam)
+        for which in (0, 1):
+            if twice_n == -1 and which == 0:
+                coef[:, 0, piece] = np.nan  # F_{-3/2} is not defined
+                continue
+            cheb = np.polynomial.chebyshev.chebfit(nodes, np.log(scaled[which]), d)
+            coef[:, which, piece] = np.polynomial.chebyshev.cheb2poly(cheb)[::-1]
+    return coef
+
+
+def _tail(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F_{n-1}, F_n) for lam in [_LAM_CF, _LAM_ZERO) from :func:`_tail_table` (Horner)."""
+    coef = _tail_table(twice_n)
+    t = (np.log(lam) - _LOG_LAM_CF) * (_TAIL_PIECES / (_LOG_LAM_ZERO - _LOG_LAM_CF))
+    piece = np.minimum(t.astype(np.intp), _TAIL_PIECES - 1)
+    x = 2.0 * (t - piece) - 1.0
+    y = coef[0][:, piece]  # (2, points)
+    for k in range(1, _TAIL_DEGREE + 1):
+        y *= x
+        y += coef[k][:, piece]
+    y -= 0.5 * lam * lam
+    out = np.exp(y)
+    return out[0], out[1]
 
 
 def _orders(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(F_{n-1}, F_n) for finite lam < _LAM_ZERO; F_{n-1} is phi(lam) for n = 0.
 
-    The continued fraction runs band by band (:data:`_CF_BANDS`): its depth is set by
-    the smallest lam it sees, so one point near lam = 2 no longer costs every point
-    the 120 terms it needs (a film's quadrature points mostly sit at large lam).
+    The upward recurrence below _LAM_CF, the continued fraction's interpolant
+    (:func:`_tail`) from there on.
     """
     f_prev = np.empty_like(lam)
     f_cur = np.empty_like(lam)
     low = lam < _LAM_CF
     if np.any(low):
         f_prev[low], f_cur[low] = _forward(twice_n, lam[low])
-    band = np.searchsorted(_CF_BANDS, lam, side="right")  # 0: below _LAM_CF
-    for b in range(1, _CF_BANDS.size + 1):
-        sel = np.flatnonzero(band == b)
-        if sel.size:
-            f_prev[sel], f_cur[sel] = _continued_fraction(twice_n, lam[sel])
+    high = ~low
+    if np.any(high):
+        f_prev[high], f_cur[high] = _tail(twice_n, lam[high])
     return f_prev, f_cur
 
 

@@ -100,6 +100,29 @@ def test_F_far_tail_against_quadrature(n):
     np.testing.assert_allclose(got, expected, rtol=1e-11, atol=0.0)
 
 
+@pytest.mark.parametrize("twice_n", [-1, 0, 2, 3, 4, 5, 10])
+def test_tail_interpolant_meets_the_continued_fraction(twice_n):
+    # On [2, 40) F_{n-1} and F_n come from a piecewise polynomial in log(lam) through the
+    # continued fraction's values. Against the continued fraction on 2e4 random points and
+    # on every piece's ends: rtol 3e-13 for lam <= 36. Both apply exp(-lam^2/2) last, whose
+    # argument carries the rounding eps lam^2/2 (1.4e-13 at lam = 36); the interpolant's
+    # own error was 7e-14 (n = 5/2) at the design.
+    rng = np.random.default_rng(7)
+    ends = np.exp(np.linspace(math.log(2.0), math.log(40.0), contact._TAIL_PIECES + 1))
+    lam = np.concatenate([rng.uniform(2.0, 36.0, 20000), ends[ends <= 36.0],
+                          np.nextafter(ends[1:-1], 0.0)])
+    lam = lam[lam <= 36.0]
+    got = contact._tail(twice_n, lam)
+    ref = contact._continued_fraction(twice_n, lam)
+    for which in (0, 1) if twice_n != -1 else (1,):
+        np.testing.assert_allclose(got[which], ref[which], rtol=3e-13, atol=0.0)
+    if twice_n == -1:
+        assert np.all(np.isnan(got[0]))
+    # the public function takes the interpolant on this range
+    n = 0.5 * twice_n
+    np.testing.assert_allclose(contact.greenwood_tripp_F(n, lam), ref[1], rtol=3e-13, atol=0.0)
+
+
 def test_F_limits_and_special_inputs():
     lam = np.array([np.inf, 45.0, np.nan, -np.inf, -2e4])
     got = contact.greenwood_tripp_F(2.5, lam)
