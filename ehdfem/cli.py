@@ -38,7 +38,7 @@ from .cases.schema import CaseError
 from .cases.summary import format_table
 from .cases.sweep import sweep
 from .io import to_json_compatible
-from .linalg.memory import InsufficientMemoryError
+from .linalg.memory import InsufficientMemoryError, tune_allocator
 
 __all__ = ["main"]
 
@@ -79,6 +79,13 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="threads sharing the multi-column solves and the compliance's decompositions, "
              "the BLAS left at --blas-threads (default: as many as --blas-threads)",
+    )
+    run.add_argument(
+        "--allocator",
+        choices=("tuned", "system"),
+        default="tuned",
+        help="tuned (default): keep the load cycles' large temporaries in glibc's heap "
+             "(ehdfem.linalg.memory.tune_allocator); system: the C library's defaults",
     )
     check = sub.add_parser("check", help="validate a case file and print the resolved case as JSON")
     check.add_argument("case", type=Path, metavar="CASE.toml")
@@ -174,6 +181,8 @@ def _run(args) -> int:
                 return 1
             return 0
         out_dir = args.out if args.out is not None else Path("out") / args.case.stem
+        if args.allocator == "tuned":
+            tune_allocator()
         summary = run_case(case, out_dir, progress=not args.quiet, blas_threads=args.blas_threads,
                            threads=args.threads)
     except CaseError as err:

@@ -2,6 +2,8 @@
 
 import json
 import logging
+import os
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -269,3 +271,57 @@ def test_set_up_phases_are_logged(monkeypatch, caplog):
     assert "film mesh: 1020 nodes" in text and "done in" in text
     assert "film operators (P1 assembly): 1020 dofs" in text
     assert "nested-dissection order: 1020 dofs" in text
+
+
+# --------------------------------------------------------------------------- allocator
+
+_FAULTS = """
+import resource, sys, numpy as np
+from ehdfem.linalg.memory import tune_allocator
+if sys.argv[1] == "tuned":
+    assert tune_allocator()
+a = np.ones(8_000_000); del a   # 64 MB, above glibc's largest dynamic mmap threshold
+f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(20):
+    a = np.ones(8_000_000); a += 1.0; del a
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+"""
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
+def test_tuned_allocator_reuses_the_freed_heap():
+    """Twenty 64 MB temporaries, allocated and freed in turn: with glibc's defaults each is a
+    new mapping whose pages fault in again (about 16 000 minor faults, or 20 x 32 with
+    transparent huge pages); tuned, the freed block is reused from the heap (measured 0).
+    Asserted: fewer than a tenth of the defaults' faults, and at least 20 of those."""
+    faults = {}
+    for mode in ("system", "tuned"):
+        env = {k: v for k, v in os.environ.items() if k not in memory.ALLOCATOR_ENVIRON}
+        out = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True,
+                             text=True, check=True, env=env)
+        faults[mode] = int(out.stdout.split()[-1])
+    assert faults["system"] >= 20
+    assert faults["tuned"] < 0.1 * faults["system"]
+
+
+def test_tune_allocator_keeps_the_users_environment_and_checks_its_input(monkeypatch):
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    assert memory.tune_allocator() is False  # the user's setting stays
+    for bad in (0, -5, 2**31, 1.5, True, "1"):
+        with pytest.raises(ValueError, match="mmap_threshold must be an integer"):
+            memory.tune_allocator(mmap_threshold=bad)
+    with pytest.raises(ValueError, match="trim_threshold must be"):
+        memory.tune_allocator(trim_threshold=-1)
+
+
+@pytest.mark.parametrize("flag, calls", [([], 1), (["--allocator", "system"], 0)])
+def test_run_tunes_the_allocator_unless_told_not_to(tmp_path, monkeypatch, flag, calls):
+    import ehdfem.cli as cli
+
+    seen = []
+    monkeypatch.setattr(cli, "tune_allocator", lambda: seen.append(1) or True)
+    monkeypatch.setattr(cli, "run_case", lambda *a, **k: {})
+    monkeypatch.setattr(cli, "format_table", lambda *a, **k: "")
+    case = Path(__file__).resolve().parents[1] / "studies" / "testrig" / "static.toml"
+    assert main(["run", str(case), "--out", str(tmp_path / "o"), "--quiet", *flag]) == 0
+    assert len(seen) == calls

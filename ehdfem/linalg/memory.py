@@ -14,6 +14,7 @@ expensive set-up, unless ``MemorySettings.check`` is False.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 import os
@@ -255,6 +256,74 @@ def available_memory() -> int | None:
         return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
     except (AttributeError, ValueError, OSError):
         return None
+
+
+#: glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+#: the allocator settings of :func:`tune_allocator`: blocks up to 256 MiB come from the
+#: heap (glibc's default is a threshold that grows from 128 KiB to at most 32 MiB) and the
+#: heap's top is given back to the kernel once 1 GiB of it is free. A refined running-in
+#: load cycle (256 x 96 film) allocates and frees 10 to 200 MB temporaries at every Newton
+#: step; with glibc's defaults each is a fresh mapping whose pages the kernel zeroes and
+#: faults in again, a seventh of the run's wall time as system time
+ALLOCATOR_MMAP_THRESHOLD = 256 * 2**20
+ALLOCATOR_TRIM_THRESHOLD = 2**30
+#: the environment variables by which glibc reads the same settings; when either is set,
+#: :func:`tune_allocator` leaves the allocator as the user set it
+ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
+
+
+def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
+                   trim_threshold: int = ALLOCATOR_TRIM_THRESHOLD) -> bool:
+    """Keep the large temporaries of the load cycles in glibc's heap (``mallopt``).
+
+    A process setting, not a library one: ``ehdfem run`` calls it for the process it
+    owns (``--allocator system`` leaves glibc's defaults), and a script that runs long
+    load cycles may call it once at its start. The peak resident memory can grow by
+    up to the trim threshold (freed heap kept for reuse).
+
+    Parameters
+    ----------
+    mmap_threshold, trim_threshold : int
+        Bytes: blocks from ``mmap_threshold`` on get their own mapping; the heap's
+        free top is returned to the kernel beyond ``trim_threshold``. Positive, and
+        ``mmap_threshold`` at most 2**31 - 1 (glibc's limit on 64-bit).
+
+    Returns
+    -------
+    bool
+        True when the settings were applied; False where the C library is not glibc
+        or where ``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` is set in the
+        environment (the user's choice is kept).
+    """
+    for name, value in (("mmap_threshold", mmap_threshold), ("trim_threshold", trim_threshold)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
+                0 < int(value) <= 2**31 - 1):
+            raise ValueError(f"{name} must be an integer number of bytes in [1, 2**31 - 1], "
+                             f"got {value!r}")
+    held = [name for name in ALLOCATOR_ENVIRON if name in os.environ]
+    if held:
+        logger.info("allocator left as the environment sets it (%s)", ", ".join(held))
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        logger.info("allocator not tuned: no mallopt in this process's C library")
+        return False
+    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+    mallopt.restype = ctypes.c_int
+    ok = (mallopt(_M_MMAP_THRESHOLD, int(mmap_threshold)) == 1
+          and mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)) == 1)
+    if ok:
+        logger.info("allocator: blocks below %d MiB from the heap, trimmed beyond %d MiB",
+                    int(mmap_threshold) // 2**20, int(trim_threshold) // 2**20)
+    else:
+        logger.info("mallopt refused the allocator settings (mmap threshold %d, trim "
+                    "threshold %d): the C library's defaults stay", mmap_threshold,
+                    trim_threshold)
+    return ok
 
 
 class InsufficientMemoryError(MemoryError):

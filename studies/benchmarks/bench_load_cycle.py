@@ -369,7 +369,8 @@ def _run_rig(args):
     out_path = args.out or OUTPUT / "bench_load_cycle_rig.json"
     result = {"benchmark": "bench_load_cycle --rig", "environment": environment(),
               "settings": {"case": str(args.rig), "mesh": n, "steps": args.steps,
-                           "predictor": not args.no_predictor, "blas_threads": args.blas_threads},
+                           "predictor": not args.no_predictor, "blas_threads": args.blas_threads,
+                           "allocator": args.allocator},
               "runs": []}
     for ns in args.steps or [None]:
         prof = cProfile.Profile() if args.profile else None
@@ -469,7 +470,14 @@ def main(argv=None):
                          "one from the cycle before); default 1")
     ap.add_argument("--no-predictor", action="store_true",
                     help="--rig: start each step from the last one (run_load_cycle predictor=False)")
+    ap.add_argument("--allocator", choices=("tuned", "system"), default="system",
+                    help="tuned: ehdfem.linalg.memory.tune_allocator() first, as `ehdfem run` "
+                         "does; system: glibc's defaults (default)")
     args = ap.parse_args(argv)
+    if args.allocator == "tuned":
+        from ehdfem.linalg.memory import tune_allocator
+
+        tune_allocator()
     with blas_threads(args.blas_threads):
         return _run_rig(args) if args.rig is not None else _run(args)
 
