@@ -208,6 +208,8 @@ def test_rig_programme_defaults(tmp_path):
          ">= 4"),
         (_edit(RUNNING_IN.format(max_steps=2), "n_steps = 8", "n_steps = 8\ncheckpoint = 1"),
          "running_in.checkpoint", "true or false"),
+        (_edit(RUNNING_IN.format(max_steps=2), "n_steps = 8", "n_steps = 8\nnewton_tol = 0.0"),
+         "running_in.newton_tol", "> 0"),
         (RUNNING_IN.format(max_steps=2) + "\n[load_cycle]\ntype = \"pulsating\"\n", "load_cycle",
          "unknown section"),
     ],
@@ -220,6 +222,30 @@ def test_invalid_sections_name_the_key(tmp_path, text, key, fragment):
     status, out, msg = _run(["check", str(tmp_path / "case.toml")])
     assert status == 2 and out == ""
     assert msg.startswith("ehdfem: error: ") and key in msg and "\n" not in msg.strip()
+
+
+def test_newton_tol_reaches_the_load_cycles(tmp_path, monkeypatch):
+    """``[running_in] newton_tol`` (default 1e-6) is the tolerance of every step of the
+    load cycles (``CycleSettings.tol``, the keyword ``tol`` of ``run_load_cycle``)."""
+    from ehdfem.cases import runners
+    from ehdfem.running_in import loop
+
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def spy(*args, **kw):
+        seen.append(kw["tol"])
+        raise Stop
+
+    monkeypatch.setattr(loop, "run_load_cycle", spy)
+    for text, tol in ((RUNNING_IN.format(max_steps=2), 1e-6),
+                      (_edit(RUNNING_IN.format(max_steps=2), "n_steps = 8",
+                             "n_steps = 8\nnewton_tol = 1e-9"), 1e-9)):
+        with pytest.raises(Stop):
+            runners.run_case(load_case(_write(tmp_path, text)), tmp_path / f"o{tol:g}")
+    assert seen == [1e-6, 1e-9]
 
 
 def test_relative_files_are_taken_from_the_case_folder(tmp_path):

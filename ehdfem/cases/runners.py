@@ -785,7 +785,7 @@ def _run_steps(case: Case, s: _RunningInSetup, progress: bool) -> list:
     cycle = CycleSettings(max_cycles=ri.max_cycles, periodic_tol=ri.periodic_tol,
                           periodic_norm=ri.periodic_norm, scheme=ri.scheme,
                           step_refinement=ri.step_refinement,
-                          cavitation=op.cavitation)
+                          cavitation=op.cavitation, tol=ri.newton_tol)
     records = []
     wear = case.wear.build()
     bar = tqdm(total=ri.max_steps, desc="running-in", unit="step", disable=not progress)

@@ -1480,6 +1480,13 @@ class RunningInSection:
     periodic_norm: str = _periodic_norm_key()
     scheme: str = _scheme_key()
     step_refinement: float = _step_refinement_key()
+    newton_tol: float = key(
+        1e-6,
+        POSITIVE,
+        "-",
+        "Newton tolerance of each time step of the load cycles (scaled residual, max norm); "
+        "the headline numbers move by about 1e-8 relative between 1e-6 and 1e-9",
+    )
     checkpoint: bool = key(
         True,
         Flag(),
