@@ -48,19 +48,28 @@ def test_bad_scheduler_and_workers():
         run_tasks(pow, [("a", (2, 3))], lambda *a: None, scheduler=SERIAL, n_workers=0)
 
 
-def test_local_cluster_workers_keep_the_process_allocator(monkeypatch):
+def test_local_cluster_workers_get_the_tuned_allocator(monkeypatch):
     """dask's nanny would start the workers with MALLOC_TRIM_THRESHOLD_=65536 (every freed
     block above 64 KB back to the kernel): a rig load cycle then ran 2.4 times slower on a
     worker (89 000 minor page faults per second). The workers of dask_client's LocalCluster
-    get the starting process's allocator settings: none here, the value given there."""
+    get the settings of ``tune_allocator`` (as ``ehdfem run``) when the starting process's
+    environment has none, and inherit the user's where it has."""
     pytest.importorskip("distributed")
-    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    from ehdfem.linalg import memory
+
+    for name in memory.ALLOCATOR_ENVIRON:
+        monkeypatch.delenv(name, raising=False)
+    tasks = [("trim", ("MALLOC_TRIM_THRESHOLD_",)), ("mmap", ("MALLOC_MMAP_THRESHOLD_",)),
+             ("blas", ("OMP_NUM_THREADS",))]
     seen = []
-    run_tasks(os.getenv, [("trim", ("MALLOC_TRIM_THRESHOLD_",)), ("blas", ("OMP_NUM_THREADS",))],
-              lambda i, r, e: seen.append((i, r, e)), n_workers=1)
-    assert sorted(seen) == [("blas", "1", None), ("trim", None, None)]  # one BLAS thread kept
+    run_tasks(os.getenv, tasks, lambda i, r, e: seen.append((i, r, e)), n_workers=1)
+    assert sorted(seen) == [("blas", "1", None),  # one BLAS thread kept
+                            ("mmap", str(memory.ALLOCATOR_MMAP_THRESHOLD), None),
+                            ("trim", str(memory.ALLOCATOR_TRIM_THRESHOLD), None)]
     monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "268435456")
     seen.clear()
-    run_tasks(os.getenv, [("trim", ("MALLOC_TRIM_THRESHOLD_",))],
-              lambda i, r, e: seen.append((i, r, e)), n_workers=1)
-    assert seen == [("trim", "268435456", None)]
+    run_tasks(os.getenv, tasks[:2], lambda i, r, e: seen.append((i, r, e)), n_workers=1)
+    assert sorted(seen) == [("mmap", None, None), ("trim", "268435456", None)]
+    # the nanny writes them into this process's environment; closed, it is as it was
+    assert "MALLOC_MMAP_THRESHOLD_" not in os.environ
+    assert os.environ["MALLOC_TRIM_THRESHOLD_"] == "268435456"

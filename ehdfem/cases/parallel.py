@@ -21,6 +21,7 @@ import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
+from ..linalg.memory import tuned_allocator_environ
 
 __all__ = ["SERIAL", "check_workers", "cores", "dask_client", "ideal_speedup", "lpt_makespan", "run_tasks"]
 
@@ -47,6 +48,15 @@ def check_workers(n_workers) -> None:
     if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(n_workers, int)
                                   or n_workers < 1):
         raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
+
+
+def _restore_environ(saved: Mapping) -> None:
+    """Set the variables of ``saved`` back to their values (None: unset)."""
+    for name, value in saved.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
 
 
 @contextmanager
@@ -87,10 +97,15 @@ def dask_client(scheduler=None, *, n_workers: int | None = None, n_tasks: int | 
             # next allocation. A load cycle of the rig's film allocates such arrays at every
             # Newton step: measured 89 000 minor page faults per second and 40 % system time
             # per worker, each cycle 2.4 times slower than in a plain process. The workers
-            # get the allocator of the process that starts them instead.
+            # get the allocator of `ehdfem run` instead (tune_allocator), unless the
+            # environment of the process that starts them sets it: then they inherit that.
             environ = {k: v for k, v in
                        dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                        if k not in WORKER_ENVIRON_DROPPED}
+            environ.update(tuned_allocator_environ())
+            # the nanny writes these into this process's os.environ when it spawns a worker;
+            # they are put back as they were when the cluster closes
+            stack.callback(_restore_environ, {k: os.environ.get(k) for k in environ})
             stack.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": environ}))
             n = n_workers or max(1, min(cores(), n_tasks or cores()))
             options = {"dashboard_address": None, **(cluster_options or {})}

@@ -274,6 +274,16 @@ ALLOCATOR_TRIM_THRESHOLD = 2**30
 ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
 
 
+def tuned_allocator_environ() -> dict:
+    """The environment that gives a new process the settings of :func:`tune_allocator`
+    (glibc reads them at its start): {} where the present environment sets either
+    variable, which the new process then inherits."""
+    if any(name in os.environ for name in ALLOCATOR_ENVIRON):
+        return {}
+    return dict(zip(ALLOCATOR_ENVIRON, (str(ALLOCATOR_MMAP_THRESHOLD),
+                                        str(ALLOCATOR_TRIM_THRESHOLD)), strict=True))
+
+
 def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
                    trim_threshold: int = ALLOCATOR_TRIM_THRESHOLD) -> bool:
     """Keep the large temporaries of the load cycles in glibc's heap (``mallopt``).
