@@ -276,32 +276,45 @@ def test_set_up_phases_are_logged(monkeypatch, caplog):
 # --------------------------------------------------------------------------- allocator
 
 _FAULTS = """
-import resource, sys, numpy as np
+import resource, sys, threading, numpy as np
 from ehdfem.linalg.memory import tune_allocator
 if sys.argv[1] == "tuned":
     assert tune_allocator()
-a = np.ones(8_000_000); del a   # 64 MB, above glibc's largest dynamic mmap threshold
-f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(20):
-    a = np.ones(8_000_000); a += 1.0; del a
-print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+
+def loop():
+    for _ in range(20):
+        a = np.ones(8_000_000); a += 1.0; del a   # 64 MB, above glibc's largest dynamic
+                                                 # mmap threshold (32 MiB)
+a = np.ones(8_000_000); del a
+faults = []
+for where in ("main", "thread"):
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    if where == "main":
+        loop()
+    else:
+        t = threading.Thread(target=loop); t.start(); t.join()
+    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+print(*faults)
 """
 
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
 def test_tuned_allocator_reuses_the_freed_heap():
-    """Twenty 64 MB temporaries, allocated and freed in turn: with glibc's defaults each is a
-    new mapping whose pages fault in again (about 16 000 minor faults, or 20 x 32 with
-    transparent huge pages); tuned, the freed block is reused from the heap (measured 0).
-    Asserted: fewer than a tenth of the defaults' faults, and at least 20 of those."""
+    """Twenty 64 MB temporaries, allocated and freed in turn, in the main thread and in
+    another: with glibc's defaults each is a new mapping whose pages fault in again (about
+    16 000 and 6 000 minor faults); tuned, the freed block is reused from the heap, in the
+    thread too as it shares the one arena (measured 0 and 387; with the thresholds alone
+    the thread's faults were 16 141). Asserted: under a fifth of the defaults' faults in
+    each, which have at least 20."""
     faults = {}
     for mode in ("system", "tuned"):
         env = {k: v for k, v in os.environ.items() if k not in memory.ALLOCATOR_ENVIRON}
         out = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True,
                              text=True, check=True, env=env)
-        faults[mode] = int(out.stdout.split()[-1])
-    assert faults["system"] >= 20
-    assert faults["tuned"] < 0.1 * faults["system"]
+        faults[mode] = [int(x) for x in out.stdout.split()[-2:]]
+    for where in (0, 1):
+        assert faults["system"][where] >= 20
+        assert faults["tuned"][where] < 0.2 * faults["system"][where], faults
 
 
 def test_tune_allocator_keeps_the_users_environment_and_checks_its_input(monkeypatch):

@@ -261,6 +261,7 @@ def available_memory() -> int | None:
 #: glibc's mallopt parameters (malloc.h)
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
+_M_ARENA_MAX = -8
 #: the allocator settings of :func:`tune_allocator`: blocks up to 256 MiB come from the
 #: heap (glibc's default is a threshold that grows from 128 KiB to at most 32 MiB) and the
 #: heap's top is given back to the kernel once 1 GiB of it is free. A refined running-in
@@ -269,9 +270,14 @@ _M_MMAP_THRESHOLD = -3
 #: faults in again, a seventh of the run's wall time as system time
 ALLOCATOR_MMAP_THRESHOLD = 256 * 2**20
 ALLOCATOR_TRIM_THRESHOLD = 2**30
-#: the environment variables by which glibc reads the same settings; when either is set,
+#: and one arena for every thread: a thread's own arena grows in heaps of at most 64 MiB,
+#: which a larger block cannot use, so the threads of the multi-column solves (``--threads``)
+#: would map and unmap their blocks again (measured in a thread, twenty 61 MB temporaries:
+#: 16 141 minor page faults with the two thresholds alone, 387 with one arena)
+ALLOCATOR_ARENA_MAX = 1
+#: the environment variables by which glibc reads the same settings; when any is set,
 #: :func:`tune_allocator` leaves the allocator as the user set it
-ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
+ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_ARENA_MAX")
 
 
 def tuned_allocator_environ() -> dict:
@@ -281,12 +287,14 @@ def tuned_allocator_environ() -> dict:
     if any(name in os.environ for name in ALLOCATOR_ENVIRON):
         return {}
     return dict(zip(ALLOCATOR_ENVIRON, (str(ALLOCATOR_MMAP_THRESHOLD),
-                                        str(ALLOCATOR_TRIM_THRESHOLD)), strict=True))
+                                        str(ALLOCATOR_TRIM_THRESHOLD),
+                                        str(ALLOCATOR_ARENA_MAX)), strict=True))
 
 
 def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
                    trim_threshold: int = ALLOCATOR_TRIM_THRESHOLD) -> bool:
-    """Keep the large temporaries of the load cycles in glibc's heap (``mallopt``).
+    """Keep the large temporaries of the load cycles in glibc's heap (``mallopt``): the
+    thresholds below and one arena for all threads (:data:`ALLOCATOR_ARENA_MAX`).
 
     A process setting, not a library one: ``ehdfem run`` calls it for the process it
     owns (``--allocator system`` leaves glibc's defaults), and a script that runs long
@@ -304,8 +312,8 @@ def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
     -------
     bool
         True when the settings were applied; False where the C library is not glibc
-        or where ``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` is set in the
-        environment (the user's choice is kept).
+        or where one of :data:`ALLOCATOR_ENVIRON` is set in the environment (the user's
+        choice is kept).
     """
     for name, value in (("mmap_threshold", mmap_threshold), ("trim_threshold", trim_threshold)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
@@ -325,10 +333,11 @@ def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
     ok = (mallopt(_M_MMAP_THRESHOLD, int(mmap_threshold)) == 1
-          and mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)) == 1)
+          and mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)) == 1
+          and mallopt(_M_ARENA_MAX, ALLOCATOR_ARENA_MAX) == 1)
     if ok:
-        logger.info("allocator: blocks below %d MiB from the heap, trimmed beyond %d MiB",
-                    int(mmap_threshold) // 2**20, int(trim_threshold) // 2**20)
+        logger.info("allocator: blocks below %d MiB from the heap, trimmed beyond %d MiB, "
+                    "one arena", int(mmap_threshold) // 2**20, int(trim_threshold) // 2**20)
     else:
         logger.info("mallopt refused the allocator settings (mmap threshold %d, trim "
                     "threshold %d): the C library's defaults stay", mmap_threshold,
