@@ -259,7 +259,7 @@ def _scaled_continued_fraction(twice_n: int, lam: np.ndarray) -> tuple[np.ndarra
     return scaled_prev, scaled
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _tail_table(twice_n: int) -> np.ndarray:
     """The tail's interpolant of order n: coefficients, shape (d + 1, 2, pieces).
 

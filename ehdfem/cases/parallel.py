@@ -21,6 +21,7 @@ import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
+
 from ..linalg.memory import tuned_allocator_environ
 
 __all__ = ["SERIAL", "check_workers", "cores", "dask_client", "ideal_speedup", "lpt_makespan", "run_tasks"]
