@@ -282,8 +282,8 @@ ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC
 
 def tuned_allocator_environ() -> dict:
     """The environment that gives a new process the settings of :func:`tune_allocator`
-    (glibc reads them at its start): {} where the present environment sets either
-    variable, which the new process then inherits."""
+    (glibc reads them at its start): {} where the present environment sets any of
+    :data:`ALLOCATOR_ENVIRON`, which the new process then inherits."""
     if any(name in os.environ for name in ALLOCATOR_ENVIRON):
         return {}
     return dict(zip(ALLOCATOR_ENVIRON, (str(ALLOCATOR_MMAP_THRESHOLD),
