@@ -24,6 +24,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .._validation import count
 from .settings import AMGSettings, MemorySettings
 
 logger = logging.getLogger(__name__)
@@ -138,17 +139,11 @@ class MemoryEstimate:
         return ", ".join(f"{k} {v / _GB:.3g} GB" for v, k in big) or "all parts below 1 MB"
 
 
-def _count(name: str, value, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def lu_nonzeros(n: int) -> float:
     """The fill model: nonzeros of L + U of a film's Newton matrix of ``n`` unknowns in the
     nested-dissection order, ``n (FILL_CONSTANT log2 n - FILL_LINEAR)`` (at least the
     matrix's own ``NONZEROS_PER_ROW n``)."""
-    n = _count("n", n, 1)
+    n = count("n", n, 1)
     return max(n * (FILL_CONSTANT * math.log2(n) - FILL_LINEAR), NONZEROS_PER_ROW * n)
 
 
@@ -190,13 +185,13 @@ def estimate_memory(n_nodes: int, *, n_elements: int | None = None, n_quadrature
     Not counted: the interpreter and the imported libraries (in use already, so not in
     the available memory either), the housing's own 3-D factorisation.
     """
-    n = _count("n_nodes", n_nodes, 1)
-    ne = 2 * n if n_elements is None else _count("n_elements", n_elements, 1)
-    nq = _count("n_quadrature", n_quadrature, 1)
+    n = count("n_nodes", n_nodes, 1)
+    ne = 2 * n if n_elements is None else count("n_elements", n_elements, 1)
+    nq = count("n_quadrature", n_quadrature, 1)
     if linear_solver not in ("direct", "amg", "auto"):
         raise ValueError(f"linear_solver must be one of 'direct', 'amg', 'auto', got {linear_solver!r}")
-    m = _count("n_modes", n_modes)
-    ns = _count("n_shaft_dofs", n_shaft_dofs)
+    m = count("n_modes", n_modes, 0)
+    ns = count("n_shaft_dofs", n_shaft_dofs, 0)
     if not isinstance(dense_compliance, bool):
         raise TypeError(f"dense_compliance must be a bool, got {dense_compliance!r}")
     amg = linear_solver == "amg" or (linear_solver == "auto" and n >= AMGSettings().min_dofs)
@@ -222,12 +217,12 @@ def compliance_memory(n_film_dofs: int, n_modes: int = 0,
     ``n_bore`` (the bore's nodes, fewer than the film dofs) the compliance is kept factored
     (:class:`ehdfem.structure.compliance.FactoredCompliance`): n_film x n_bore arrays
     (:data:`COMPLIANCE_FACTORED_COPIES`) and n_bore^2 ones instead of n_film^2."""
-    n = _count("n_film_dofs", n_film_dofs, 1)
-    m = _count("n_modes", n_modes)
+    n = count("n_film_dofs", n_film_dofs, 1)
+    m = count("n_modes", n_modes, 0)
     if n_bore is None:
         dense = COMPLIANCE_DENSE_COPIES * 8.0 * n * n
     else:
-        b = _count("n_bore", n_bore, 1)
+        b = count("n_bore", n_bore, 1)
         dense = COMPLIANCE_FACTORED_COPIES * 8.0 * n * b + COMPLIANCE_DENSE_COPIES * 8.0 * b * b
     return MemoryEstimate(n_nodes=n, n_modes=m, film_mesh=0.0, film_fields=0.0, factorization=0.0,
                           amg=0.0, compliance=dense + 16.0 * n * m, shaft=0.0)
@@ -280,11 +275,16 @@ ALLOCATOR_ARENA_MAX = 1
 ALLOCATOR_ENVIRON = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_ARENA_MAX")
 
 
+def _allocator_environ_held() -> list:
+    """The variables of :data:`ALLOCATOR_ENVIRON` the environment sets (the user's choice)."""
+    return [name for name in ALLOCATOR_ENVIRON if name in os.environ]
+
+
 def tuned_allocator_environ() -> dict:
     """The environment that gives a new process the settings of :func:`tune_allocator`
     (glibc reads them at its start): {} where the present environment sets any of
     :data:`ALLOCATOR_ENVIRON`, which the new process then inherits."""
-    if any(name in os.environ for name in ALLOCATOR_ENVIRON):
+    if _allocator_environ_held():
         return {}
     return dict(zip(ALLOCATOR_ENVIRON, (str(ALLOCATOR_MMAP_THRESHOLD),
                                         str(ALLOCATOR_TRIM_THRESHOLD),
@@ -316,11 +316,9 @@ def tune_allocator(mmap_threshold: int = ALLOCATOR_MMAP_THRESHOLD,
         choice is kept).
     """
     for name, value in (("mmap_threshold", mmap_threshold), ("trim_threshold", trim_threshold)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not (
-                0 < int(value) <= 2**31 - 1):
-            raise ValueError(f"{name} must be an integer number of bytes in [1, 2**31 - 1], "
-                             f"got {value!r}")
-    held = [name for name in ALLOCATOR_ENVIRON if name in os.environ]
+        if count(name, value) > 2**31 - 1:
+            raise ValueError(f"{name} must be an integer <= 2**31 - 1 (bytes), got {value!r}")
+    held = _allocator_environ_held()
     if held:
         logger.info("allocator left as the environment sets it (%s)", ", ".join(held))
         return False
