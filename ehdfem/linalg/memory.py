@@ -22,7 +22,6 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 
-
 from .._validation import count
 from .settings import AMGSettings, MemorySettings
 
