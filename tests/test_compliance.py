@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 import ehdfem as ef
@@ -172,6 +173,11 @@ def test_cache_returns_the_same_matrix_and_keys_follow_the_content(ring, film, t
     # a changed material, support or film changes the key; the same content keeps it
     same = load_housing(MESHES / "ring_coarse.msh", ElasticMaterial(E, NU), supports=SLIDING_ENDS)
     assert compliance_key(same, film) == c1.key
+    # read from the cache, the new housing's stiffness is not assembled (it is on first use,
+    # the same matrix)
+    assert compliance_matrix(same, film, cache_dir=tmp_path).info.from_cache
+    assert same._stiffness._build is not None
+    assert (same.stiffness != ring.stiffness).nnz == 0 and same._stiffness._build is None
     softer = load_housing(MESHES / "ring_coarse.msh", ElasticMaterial(0.9 * E, NU),
                           supports=SLIDING_ENDS)
     assert compliance_key(softer, film) != c1.key
@@ -350,6 +356,40 @@ def test_eigenpairs_on_the_range_of_a_rank_deficient_compliance():
     assert np.abs(wd[:r] - w).max() < 1e-12 * w[0]
     assert D.low_rank(r + RANGE_OVERSAMPLING + 1).modes.shape[1] == r + RANGE_OVERSAMPLING + 1
     assert D.low_rank(50).factors is None
+
+
+def test_cholesky_and_qr_routes_give_the_same_modes():
+    """R from the Cholesky factor of P^T P (the default) and from the dense QR of P give the
+    same eigenpairs of C = P S_b P^T: eigenvalues to round-off of lam_1 (measured 2e-16),
+    the modes to 1e-10 up to their signs (nearly equal eigenvalues rotate within their
+    span; measured 9e-12 on the zone-resolved rod's first 600), and both modes P X
+    orthonormal. A transfer whose P^T P is singular (two equal columns) goes to the QR."""
+    from dataclasses import replace as dc_replace
+
+    from ehdfem.structure.compliance import FactoredCompliance
+
+    mats = {"rod": STEEL, "back": STEEL, "lining": ElasticMaterial(E=70e9, nu=0.33, density=2800)}
+    h = load_housing(MESHES / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
+    fm = ef.film_mesh(GEOM, 96, 12, axial_grading=0.6)
+    C = compliance_matrix(h, fm, use_cache=False)
+    assert isinstance(C, FactoredCompliance)
+    wc, Vc, Xc = C._cholesky_range_factors()
+    wq, Vq, Xq = C._qr_range_factors()
+    assert np.abs(wc - wq).max() < 1e-13 * wq[0]
+    k = 100  # the leading modes, well separated enough to compare one by one
+    signs = np.sign(np.sum(Vc[:, :k] * Vq[:, :k], axis=0))
+    assert np.abs(Vc[:, :k] * signs - Vq[:, :k]).max() < 1e-10 * np.abs(Vq).max()
+    assert_allclose(Vc.T @ Vc, np.eye(C.rank), rtol=0, atol=1e-12)
+    assert np.abs(C.transfer @ Xc - Vc).max() < 1e-12 * np.abs(Vc).max()
+    # a singular P^T P: no Cholesky route; the QR's R has a zero pivot, so no factors X
+    P = sp.csr_matrix(C.transfer)
+    P2 = sp.hstack([P, P[:, :1]]).tocsr()
+    S2 = np.zeros((P2.shape[1], P2.shape[1]))
+    S2[:-1, :-1] = C.bore
+    D = dc_replace(C, transfer=P2, bore=S2)
+    assert D._cholesky_range_factors() is None
+    w2, V2, X2 = D._range_factors
+    assert X2 is None and np.abs(w2[:k] - wq[:k]).max() < 1e-12 * wq[0]
 
 
 @pytest.mark.parametrize("n_circ, n_axial, route", [(32, 8, "film"), (96, 12, "bore")])

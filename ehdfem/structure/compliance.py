@@ -59,9 +59,10 @@ from .housing import Housing, blas_threads
 
 logger = logging.getLogger(__name__)
 
-#: a factored compliance keeps its modes' bore coefficients X (V = P X) where the QR of the
-#: transfer P has no pivot below FACTOR_MIN_PIVOT of the largest and P X meets V to
-#: FACTOR_TOL of its largest entry (the rod's bore: pivots within a factor 16, 1.7e-15)
+#: a factored compliance keeps its modes' bore coefficients X (V = P X) where the triangular
+#: factor R of the transfer P (P = Q R) has no pivot below FACTOR_MIN_PIVOT of the largest and
+#: the modes P X are orthonormal (Cholesky route) or meet Q U (QR route) to FACTOR_TOL (the
+#: rod's bore: pivots within a factor 16; V^T V = I to 3e-15, P X = Q U to 1.7e-15)
 FACTOR_MIN_PIVOT = 1e-8
 FACTOR_TOL = 1e-12
 
@@ -314,7 +315,9 @@ class FactoredCompliance(_Checked):
     so, it costs n_film n_bore of memory instead of n_film^2 (on a 256 x 96 film of the
     rod: 0.23 GB against 4.9 GB for C alone), and its eigenpairs follow from a QR
     factorisation of P, P = Q R: the eigen-decomposition of the small R S_b R^T = U L U^T
-    gives C = (Q U) L (Q U)^T exactly (n_film n_bore^2 operations, against the
+    gives C = (Q U) L (Q U)^T exactly, with Q U = P (R^-1 U). R is the Cholesky factor of
+    the sparse P^T P where the modes come out orthonormal to round-off (n_bore^3
+    operations), else that of the dense QR of P (n_film n_bore^2, against the
     4 n_film^2 (n_bore + 16) of the dense route's range probes). ``matrix`` is formed on
     first use (the symmetrised P S_b P^T of the dense route).
 
@@ -360,22 +363,60 @@ class FactoredCompliance(_Checked):
     @cached_property
     def _range_factors(self):
         """(eigenvalues, eigenvectors V = Q U, their bore coefficients X = R^-1 U with
-        V = P X, or None where R is too ill-conditioned for that to hold to round-off)."""
+        V = P X, or None where R is too ill-conditioned for that to hold to round-off),
+        from P = Q R: R by the Cholesky factor of P^T P where that holds to round-off
+        (:meth:`_cholesky_range_factors`), else by the dense QR of P."""
         with blas_threads(solve_threads()):
-            Q, R = np.linalg.qr(self.transfer.toarray())
-            M = R @ self.bore @ R.T
-            w, U = np.linalg.eigh(0.5 * (M + M.T))
-            U = U[:, ::-1]
-            V = Q @ U
-            X = None
-            d = np.abs(np.diagonal(R))
-            if d.size and d.min() > FACTOR_MIN_PIVOT * d.max():
-                X = sla.solve_triangular(R, U, check_finite=False)
-                err = float(np.abs(self.transfer @ X - V).max()) / max(float(np.abs(V).max()), 1e-300)
-                if not err <= FACTOR_TOL:
-                    logger.debug("the modes' bore coefficients miss P X = V by %.2e: not kept", err)
-                    X = None
-        return np.maximum(w[::-1], 0.0), V, X
+            out = self._cholesky_range_factors()
+            return out if out is not None else self._qr_range_factors()
+
+    def _range_decomposition(self, R):
+        """(w descending, U) of R S R^T, C's eigen-decomposition on its range."""
+        M = R @ self.bore @ R.T
+        w, U = np.linalg.eigh(0.5 * (M + M.T))
+        return w[::-1], U[:, ::-1]
+
+    def _cholesky_range_factors(self):
+        """The range's factors from R^T R = P^T P (Cholesky QR: Q = P R^-1 is never formed,
+        V = P X): P^T P is as sparse as the bore's node graph and its factor costs a few
+        per cent of the dense QR and of the product Q U (measured on the rod's bore, 6 272 x
+        1 140: 0.5 s against 2.6 s). Its loss of orthogonality grows with cond(R)^2, so V's
+        is measured (V^T V = X^T (P^T P) X): None where a pivot of R is below
+        FACTOR_MIN_PIVOT of the largest, P^T P is not numerically positive definite or V^T V
+        misses I by more than FACTOR_TOL."""
+        P = self.transfer
+        G = (P.T @ P).toarray()
+        try:
+            R = sla.cholesky(G, lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+        d = np.abs(np.diagonal(R))
+        if not (d.size and d.min() > FACTOR_MIN_PIVOT * d.max()):
+            return None
+        w, U = self._range_decomposition(R)
+        X = sla.solve_triangular(R, U, check_finite=False)
+        E = X.T @ (G @ X)
+        E[np.diag_indices_from(E)] -= 1.0
+        err = float(np.abs(E).max(initial=0.0))
+        if not err <= FACTOR_TOL:
+            logger.debug("the Cholesky QR of the transfer loses orthogonality (%.2e): by the dense QR", err)
+            return None
+        return np.maximum(w, 0.0), P @ X, X
+
+    def _qr_range_factors(self):
+        """The range's factors from the dense QR of P (V = Q U; X where it meets V)."""
+        Q, R = np.linalg.qr(self.transfer.toarray())
+        w, U = self._range_decomposition(R)
+        V = Q @ U
+        X = None
+        d = np.abs(np.diagonal(R))
+        if d.size and d.min() > FACTOR_MIN_PIVOT * d.max():
+            X = sla.solve_triangular(R, U, check_finite=False)
+            err = float(np.abs(self.transfer @ X - V).max()) / max(float(np.abs(V).max()), 1e-300)
+            if not err <= FACTOR_TOL:
+                logger.debug("the modes' bore coefficients miss P X = V by %.2e: not kept", err)
+                X = None
+        return np.maximum(w, 0.0), V, X
 
     def low_rank(self, n_modes: int) -> LowRankCompliance:
         """As :meth:`Compliance.low_rank`, with the modes' factors ``(P, X)`` (V = P X) where

@@ -224,6 +224,19 @@ class StaticSolver:
         return U[:, 0] if one else U
 
 
+class _Deferred:
+    """A value built on first use and kept; the copies that ``dataclasses.replace`` makes
+    of its holder share it."""
+
+    def __init__(self, build: Callable[[], object]):
+        self._build, self._value = build, None
+
+    def __call__(self):
+        if self._build is not None:
+            self._value, self._build = self._build(), None
+        return self._value
+
+
 @dataclass(frozen=True, eq=False)
 class Housing:
     """A discretised elastic housing with its supports and bore.
@@ -250,7 +263,8 @@ class Housing:
     rigid_modes : str
         "inertia_relief" or "minimal".
     stiffness : scipy.sparse.csr_matrix, shape (n_dofs, n_dofs)
-        Unconstrained stiffness, N/m.
+        Unconstrained stiffness, N/m; assembled on first use (a compliance read from its
+        cache needs none: 1.1 s of the zone-resolved rod's set-up).
     fixed_dofs : ndarray
         Dofs held by the supports.
     free_modes : ndarray, shape (n_dofs, k)
@@ -279,7 +293,7 @@ class Housing:
     surfaces: dict
     supports: tuple
     rigid_modes: str
-    stiffness: sp.csr_matrix
+    _stiffness: sp.csr_matrix | _Deferred
     fixed_dofs: np.ndarray
     free_modes: np.ndarray
     mass_modes: np.ndarray
@@ -293,6 +307,11 @@ class Housing:
 
     def __post_init__(self):
         _check_load_transfer(self.load_transfer)
+
+    @property
+    def stiffness(self) -> sp.csr_matrix:
+        k = self._stiffness
+        return k() if isinstance(k, _Deferred) else k
 
     @property
     def n_nodes(self) -> int:
@@ -508,7 +527,7 @@ def load_housing(source: str | PathLike | object,
     doflocs = np.asarray(basis.doflocs)
     lam_mu = np.array([m_.lame for _, m_ in mat_items])[element_region]
     rho = np.array([float(m_.density) for _, m_ in mat_items])[element_region]
-    K = _assemble_elasticity(basis, lam_mu[:, 0], lam_mu[:, 1])
+    K = _Deferred(lambda: _assemble_elasticity(basis, lam_mu[:, 0], lam_mu[:, 1]))
     Ms = _assemble_mass(basis, rho, mesh, order)
     volume = float(np.sum(basis.dx))
 
@@ -558,7 +577,7 @@ def load_housing(source: str | PathLike | object,
 
     return Housing(mesh=mesh, order=order, doflocs=doflocs, materials=mat_items,
                    element_region=element_region, surfaces=surfaces, supports=tuple(supports),
-                   rigid_modes=rigid_modes, stiffness=K, fixed_dofs=fixed_dofs,
+                   rigid_modes=rigid_modes, _stiffness=K, fixed_dofs=fixed_dofs,
                    free_modes=free_modes, mass_modes=MN, anchor_dofs=anchor,
                    bore_radius=R, bore_nodes=bore_nodes, bore_facets=local, _gram=gram,
                    volume=volume, load_transfer=load_transfer)
