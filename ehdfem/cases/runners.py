@@ -1119,8 +1119,8 @@ def run_case(case: Case, out_dir, *, progress: bool = False, blas_threads: int |
     rod, 17 s with two threads against 2.4 s with one).
     ``threads``: the run's thread budget (:func:`ehdfem.linalg.threads.thread_budget`): the
     housing compliance's and a fresh Schur complement's multi-column solves shared out to
-    that many threads, each on a one-thread BLAS, and the compliance's QR and eigenpairs on
-    that many BLAS threads; None: the BLAS pools' size.
+    that many threads, each on a one-thread BLAS, and the compliance's range factorisation
+    and eigenpairs on that many BLAS threads; None: the BLAS pools' size.
     """
     out_dir = Path(out_dir)
     runner = RUNNERS.get(case.kind)

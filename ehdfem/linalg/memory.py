@@ -59,8 +59,9 @@ AMG_BYTES_PER_NONZERO = 40.0
 #: solved block, its transpose sum, the symmetrised matrix and its Cholesky factor)
 COMPLIANCE_DENSE_COPIES = 5.0
 #: n_film x n_bore arrays of a factored compliance at its eigen-decomposition
-#: (``FactoredCompliance._range_eig``): P made dense, its QR's Q and LAPACK's copy, the
-#: eigenvectors Q U, and the kept modes' copy
+#: (``FactoredCompliance._range_eig``) by the dense QR it falls back to: P made dense, its
+#: QR's Q and LAPACK's copy, the eigenvectors Q U, and the kept modes' copy (the Cholesky
+#: route holds two: P X and the copy)
 COMPLIANCE_FACTORED_COPIES = 5.0
 #: dense (2 stations)^2 arrays of the shaft: its compliance at the film's axial stations and
 #: the coupled solve's copy (:func:`ehdfem.structure.coupling.shaft_elastic`)

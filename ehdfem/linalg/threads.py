@@ -13,7 +13,8 @@ the BLAS thread pool in effect. The budget does not raise the BLAS pool itself: 
 load cycles' products and small dense factorisations run faster on a one-thread BLAS
 (the README's main job, 2 cores: 85 s with the budget's two solve threads on a one-thread
 BLAS, 123 s on a two-thread one), while the dense decompositions that are large enough
-(the compliance's QR and eigenpairs) ask for the budget's BLAS threads themselves.
+(the compliance's range factorisation and eigenpairs) ask for the budget's BLAS threads
+themselves.
 """
 
 from __future__ import annotations

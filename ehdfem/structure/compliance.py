@@ -355,7 +355,7 @@ class FactoredCompliance(_Checked):
 
     @cached_property
     def _range_eig(self):
-        """All ``rank`` eigenpairs of C on its range, descending, from the QR of P; the
+        """All ``rank`` eigenpairs of C on its range, descending, from P = Q R; the
         eigenvalues beyond them are exactly zero."""
         w, V, _ = self._range_factors
         return w, V

@@ -25,7 +25,8 @@ quick case of the README's main job (or the case file given: the main job's is
 shaft and connecting rod (their modes global unknowns of the film Newton), Roelands and
 Dowson-Higginson oil with Cross thinning, Patir-Cheng flow factors, Greenwood-Tripp
 contact. From the coupled static equilibrium at t = 0 (timed apart), one cycle of the
-case's steps (``--mesh``/``--steps`` override the case's resolution); per step the CPU
+case's steps (``--mesh``/``--steps`` override the case's resolution) at the case's Newton
+tolerance (``[running_in] newton_tol``, as the running-in runs them); per step the CPU
 time, its Newton iterations and film assemblies, and the split of the steps' CPU time
 (exclusive): film state (gap, viscosity, density), contact (Greenwood-Tripp), flow
 factors, Reynolds assembly, LU factorisation, linear solves (the m + 1 right-hand sides
@@ -304,7 +305,8 @@ def bench_rig_cycle(case_path=RIG_CASE, n=None, n_steps=None, *, predictor=True,
                                  periodic_norm=ri.periodic_norm,
                                  step_refinement=ri.step_refinement,
                                  scheme=ri.scheme, cavitation=case.operating.cavitation,
-                                 options=film, **({} if predictor else {"predictor": False}))
+                                 options=film, tol=ri.newton_tol,
+                                 **({} if predictor else {"predictor": False}))
         finally:
             if profile is not None:
                 profile.disable()
