@@ -6,6 +6,7 @@ numbers are those of the shipped meshes on the CI machine.
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -177,6 +178,8 @@ def test_cache_returns_the_same_matrix_and_keys_follow_the_content(ring, film, t
     # the same matrix)
     assert compliance_matrix(same, film, cache_dir=tmp_path).info.from_cache
     assert same._stiffness._build is not None
+    # a housing still pickles with its stiffness deferred (multiprocessing, dask)
+    assert (pickle.loads(pickle.dumps(same)).stiffness != ring.stiffness).nnz == 0
     assert (same.stiffness != ring.stiffness).nnz == 0 and same._stiffness._build is None
     softer = load_housing(MESHES / "ring_coarse.msh", ElasticMaterial(0.9 * E, NU),
                           supports=SLIDING_ENDS)

@@ -32,6 +32,7 @@ positive when it pushes the shell outwards (film pressure times nodal area).
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import logging
 from collections.abc import Callable, Mapping
@@ -226,7 +227,7 @@ class StaticSolver:
 
 class _Deferred:
     """A value built on first use and kept; the copies that ``dataclasses.replace`` makes
-    of its holder share it."""
+    of its holder share it. Picklable where ``build`` is (a partial of a module function)."""
 
     def __init__(self, build: Callable[[], object]):
         self._build, self._value = build, None
@@ -527,7 +528,7 @@ def load_housing(source: str | PathLike | object,
     doflocs = np.asarray(basis.doflocs)
     lam_mu = np.array([m_.lame for _, m_ in mat_items])[element_region]
     rho = np.array([float(m_.density) for _, m_ in mat_items])[element_region]
-    K = _Deferred(lambda: _assemble_elasticity(basis, lam_mu[:, 0], lam_mu[:, 1]))
+    K = _Deferred(functools.partial(_assemble_elasticity, basis, lam_mu[:, 0], lam_mu[:, 1]))
     Ms = _assemble_mass(basis, rho, mesh, order)
     volume = float(np.sum(basis.dx))
 
