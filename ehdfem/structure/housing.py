@@ -242,9 +242,9 @@ class _Deferred:
 class Housing:
     """A discretised elastic housing with its supports and bore.
 
-    Built by :func:`load_housing`. Holds the assembled (unconstrained) stiffness
-    and everything the compliance needs; nothing here is changed after
-    construction.
+    Built by :func:`load_housing`. Holds the (unconstrained) stiffness, assembled
+    on first use, and everything the compliance needs; nothing else is changed
+    after construction.
 
     Attributes
     ----------
