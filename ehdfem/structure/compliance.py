@@ -370,6 +370,12 @@ class FactoredCompliance(_Checked):
             out = self._cholesky_range_factors()
             return out if out is not None else self._qr_range_factors()
 
+    @staticmethod
+    def _pivots_hold(R) -> bool:
+        """Whether no pivot of the triangular R is below FACTOR_MIN_PIVOT of the largest."""
+        d = np.abs(np.diagonal(R))
+        return bool(d.size and d.min() > FACTOR_MIN_PIVOT * d.max())
+
     def _range_decomposition(self, R):
         """(w descending, U) of R S R^T, C's eigen-decomposition on its range."""
         M = R @ self.bore @ R.T
@@ -390,8 +396,7 @@ class FactoredCompliance(_Checked):
             R = sla.cholesky(G, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
             return None
-        d = np.abs(np.diagonal(R))
-        if not (d.size and d.min() > FACTOR_MIN_PIVOT * d.max()):
+        if not self._pivots_hold(R):
             return None
         w, U = self._range_decomposition(R)
         X = sla.solve_triangular(R, U, check_finite=False)
@@ -409,8 +414,7 @@ class FactoredCompliance(_Checked):
         w, U = self._range_decomposition(R)
         V = Q @ U
         X = None
-        d = np.abs(np.diagonal(R))
-        if d.size and d.min() > FACTOR_MIN_PIVOT * d.max():
+        if self._pivots_hold(R):
             X = sla.solve_triangular(R, U, check_finite=False)
             err = float(np.abs(self.transfer @ X - V).max()) / max(float(np.abs(V).max()), 1e-300)
             if not err <= FACTOR_TOL:
