@@ -109,6 +109,12 @@ def test_border_operators_are_their_dense_matrices(seed):
                rng.standard_normal((7, cols.size))) for cols in groups[:2]]
     pterms.append((np.array([5, 6, 7, 8]), rng.standard_normal((4, 7)), sp.eye(7, format="csr"),
                    groups[2], rng.standard_normal((7, 2))))
+    # as the contact's rows: one block of rows (the same rows and U arrays) in every column
+    # group, with its own M per group, summed before U is applied
+    shared_rows, shared_U = np.array([3, 4]), rng.standard_normal((2, 7))
+    pterms += [(shared_rows, shared_U, sp.random(7, 7, density=0.4, random_state=seed + 9 + k,
+                                                 format="csr"), cols, rng.standard_normal((7, cols.size)))
+               for k, cols in enumerate(groups)]
     pdense = base.toarray()
     for r, U, M, cols, W in pterms:
         pdense[np.ix_(r, cols)] += U @ M.toarray() @ W

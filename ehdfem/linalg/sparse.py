@@ -407,7 +407,11 @@ class ProductTerms:
     rows, which are the structure's load functionals on the d dofs in contact (U), the
     contact's weighted mass matrix there (M) and the unknowns' gap fields on those dofs (W).
     A product with a vector costs nnz(base) + sum (r_t + c_t) d_t + nnz(M_t) operations
-    instead of the dense m k; forming the matrix costs the gemms ``U_t (M_t W_t)``.
+    instead of the dense m k; forming the matrix costs the gemms ``U_t (M_t W_t)``. Terms
+    that share their rows and U (the same arrays) are summed before U is applied,
+    ``U (sum_t M_t W_t v_t)``: the contact's rows of the shaft and housing modes serve the
+    three column groups (journal and shaft in X, in Y, housing modes), so each U is read
+    once per product instead of three times.
 
     Parameters
     ----------
@@ -425,11 +429,19 @@ class ProductTerms:
         v = np.asarray(v, dtype=float)
         out = np.asarray(self.base @ v, dtype=float)
         gathered = {}  # W v[cols] once per generator: a group's W serves every block of rows
+        summed = {}  # per block of rows (rows, U): sum of M W v[cols], U applied once
         for rows, U, M, cols, W in self.terms:
             key = (id(W), id(cols))
             if key not in gathered:
                 gathered[key] = W @ v[cols]
-            out[rows] += U @ (M @ gathered[key])
+            y = np.asarray(M @ gathered[key], dtype=float)
+            block = (id(rows), id(U))
+            if block in summed:
+                summed[block][2] = summed[block][2] + y
+            else:
+                summed[block] = [rows, U, y]
+        for rows, U, y in summed.values():
+            out[rows] += U @ y
         return out
 
     def toarray(self) -> np.ndarray:
