@@ -133,6 +133,11 @@ def test_border_operators_are_their_dense_matrices(seed):
         assert np.abs(A @ v - ref @ v).max() <= tol * np.abs(v).max()
         assert np.abs(A @ V - ref @ V).max() <= tol * np.abs(V).max()
     assert not np.any(op.toarray()[:, [3, 7]])
+    # the scaled rows straight from the sparse J_g (what RowScaled.toarray asks for),
+    # Fortran-ordered for the multi-column solves
+    block = op.toarray(rows, w)
+    assert block.flags.f_contiguous
+    np.testing.assert_allclose(block, w[:, None] * dense[rows], rtol=0, atol=1e-13 * np.abs(dense).max())
 
 
 @pytest.mark.parametrize("seed", range(3))

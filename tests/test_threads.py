@@ -48,6 +48,18 @@ def test_threaded_columns_are_the_parts_solved_in_turn():
     # differently (measured 2e-16 relative)
     plain = lu.solve(X)
     np.testing.assert_allclose(out, plain, rtol=0, atol=1e-13 * np.abs(plain).max())
+    # a Fortran-ordered X (the border's block) is handed out as views, in the same parts:
+    # the same numbers, and the result Fortran-ordered like the parts
+    views = []
+
+    def solve_f(b):
+        views.append(np.shares_memory(b, XF))
+        return lu.solve(b)
+
+    XF = np.asfortranarray(X)
+    outF = solve_columns(solve_f, XF, n_threads=3)
+    assert views == [True, True, True] and outF.flags.f_contiguous
+    np.testing.assert_array_equal(outF, out)
 
 
 def test_too_few_columns_for_a_thread_each_are_one_call():

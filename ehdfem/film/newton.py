@@ -487,8 +487,9 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
     out = _reused_schur(film, state, inv, rhs, B, Cq, dQdq, rq, it.norm())
     if out is not None:
         return out
-    Y = solve_columns(inv, np.column_stack([rhs, B.toarray()]))  # threads: the BLAS pool's size
-    y0, YB = Y[:, 0], Y[:, 1:]
+    # B's columns solved apart from rhs's: a column stacked in front would copy the n x m block
+    YB = solve_columns(inv, B.toarray())  # threads: the BLAS pool's size
+    y0 = inv(rhs)
     S = dense(dQdq) - Cq @ YB
     with warnings.catch_warnings():  # (its LinAlgWarning on a zero pivot: raised below)
         warnings.simplefilter("ignore", sla.LinAlgWarning)

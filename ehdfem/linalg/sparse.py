@@ -323,11 +323,16 @@ class GeneratedColumns:
             out += J @ (G @ v[cols])
         return out
 
-    def toarray(self) -> np.ndarray:
-        """The dense matrix."""
-        out = np.zeros(self.shape)
+    def toarray(self, rows: np.ndarray | None = None, weights: np.ndarray | None = None) -> np.ndarray:
+        """The dense matrix, or ``diag(weights) self[rows]`` (the rows taken from the sparse
+        J_g before the products, the scaling in place: one n x m array written instead of
+        three). Fortran-ordered: the multi-column solves read it column by column."""
+        n = self.shape[0] if rows is None else len(rows)
+        out = np.zeros((n, self.shape[1]), order="F")
         for J, cols, G in self.terms:
-            out[:, cols] = premultiplied(J, G)
+            out[:, cols] = premultiplied(J if rows is None else J[rows], G)
+        if weights is not None:
+            out *= np.asarray(weights, dtype=float)[:, None]
         return out
 
 
@@ -345,6 +350,8 @@ class RowScaled:
         return out * (self.w if v.ndim == 1 else self.w[:, None])
 
     def toarray(self) -> np.ndarray:
+        if isinstance(self.A, GeneratedColumns):
+            return self.A.toarray(self.rows, self.w)
         return dense(self.A)[self.rows] * self.w[:, None]
 
 

@@ -76,7 +76,9 @@ def solve_columns(solve: Callable[[np.ndarray], np.ndarray], X: np.ndarray,
     is: it reads its factors only) and must not change the BLAS limits itself. The
     threads run inside a one-thread BLAS limit, entered once around them (threadpoolctl's
     limits are process-wide: one entered and left by each thread would undo another's).
-    One thread, or too few columns to share, is one plain call.
+    One thread, or too few columns to share, is one plain call. The threads' parts are
+    Fortran-ordered column blocks (views of a Fortran-ordered X, which SuperLU reads
+    without reordering), and so is the result they are written into.
     """
     X = np.asarray(X)
     k = X.shape[1] if X.ndim == 2 else 1
@@ -84,7 +86,11 @@ def solve_columns(solve: Callable[[np.ndarray], np.ndarray], X: np.ndarray,
     if n <= 1:
         return solve(X)
     bounds = np.linspace(0, k, n + 1).round().astype(int)
-    parts = [np.ascontiguousarray(X[:, a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    # column blocks in Fortran order, as SuperLU reads them: of a Fortran-ordered X a view
+    parts = [np.asfortranarray(X[:, a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(max_workers=n) as pool:
         out = list(pool.map(solve, parts))
-    return np.hstack(out)
+    Y = np.empty((out[0].shape[0], k), order="F")
+    for (a, b), part in zip(zip(bounds[:-1], bounds[1:], strict=True), out, strict=True):
+        Y[:, a:b] = part
+    return Y

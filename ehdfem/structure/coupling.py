@@ -425,12 +425,14 @@ class StructureBlock:
         if self.n_shaft:
             Us = np.asarray((self.S[:, dofs].T @ self.Cs.T).T) / self.c
             row_ops += [(offset + np.arange(ns), Us, "cos"), (offset + ns + np.arange(ns), Us, "sin")]
+        modes_d = None
         if self.n_modes:
+            modes_d = self.modes[dofs]  # V on the contact dofs: the rows' U and the modes' W
             row_ops.append((offset + self.n_shaft + np.arange(self.n_modes),
-                            -(self.lam[:, None] / self.c) * self.modes[dofs].T, "one"))
+                            -(self.lam[:, None] / self.c) * modes_d.T, "one"))
         terms = []
         for name, cols, G in groups:
-            Gs = G[dofs]
+            Gs = self.c * modes_d if modes_d is not None and G is self.Vc else G[dofs]
             for rows, U, direction in row_ops:
                 terms.append((rows, U, mass(name, direction), cols, Gs))
         return terms
