@@ -441,10 +441,10 @@ class ProductTerms:
             key = (id(W), id(cols))
             if key not in gathered:
                 gathered[key] = W @ v[cols]
-            y = np.asarray(M @ gathered[key], dtype=float)
+            y = np.asarray(M @ gathered[key], dtype=float)  # a new array: summed into in place
             block = (id(rows), id(U))
             if block in summed:
-                summed[block][2] = summed[block][2] + y
+                summed[block][2] += y
             else:
                 summed[block] = [rows, U, y]
         for rows, U, y in summed.values():

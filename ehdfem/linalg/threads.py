@@ -86,11 +86,12 @@ def solve_columns(solve: Callable[[np.ndarray], np.ndarray], X: np.ndarray,
     if n <= 1:
         return solve(X)
     bounds = np.linspace(0, k, n + 1).round().astype(int)
+    spans = list(zip(bounds[:-1], bounds[1:], strict=True))
     # column blocks in Fortran order, as SuperLU reads them: of a Fortran-ordered X a view
-    parts = [np.asfortranarray(X[:, a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    parts = [np.asfortranarray(X[:, a:b]) for a, b in spans]
     with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(max_workers=n) as pool:
         out = list(pool.map(solve, parts))
     Y = np.empty((out[0].shape[0], k), order="F")
-    for (a, b), part in zip(zip(bounds[:-1], bounds[1:], strict=True), out, strict=True):
+    for (a, b), part in zip(spans, out, strict=True):
         Y[:, a:b] = part
     return Y
