@@ -460,8 +460,10 @@ def main(argv=None):
     ap.add_argument(
         "--blas-threads",
         type=int,
-        default=None,
-        help="limit the BLAS thread pools (threadpoolctl); default: leave them as they are",
+        default=1,
+        help="the BLAS thread pools' size (threadpoolctl; 0: leave them as they are); default 1, "
+             "as `ehdfem run` has it: an idle BLAS thread spinning beside the film's solves "
+             "is counted in the CPU times",
     )
     ap.add_argument("--out", type=Path, default=None, help="JSON output file")
     ap.add_argument("--rig", type=Path, nargs="?", const=RIG_CASE, default=None,
@@ -480,7 +482,7 @@ def main(argv=None):
         from ehdfem.linalg.memory import tune_allocator
 
         tune_allocator()
-    with blas_threads(args.blas_threads):
+    with blas_threads(args.blas_threads or None):
         return _run_rig(args) if args.rig is not None else _run(args)
 
 
