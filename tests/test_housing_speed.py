@@ -131,7 +131,7 @@ def test_vectorised_jacobians_match_the_column_by_column_ones(bearing, flow_fact
     np.testing.assert_allclose(dR, rR, rtol=0, atol=1e-11 * np.abs(rR).max())
     np.testing.assert_allclose(dQdp, rQdp, rtol=0, atol=1e-13 * np.abs(rQdp).max())
     np.testing.assert_allclose(dQdq, rQdq, rtol=0, atol=1e-11 * np.abs(rQdq).max())
-    assert not np.any(dQds)
+    assert dQds is None  # the global rows do not depend on the fill fraction
     # the border as products (what the Newton steps on kept Schur factors use): the same
     # matrix, and its products with vectors those of the dense matrix, to round-off
     lazy = cpl.jacobians(prob, p, s, q, lazy=True)[0]

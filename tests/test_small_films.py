@@ -26,6 +26,7 @@ from ehdfem.linalg.sparse import (
     RowScaled,
     RowStack,
     is_zero,
+    scaled_product,
 )
 
 #: the ROSS comparison's bearing (studies/benchmarks/bench_ross.py): L/D = 1, c = 0.1 mm,
@@ -194,6 +195,15 @@ def test_factored_blocks_are_their_dense_matrices(seed):
     sc = rng.standard_normal(n) * (np.arange(n) % 2)
     cs, cs_d = ColumnScaled([(st, sc)]), ColumnScaled([(ref, sc)])
     assert np.abs(cs @ W - cs_d @ W).max() <= 1e-12 * np.abs(cs_d @ W).max()
+    # a block of columns in Fortran order (a fresh Schur complement's solves) and rows stacked
+    # twice over: the scale folded into the sparse factors, the same product
+    nested = RowStack([D, RowStack([R, R[:, np.arange(n)]])])
+    ref_n = np.vstack([D, L @ S.toarray(), L @ S.toarray()])
+    WF = np.asfortranarray(W)
+    for A, Ad in ((cs, ref), (ColumnScaled([(nested, sc)]), ref_n)):
+        exact = (Ad * sc) @ W
+        assert np.abs(A @ WF - exact).max() <= 1e-12 * np.abs(exact).max()
+    assert np.abs(scaled_product(nested, sc, W) - (ref_n * sc) @ W).max() <= 1e-12 * np.abs(ref_n @ W).max()
     assert np.abs(cs.toarray() - cs_d.toarray()).max() <= 1e-13 * np.abs(ref).max() * b
     assert is_zero(FactoredRows(np.zeros((2, b)), S)) and is_zero(np.zeros((2, 3)))
     with pytest.raises(IndexError, match=r"\[:, columns\]"):

@@ -556,7 +556,8 @@ class FilmCoupling:
         return element, Jn.tocsr()
 
     def jacobians(self, prob, p, s, q, lazy: bool = False):
-        """(dR/dq, dQ/dp, dQ/ds, dQ/dq) at one iterate; ``lazy``: dR/dq as a
+        """(dR/dq, dQ/dp, dQ/ds, dQ/dq) at one iterate, dQ/ds None (the global rows do not
+        depend on the fill fraction); ``lazy``: dR/dq as a
         :class:`~ehdfem.linalg.sparse.GeneratedColumns` (the groups' sparse gap Jacobians
         times their dense generators, kept as factors: a product costs n m + nnz per group,
         the dense n x m matrix is formed only by ``toarray()``) and dQ/dq as a
@@ -581,8 +582,8 @@ class FilmCoupling:
             if self.struct is not None and self.struct.m:
                 rows_p.append(self.struct.Ap)
             self._dQdp = stack_rows(rows_p)  # the housing modes' rows may be factored
-            self._dQds = np.zeros(self._dQdp.shape)
-        dQdp, dQds = self._dQdp, self._dQds
+        # the global rows do not depend on the fill fraction: dQ/ds is zero (None)
+        dQdp, dQds = self._dQdp, None
         # dQ/dq: the structure's identity, the journal's dense rows and the contact's rows
         # of the structure as products on the dofs in contact (ProductTerms; dense unless lazy)
         top = np.zeros((self.nj, m))

@@ -505,9 +505,11 @@ def _bordered_solve(film: _Film, state: _NewtonState, it: Iterate, A, rhs, patte
 
 
 def _free_columns(state: _NewtonState, D: np.ndarray, free: np.ndarray) -> np.ndarray | None:
-    """``D[:, free]`` of a border row block (None where D is zero), kept for the solve while
-    the coupling returns the same array (its constant dQ/dp and dQ/ds: a copy of m x n
-    values saved in every Newton step)."""
+    """``D[:, free]`` of a border row block (None where D is None or zero), kept for the
+    solve while the coupling returns the same array (its constant dQ/dp and dQ/ds: a copy
+    of m x n values saved in every Newton step)."""
+    if D is None:  # a coupling's zero block
+        return None
     kept = state.free_columns.get(id(D))
     if kept is None or kept[0] is not D:
         if len(state.free_columns) >= 4:  # a coupling with new arrays at every step
@@ -878,9 +880,9 @@ def solve_film_problem(prob, cavitation: str = "jfo", *, initial=None, tol: floa
         viscosity), ``pressure_jacobian(prob, p, s)`` (an extra sparse dR/dp, or None),
         ``residual(prob, p, s, q)`` (its m scaled global residuals) and
         ``jacobians(prob, p, s, q)`` returning ``(dR_dq (n, m), dQ_dp (m, n),
-        dQ_ds (m, n), dQ_dq (m, m))``. Then ``prob`` may be None. A ``dQ_dp`` or
-        ``dQ_ds`` returned again as the same array object is taken as unchanged (its
-        free columns are kept for the solve).
+        dQ_ds (m, n) or None where it is zero, dQ_dq (m, m))``. Then ``prob`` may be
+        None. A ``dQ_dp`` or ``dQ_ds`` returned again as the same array object is taken
+        as unchanged (its free columns are kept for the solve).
     linear_solver : {"direct", "amg", "auto"}
         The Newton systems' solver (:class:`~ehdfem.linalg.solvers.LinearSolver`):
         SuperLU; Ruge-Stuben AMG with the rupture-boundary strip solved exactly,

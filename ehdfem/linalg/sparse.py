@@ -362,6 +362,22 @@ class RowScaled:
 ZERO_COLUMNS_SKIPPED = 0.9
 
 
+def scaled_product(D, sc: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``D diag(sc) X`` for a factored ``D`` (:class:`FactoredRows`, or a :class:`RowStack` of
+    them and dense blocks) and an n x k ``X`` in C order, the scale folded into the sparse
+    factors' values: no scaled n x k copy of X is written, and the sparse products read X's
+    rows in place (scipy copies an operand that is not in C order, once per block).
+    Measured on the main job refined by two (24 221 free dofs, k = 804, X Fortran-ordered
+    from the fresh Schur complement's solves): 0.24 s against 0.56 to 1.2 s."""
+    if isinstance(D, RowStack):
+        return np.concatenate([scaled_product(b, sc, X) for b in D.blocks], axis=0)
+    if isinstance(D, FactoredRows):
+        S = D.S
+        S = sp.csr_matrix((S.data * sc[S.indices], S.indices, S.indptr), shape=S.shape)
+        return D.L @ np.asarray(S @ X)
+    return (np.asarray(D) * sc) @ X
+
+
 class ColumnScaled:
     """``sum_i D_i diag(s_i)`` of dense matrices ``D_i`` and vectors ``s_i``, kept as its
     factors: a product costs what a product with the ``D_i`` costs, and no m x n matrix is
@@ -381,11 +397,14 @@ class ColumnScaled:
     def __matmul__(self, X):
         X = np.asarray(X, dtype=float)
         out = None
+        Xc = None  # a block of columns in C order, for the factored parts (made once)
         for D, sc in self.parts:
             if X.ndim == 1:
                 term = D @ (sc * X)
             elif not isinstance(D, np.ndarray):  # factored: its product costs nnz, not m n
-                term = D @ (sc[:, None] * X)
+                if Xc is None:
+                    Xc = np.ascontiguousarray(X)
+                term = scaled_product(D, sc, Xc)
             else:  # a matrix product: the columns of zero scale (a film's cavity) left out
                 nz = np.flatnonzero(sc)
                 if nz.size < ZERO_COLUMNS_SKIPPED * sc.size:
@@ -406,8 +425,8 @@ class ColumnScaled:
 
 class ProductTerms:
     """An m x k matrix kept as a sparse base plus products ``U_t (M_t W_t)`` added in the
-    rows ``rows_t`` and columns ``cols_t``: dense U_t (r_t x d_t), sparse M_t (d_t x d_t),
-    dense W_t (d_t x c_t).
+    rows ``rows_t`` and columns ``cols_t``: U_t (r_t x d_t) dense or :class:`FactoredRows`,
+    sparse M_t (d_t x d_t), W_t (d_t x c_t) dense or :class:`FactoredColumns`.
 
     The coupled film's global rows in the global unknowns, ``dQ/dq``, are this: the identity of
     the structure's rows (and the journal's few dense rows) plus the asperity contact's
@@ -418,12 +437,15 @@ class ProductTerms:
     that share their rows and U (the same arrays) are summed before U is applied,
     ``U (sum_t M_t W_t v_t)``: the contact's rows of the shaft and housing modes serve the
     three column groups (journal and shaft in X, in Y, housing modes), so each U is read
-    once per product instead of three times.
+    once per product instead of three times. Housing modes kept as their factors through
+    the bore nodes, V = P X, give the modes' U and W as factors too, ``-(lam / c) X^T
+    P[d]^T`` and ``P[d] (c X)``: a product then reads the b x k X (which the border's other
+    products read as well) and P's rows on the d dofs, instead of two d x k arrays.
 
     Parameters
     ----------
     base : scipy sparse matrix, shape (m, k)
-    terms : sequence of (ndarray of int, ndarray, sparse matrix, ndarray of int, ndarray)
+    terms : sequence of (ndarray of int, U, sparse matrix, ndarray of int, W)
         ``(rows_t, U_t, M_t, cols_t, W_t)``.
     """
 
@@ -455,5 +477,5 @@ class ProductTerms:
         """The dense matrix."""
         out = self.base.toarray()
         for rows, U, M, cols, W in self.terms:
-            out[np.ix_(rows, cols)] += U @ (M @ W)
+            out[np.ix_(rows, cols)] += np.asarray(U @ premultiplied(M, W))
         return out

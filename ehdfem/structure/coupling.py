@@ -231,6 +231,7 @@ class StructureBlock:
             blocks.append(FactoredRows(self.Cs / c, self.S @ self.Nx))
             blocks.append(FactoredRows(self.Cs / c, self.S @ self.Ny))
         factored = None
+        self._modes_rows = None  # -(lam / c) X^T, the modes' rows' dense factor (factored modes)
         if self.n_modes:
             # a - lam V^T r = 0 with r = Mc p + int p_c phi: coefficient of p is -lam V^T Mc
             # (Mc is symmetric: V^T Mc = (Mc V)^T); with V = P X: -(lam / c) X^T (P^T Mc)
@@ -239,6 +240,7 @@ class StructureBlock:
             else:
                 factored = FactoredRows(-(self.lam[:, None] / c) * self.modes.X.T,
                                         (self.modes.PT @ self.Mc).tocsr())
+                self._modes_rows = factored.L
         if factored is not None:
             blocks.append(factored)
         self.Ap = stack_rows(blocks) if blocks else np.zeros((0, n))
@@ -425,14 +427,23 @@ class StructureBlock:
         if self.n_shaft:
             Us = np.asarray((self.S[:, dofs].T @ self.Cs.T).T) / self.c
             row_ops += [(offset + np.arange(ns), Us, "cos"), (offset + ns + np.arange(ns), Us, "sin")]
-        modes_d = None
+        modes_cols = None  # c V on the contact dofs: the modes' group's W
         if self.n_modes:
-            modes_d = self.modes[dofs]  # V on the contact dofs: the rows' U and the modes' W
-            row_ops.append((offset + self.n_shaft + np.arange(self.n_modes),
-                            -(self.lam[:, None] / self.c) * modes_d.T, "one"))
+            if self._modes_rows is not None:
+                # factored, V = P X: U = -(lam / c) X^T P[dofs]^T and W = P[dofs] (c X), so a
+                # product reads the b x k factors (in the cache: the border's other products
+                # read them too) and P's rows, not two d x k arrays of their own
+                Pd = self.modes.P[dofs]
+                U = FactoredRows(self._modes_rows, Pd.T.tocsr())
+                modes_cols = FactoredColumns(Pd, self.Vc.X)
+            else:
+                modes_d = self.modes[dofs]  # V on the contact dofs: the rows' U and the modes' W
+                U = -(self.lam[:, None] / self.c) * modes_d.T
+                modes_cols = self.c * modes_d
+            row_ops.append((offset + self.n_shaft + np.arange(self.n_modes), U, "one"))
         terms = []
         for name, cols, G in groups:
-            Gs = self.c * modes_d if modes_d is not None and G is self.Vc else G[dofs]
+            Gs = modes_cols if modes_cols is not None and G is self.Vc else G[dofs]
             for rows, U, direction in row_ops:
                 terms.append((rows, U, mass(name, direction), cols, Gs))
         return terms
