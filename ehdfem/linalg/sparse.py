@@ -368,7 +368,8 @@ def scaled_product(D, sc: np.ndarray, X: np.ndarray) -> np.ndarray:
     factors' values: no scaled n x k copy of X is written, and the sparse products read X's
     rows in place (scipy copies an operand that is not in C order, once per block).
     Measured on the main job refined by two (24 221 free dofs, k = 804, X Fortran-ordered
-    from the fresh Schur complement's solves): 0.24 s against 0.56 to 1.2 s."""
+    from the fresh Schur complement's solves): 0.23 to 0.26 s against 0.32 to 0.35 s for
+    the scaled copy (0.56 to 1.2 s where the copies' memory was touched for the first time)."""
     if isinstance(D, RowStack):
         return np.concatenate([scaled_product(b, sc, X) for b in D.blocks], axis=0)
     if isinstance(D, FactoredRows):
