@@ -373,9 +373,7 @@ def scaled_product(D, sc: np.ndarray, X: np.ndarray) -> np.ndarray:
     if isinstance(D, RowStack):
         return np.concatenate([scaled_product(b, sc, X) for b in D.blocks], axis=0)
     if isinstance(D, FactoredRows):
-        S = D.S
-        S = sp.csr_matrix((S.data * sc[S.indices], S.indices, S.indptr), shape=S.shape)
-        return D.L @ np.asarray(S @ X)
+        return D.L @ np.asarray(col_scaled_csr(D.S, sc) @ X)
     return (np.asarray(D) * sc) @ X
 
 
