@@ -168,3 +168,36 @@ def test_json_is_strict(tmp_path):
         "d": [1, 2],
         "e": True,
     }
+
+
+def test_line_sampling_is_the_linear_interpolant(sol):
+    """The wear profiles' line sampling (barycentric weights in the element the finder
+    gives): exact for a field linear in x and z (P1 reproduces it; 1e-12 is round-off of
+    values of order 1), and matplotlib's LinearTriInterpolator's values for a random
+    nodal field, on lines along both directions, the film's ends and edges included."""
+    from matplotlib.tri import LinearTriInterpolator, Triangulation
+
+    from ehdfem.plot import _line_weights, _sample_line
+
+    mesh = sol.mesh
+    p = mesh.mesh.p
+    rng = np.random.default_rng(3)
+    lines = [
+        (np.full(201, 0.37 * mesh.length), np.linspace(mesh.z_min, mesh.z_min + mesh.width, 201)),
+        (np.linspace(0.0, mesh.length, 301), np.full(301, mesh.z_min)),
+        (np.linspace(0.0, mesh.length, 301), np.full(301, mesh.z_min + mesh.width)),
+        (rng.uniform(0.0, mesh.length, 500), rng.uniform(mesh.z_min, mesh.z_min + mesh.width, 500)),
+    ]
+    linear = 2.0 + 3.0 * p[0] / mesh.length + 5.0 * (p[1] - mesh.z_min) / mesh.width
+    noise = rng.random(p.shape[1])
+    tri = Triangulation(p[0], p[1], np.asarray(mesh.mesh.t).T)
+    for x, z in lines:
+        nodes, w = _line_weights(mesh, x, z)
+        np.testing.assert_allclose(w.sum(axis=0), 1.0, atol=1e-12)
+        assert w.min() >= -1e-12  # every point inside the triangle found for it
+        zc = np.clip(z, mesh.z_min + 1e-9 * mesh.width, mesh.z_min + (1 - 1e-9) * mesh.width)
+        exact = 2.0 + 3.0 * x / mesh.length + 5.0 * (zc - mesh.z_min) / mesh.width
+        np.testing.assert_allclose(_sample_line(mesh, linear, x, z), exact, rtol=0, atol=1e-12)
+        reference = np.ma.filled(LinearTriInterpolator(tri, noise)(x, zc), np.nan)
+        np.testing.assert_allclose(_sample_line(mesh, noise, x, z, (nodes, w)), reference,
+                                   rtol=0, atol=1e-12)
