@@ -127,6 +127,12 @@ _LAM_ASYMPTOTIC = -1e4
 _LAM_TINY = 1e-30
 # Highest order accepted (the model needs 5/2; tested to 5).
 _MAX_ORDER = 10.0
+# At and below this lam, F_0 = 1 and F_1 = -lam exactly in double precision: the recurrence's
+# q = ndtr(-lam) rounds to 1 and phi(lam) (below 8e-23) to nothing beside -lam (checked on
+# 2e6 random lam in each of [-10, -9], [-1e2, -10] and [-1e4, -10]; at -8.5 F_1 is an ulp off). The
+# film's mean gap h_T = sigma F_1(-g / sigma) meets these wherever the film is open by more
+# than 10 sigma (on the test rig about three quarters of the film).
+_LAM_OPEN = -10.0
 
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
 _SQRT_PI = math.sqrt(math.pi)
@@ -336,6 +342,13 @@ def _evaluate_pair(twice_n: int, lam) -> tuple:
     """(F_{n-1}, F_n) (F_{n-1} is phi for n = 0, NaN for n = -1/2) from one pass: the
     recurrence and the continued fraction give both at the cost of one."""
     lam = np.asarray(lam, dtype=float)
+    if twice_n == 2 and lam.ndim and np.any(lam <= _LAM_OPEN):
+        # (F_0, F_1) = (1, -lam) there, the values the recurrence rounds to (_LAM_OPEN)
+        f0, f1 = np.ones(lam.shape), -lam
+        rest = ~(lam <= _LAM_OPEN)  # NaN included
+        if np.any(rest):
+            f0[rest], f1[rest] = _evaluate_pair(2, lam[rest])
+        return f0, f1
     outs = (np.empty(lam.shape), np.empty(lam.shape))
     flat_lam = lam.reshape(-1)
     live = (flat_lam >= _LAM_ASYMPTOTIC) & (flat_lam < _LAM_ZERO)  # False for NaN

@@ -134,6 +134,29 @@ def test_F_limits_and_special_inputs():
     assert got[4] == pytest.approx(mu**2.5 * (1.0 + 2.5 * 1.5 / (2.0 * mu * mu)), rel=1e-14)
 
 
+def test_open_film_shortcut_is_the_recurrence_bit_for_bit():
+    # F_0 and F_1 of lam <= -10 (the film's mean gap wherever it is open by 10 sigma or
+    # more) are taken as 1 and -lam: exactly what the upward recurrence rounds to there,
+    # so no tolerance. A mixed array (both sides of the threshold, NaN, -inf, the deep
+    # expansion's range) gives each element's own scalar evaluation, which takes the
+    # full path.
+    rng = np.random.default_rng(11)
+    lam = np.concatenate([rng.uniform(-1e4, -10.0, 20000), rng.uniform(-10.0, -9.0, 20000),
+                          [-10.0, np.nextafter(-10.0, 0.0), -1e4]])
+    lam = lam[lam <= contact._LAM_OPEN]
+    ref = contact._forward(2, lam)
+    got = contact._evaluate_pair(2, lam)
+    np.testing.assert_array_equal(got[0], ref[0])
+    np.testing.assert_array_equal(got[1], ref[1])
+    mixed = np.array([-3e4, -1e4, -25.0, -10.0, np.nextafter(-10.0, 0.0), -9.5, -3.0, 0.0,
+                      4.0, 39.0, 45.0, *np.linspace(-9.0, -8.0, 41), np.nan, -np.inf, np.inf])
+    f0, f1 = contact._evaluate_pair(2, mixed)
+    for k, v in enumerate(mixed):
+        s0, s1 = contact._evaluate_pair(2, v)
+        np.testing.assert_array_equal([f0[k], f1[k]], [s0, s1], err_msg=f"lam = {v!r}")
+    assert f0[-2] == 1.0 and f1[-2] == np.inf and f0[-1] == 0.0 and f1[-1] == 0.0
+
+
 def test_F_shape_scalar_and_no_mutation():
     gap_like = np.linspace(-1.0, 5.0, 12).reshape(3, 4)
     before = gap_like.copy()
