@@ -195,11 +195,12 @@ def test_kept_schur_factors_give_the_same_solve(rig, monkeypatch):
 
 
 def test_schur_reuse_tolerance_is_the_newton_forcing_term():
-    """The reused Schur solve's tolerance: min(1e-6, 1e-3 r), never below 1e-12; either
+    """The reused Schur solve's tolerance: min(1e-2, 1e-2 r), never below 1e-12; either
     factor 0 gives 1e-12 always; a bad value is refused with its name."""
     d = DirectSettings()
-    assert d.schur_tolerance(0.3) == pytest.approx(1e-6)  # the cap
-    assert d.schur_tolerance(1e-5) == pytest.approx(1e-8)  # 1e-3 r
+    assert d.schur_tolerance(3.0) == pytest.approx(1e-2)  # the cap
+    assert d.schur_tolerance(0.3) == pytest.approx(3e-3)  # 1e-2 r
+    assert d.schur_tolerance(1e-5) == pytest.approx(1e-7)
     assert d.schur_tolerance(1e-12) == pytest.approx(1e-12)  # the floor
     assert DirectSettings(schur_reuse_forcing=0.0).schur_tolerance(0.3) == 1e-12
     assert DirectSettings(schur_reuse_rtol_max=0.0).schur_tolerance(0.3) == 1e-12
@@ -241,7 +242,7 @@ def test_reused_schur_stops_where_the_kept_factors_do_not_fit():
 
     y, dq = solve_with(sla.lu_factor(S))
     exact = np.linalg.solve(S, rq - Cq @ rhs)
-    # the tolerance min(1e-6, 1e-3 * 1e-3) = 1e-6 on the Schur residual; S is well conditioned
+    # the tolerance min(1e-2, 1e-2 * 1e-3) = 1e-5 on the Schur residual; S is well conditioned
     assert np.abs(dq - exact).max() <= 1e-5 * np.abs(exact).max()
     assert np.allclose(y, rhs - B @ dq)
     other = rng.standard_normal((m, m)) + 0.1 * np.eye(m)
@@ -257,24 +258,29 @@ def _graded_border(seed=5, m=40, n=60):
     return B, Cq, dQdq, dQdq - Cq @ B, rng.standard_normal(n), rng.standard_normal(m)
 
 
-def test_reused_schur_meets_the_tolerance_in_the_true_residual():
+@pytest.mark.parametrize("forcing, cap, tol", [(None, None, 1e-6), (1e-3, 1e-6, 1e-7)])
+def test_reused_schur_meets_the_tolerance_in_the_true_residual(forcing, cap, tol):
     """Kept factors of a Schur complement 10 % away from S entry by entry (an earlier Newton
     step's): GMRES, right-preconditioned with them, returns dq whose true residual
-    |S dq - b| is within the step's tolerance (min(1e-6, 1e-3 r) = 1e-7 for r = 1e-4) on
-    a Schur complement spanning six decades, and y = rhs - B dq. On such systems a
-    residual measured through the kept factors (left preconditioning) meets its test
-    while the true residual is still above the tolerance (7 of 10 seeds)."""
+    |S dq - b| is within the step's tolerance (the default min(1e-2, 1e-2 r) = 1e-6 for
+    r = 1e-4, and a tighter min(1e-6, 1e-3 r) = 1e-7) on a Schur complement spanning six
+    decades, and y = rhs - B dq. On such systems a residual measured through the kept
+    factors (left preconditioning) meets its test while the true residual is still above
+    the tolerance (7 of 10 seeds at 1e-7)."""
     import scipy.linalg as sla
 
+    settings = None if forcing is None else SolverSettings(
+        direct=DirectSettings(schur_reuse_forcing=forcing, schur_reuse_rtol_max=cap))
     for seed in range(4):
         B, Cq, dQdq, S, rhs, rq = _graded_border(seed)
         E = np.random.default_rng(100 + seed).standard_normal(S.shape)
         kept = sla.lu_factor(S * (1.0 + 0.1 * E))
-        out, shared = _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, residual=1e-4)
+        out, shared = _kept_schur_solve(kept, B, Cq, dQdq, rhs, rq, residual=1e-4,
+                                        settings=settings)
         assert out is not None
         y, dq = out
         b = rq - Cq @ rhs
-        assert np.linalg.norm(S @ dq - b) <= 1e-7 * np.linalg.norm(b)
+        assert np.linalg.norm(S @ dq - b) <= tol * np.linalg.norm(b)
         assert np.allclose(y, rhs - B @ dq, rtol=0, atol=1e-12 * np.abs(y).max())
         assert 1 <= shared["schur_iterations"] <= 100  # counted against the kept factors
 

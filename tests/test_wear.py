@@ -119,23 +119,24 @@ def test_checkpoint_resume_gives_the_same_profile(small_misaligned, tmp_path):
     resumed = run_running_in(mesh, geom, oil, op, wm, checkpoint=ck,
                              on_step=lambda r, o: again.append((r, o)), **kw)
     assert len(resumed.records) == 4
-    # resumed: the earlier finished step has no orbit, the last finished one the checkpoint's
-    # (the states of the uninterrupted run, to round-off: 1e-12 of the peak pressure), the
-    # new steps their own
+    # resumed: the earlier finished step has no orbit, the last finished one the checkpoint's,
+    # the new steps their own. The same run to the Newton tolerance (1e-9, the scaled
+    # residual): the warm start is restored exactly from the checkpoint, but the solver
+    # workspace kept with the mesh between solves (its caches, the border's kept Schur
+    # factors and how many GMRES iterations they have served) depends on what ran before in
+    # this process; other kept factors change the linear solves within their forcing term
+    # (min(1e-2, 1e-2 r)), which moves the converged steps within the Newton tolerance.
+    # Measured: bit for bit alone; after this module's earlier tests 1.6e-11 and 4.2e-11 of
+    # the peak pressure in the orbits, 8.5e-12 of the deepest wear, 1.7e-10 of the peak
+    # asperity pressures; 3.7e-10 of the peak pressure in an orbit with other test files
+    # run before in the same worker. The bounds below keep a factor 5 or more over those.
     assert again[0][1] is None and all(o is not None for _, o in again[1:])
     for k in (1, 3):
         np.testing.assert_allclose(again[k][1].pressure, seen[k][1].pressure, rtol=0,
-                                   atol=1e-12 * seen[k][1].pressure.max())
-    # the same run to round-off (1e-12 of the deepest wear, 1e-10 of each peak): the warm
-    # start is restored exactly from the checkpoint, but the solver workspace kept with the
-    # mesh between solves (its caches, the border's kept Schur factors and how many GMRES
-    # iterations they have served) depends on what ran before in this process (with or
-    # without the module's earlier test); other kept factors change the linear solves
-    # within their forcing term, which moves the converged steps by far less than the
-    # Newton tolerance 1e-9 (measured: 1.5e-12 of the peak asperity pressure)
-    np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-12 * full.profile.max())
+                                   atol=2e-9 * seen[k][1].pressure.max())
+    np.testing.assert_allclose(resumed.profile, full.profile, rtol=0, atol=1e-9 * full.profile.max())
     assert [r.peak_asperity_pressure for r in resumed.records] == \
-        pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-10)
+        pytest.approx([r.peak_asperity_pressure for r in full.records], rel=1e-8)
     with pytest.raises(TypeError, match="on_step must be a callable or None, got int"):
         next(running_in(mesh, geom, oil, op, wm, on_step=3, **kw))
     # a checkpoint of another case is refused

@@ -137,16 +137,20 @@ class DirectSettings:
         right-hand side (the fresh factorisation's round-off is about 1e-13 there), or
         below the Newton step's own forcing term where that is looser (next two).
     schur_reuse_forcing, schur_reuse_rtol_max : float
-        1e-3, 1e-6. The forcing term of a Newton step on the kept factors: the reused
+        1e-2, 1e-2. The forcing term of a Newton step on the kept factors: the reused
         Schur solve is accepted at ``min(schur_reuse_rtol_max, schur_reuse_forcing * r)``
         times its right-hand side (at least ``schur_reuse_rtol``), r the scaled residual
         (max norm) of the iterate it starts from. An inexact Newton step whose linear
-        residual is eta times its right-hand side lands at C r^2 + O(eta r); with eta
-        below 1e-3 r the second term is a thousandth of the first, so the steps converge
-        as the exact ones (measured on the running-in rig's load cycle, 96 x 24: the same
-        Newton iterations in every step, the main job's summary the same to 2e-12
-        relative in its wear depths) while 11 of the 65 Newton steps that formed S
-        afresh take the kept factors instead. 0 (either): 1e-12 always.
+        residual is eta times its right-hand side lands at C r^2 + O(eta r); with eta =
+        1e-2 r the second term stays a hundredth of the first and the steps converge
+        quadratically. Measured on the README's main job (8 running-in steps) against
+        ``min(1e-6, 1e-3 r)``: 25 % fewer products with S (6 261 against 8 391), 30 fresh
+        complements against 36, 2.7 % more Newton steps (726 against 707), the same wall
+        time (ratio 1.02, 0.93 to 1.04), the headline numbers within 2e-6 relative; on a
+        later step refined by two (256 x 96, 48 steps) 15 % fewer products, 5 fresh
+        complements against 6 and 0.92 of the wall time (0.83 to 1.02, 4 pairs). Looser
+        (1e-1 r) the steps lose their quadratic convergence (1 193 Newton steps on the
+        main job). 0 (either): 1e-12 always.
     """
 
     ordered_pivot_threshold: float = 0.1
@@ -158,8 +162,8 @@ class DirectSettings:
     schur_reuse_max_iter: int = 100
     schur_refresh: float = 0.3
     schur_reuse_rtol: float = 1e-12
-    schur_reuse_forcing: float = 1e-3
-    schur_reuse_rtol_max: float = 1e-6
+    schur_reuse_forcing: float = 1e-2
+    schur_reuse_rtol_max: float = 1e-2
 
     def __post_init__(self):
         k = self.schur_reuse_max_iter
