@@ -127,11 +127,11 @@ _LAM_ASYMPTOTIC = -1e4
 _LAM_TINY = 1e-30
 # Highest order accepted (the model needs 5/2; tested to 5).
 _MAX_ORDER = 10.0
-# At and below this lam, F_0 = 1 and F_1 = -lam exactly in double precision: the recurrence's
-# q = ndtr(-lam) rounds to 1 and phi(lam) (below 8e-23) to nothing beside -lam (checked on
-# 2e6 random lam in each of [-10, -9], [-1e2, -10] and [-1e4, -10]; at -8.5 F_1 is an ulp off). The
-# film's mean gap h_T = sigma F_1(-g / sigma) meets these wherever the film is open by more
-# than 10 sigma (on the test rig about three quarters of the film).
+# At and below this lam, F_0 = 1 and F_1 = -lam exactly in double precision: the
+# recurrence's q = ndtr(-lam) rounds to 1 and phi(lam) (below 8e-23) to nothing beside -lam
+# (checked on 2e6 random lam in each of [-10, -9], [-1e2, -10] and [-1e4, -10]; at -8.5 F_1
+# is an ulp off). The film's mean gap h_T = sigma F_1(-g / sigma) meets these wherever the
+# film is open by more than 10 sigma (on the test rig about three quarters of the film).
 _LAM_OPEN = -10.0
 
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
