@@ -342,13 +342,14 @@ def _evaluate_pair(twice_n: int, lam) -> tuple:
     """(F_{n-1}, F_n) (F_{n-1} is phi for n = 0, NaN for n = -1/2) from one pass: the
     recurrence and the continued fraction give both at the cost of one."""
     lam = np.asarray(lam, dtype=float)
-    if twice_n == 2 and lam.ndim and np.any(lam <= _LAM_OPEN):
-        # (F_0, F_1) = (1, -lam) there, the values the recurrence rounds to (_LAM_OPEN)
-        f0, f1 = np.ones(lam.shape), -lam
+    if twice_n == 2 and lam.ndim:
         rest = ~(lam <= _LAM_OPEN)  # NaN included
-        if np.any(rest):
-            f0[rest], f1[rest] = _evaluate_pair(2, lam[rest])
-        return f0, f1
+        if not rest.all():
+            # (F_0, F_1) = (1, -lam) in the open film, the values the recurrence rounds to
+            f0, f1 = np.ones(lam.shape), -lam
+            if rest.any():
+                f0[rest], f1[rest] = _evaluate_pair(2, lam[rest])
+            return f0, f1
     outs = (np.empty(lam.shape), np.empty(lam.shape))
     flat_lam = lam.reshape(-1)
     live = (flat_lam >= _LAM_ASYMPTOTIC) & (flat_lam < _LAM_ZERO)  # False for NaN

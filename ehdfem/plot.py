@@ -944,10 +944,10 @@ def _line_weights(mesh, x, z):
     return nodes, np.stack([1.0 - l1 - l2, l1, l2])
 
 
-def _sample_line(mesh, values, x, z, weights=None):
-    """A film field along a line of points (x, z), m, linear inside the triangles;
-    ``weights``: the points' :func:`_line_weights`, to sample several fields on one line."""
-    nodes, w = _line_weights(mesh, x, z) if weights is None else weights
+def _sample_line(mesh, values, line):
+    """A film field at the points of ``line`` (their :func:`_line_weights`), linear inside
+    the triangles."""
+    nodes, w = line
     return (w * _nodal(mesh, values)[nodes]).sum(axis=0)
 
 
@@ -996,7 +996,7 @@ def plot_axial_wear_profile(
         last = i == n - 1
         ax.plot(
             1e3 * z,
-            1e6 * _sample_line(mesh, w, x, z, line),
+            1e6 * _sample_line(mesh, w, line),
             color="black" if last else cmap(i / max(n - 1, 1)),
             lw=2.0 if last else 0.9,
             label=label,
@@ -1051,7 +1051,7 @@ def plot_circumferential_wear_profile(
     styles = [("tab:red", "-"), ("tab:blue", "--"), ("tab:green", "-."), ("tab:purple", ":")]
     for i, zz in enumerate(zs):
         colour, ls = styles[i % len(styles)]
-        vals = _sample_line(mesh, wear, phi * mesh.radius, np.full_like(phi, zz))
+        vals = _sample_line(mesh, wear, _line_weights(mesh, phi * mesh.radius, np.full_like(phi, zz)))
         ax.plot(np.degrees(phi), 1e6 * vals, color=colour, ls=ls, lw=1.6,
                 label=f"z = {1e3 * zz:.2f} mm")
     ax.set_xlabel(r"circumferential angle $\varphi$ (deg)")

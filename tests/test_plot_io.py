@@ -197,7 +197,7 @@ def test_line_sampling_is_the_linear_interpolant(sol):
         assert w.min() >= -1e-12  # every point inside the triangle found for it
         zc = np.clip(z, mesh.z_min + 1e-9 * mesh.width, mesh.z_min + (1 - 1e-9) * mesh.width)
         exact = 2.0 + 3.0 * x / mesh.length + 5.0 * (zc - mesh.z_min) / mesh.width
-        np.testing.assert_allclose(_sample_line(mesh, linear, x, z), exact, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(_sample_line(mesh, linear, (nodes, w)), exact, rtol=0, atol=1e-12)
         reference = np.ma.filled(LinearTriInterpolator(tri, noise)(x, zc), np.nan)
-        np.testing.assert_allclose(_sample_line(mesh, noise, x, z, (nodes, w)), reference,
+        np.testing.assert_allclose(_sample_line(mesh, noise, (nodes, w)), reference,
                                    rtol=0, atol=1e-12)
