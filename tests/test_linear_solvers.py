@@ -508,7 +508,11 @@ def test_a_singular_newton_matrix_is_a_convergence_error(monkeypatch):
             raise RuntimeError("Factor is exactly singular")
         return real(A, **kw)
 
+    def singular_band(A, order):  # the band LU's exactly singular pivot: SuperLU is tried next
+        raise RuntimeError("band LU: exactly singular pivot")
+
     monkeypatch.setattr(solvers, "factorize", singular_after_the_first)
+    monkeypatch.setattr(solvers, "BandLU", singular_band)
     with pytest.raises(ef.ConvergenceError, match="singular") as err:
         ef.solve_film(mesh, geom, oil, eccentricity=(35e-6, 0.0), speed=100.0, nested=False)
     assert len(err.value.history.residuals) >= 1

@@ -17,7 +17,7 @@ from ehdfem.cases.kinds import parse_case
 from ehdfem.cases.schema import CaseError
 from ehdfem.cli import main
 from ehdfem.linalg import memory
-from ehdfem.linalg.settings import MemorySettings, SolverSettings
+from ehdfem.linalg.settings import DirectSettings, MemorySettings, SolverSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,9 +94,10 @@ def test_lu_fill_follows_n_log_n_with_the_calibrated_constant(monkeypatch):
         return lu
 
     monkeypatch.setattr(solvers, "factorize", spy)
+    superlu = SolverSettings(direct=DirectSettings(band_max_width=0))  # 120 x 30 is narrow
     for n in [(120, 30), (240, 60)]:
         mesh = ef.film_mesh(GEOM, *n)
-        ef.solve_film(mesh, GEOM, OIL, nested=False, **POSITION)
+        ef.solve_film(mesh, GEOM, OIL, nested=False, solver_settings=superlu, **POSITION)
         nfree, nnz = seen[-1]
         model = memory.lu_nonzeros(nfree)
         assert 0.9 < nnz / model < 1.1, (nfree, nnz, model)

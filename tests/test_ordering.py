@@ -188,9 +188,9 @@ def test_housing_factorisation_in_the_order():
 
 def test_the_order_is_built_only_for_direct_solves():
     """An AMG solve never builds the mesh's order (1.4 s at 1e6 dofs), nor does a direct
-    solve of a film below ``DirectSettings.mesh_order_min_dofs`` unknowns (SuperLU's
-    minimum degree there); the first direct solve that uses it builds it and keeps it on
-    the mesh. The three give the same film (Newton tolerance 1e-10: pressures within
+    solve of a film below ``DirectSettings.mesh_order_min_dofs`` unknowns (the band LU or
+    SuperLU's minimum degree there); the first direct solve that uses it builds it and keeps
+    it on the mesh. The three give the same film (Newton tolerance 1e-10: pressures within
     1e-9 of p_max; AMG's inexact steps within 1e-8)."""
     geom = ef.BearingGeometry(diameter=0.1, width=0.05, radial_clearance=1e-4)
     oil = ef.Lubricant.newtonian(viscosity=0.01)
@@ -202,7 +202,8 @@ def test_the_order_is_built_only_for_direct_solves():
     assert fm.n_dofs < DirectSettings().mesh_order_min_dofs
     assert fm._cache.elimination_order is None
     ordered = ef.solve_film(fm, geom, oil, **kw,
-                            solver_settings=SolverSettings(direct=DirectSettings(mesh_order_min_dofs=0)))
+                            solver_settings=SolverSettings(direct=DirectSettings(mesh_order_min_dofs=0,
+                                                                                 band_max_width=0)))
     assert fm._cache.elimination_order.shape == (fm.n_dofs,)
     assert np.abs(small.pressure - ordered.pressure).max() < 1e-9 * ordered.p_max
     assert np.abs(amg.pressure - ordered.pressure).max() < 1e-8 * ordered.p_max
@@ -263,9 +264,12 @@ def test_cavity_last_order():
 
 
 def _newton_matrices(geom, n, ecc, speed, settings=None):
-    """Every Newton matrix of a cold JFO solve, with the mesh order, the dofs' positions
-    and the order the solver chose."""
+    """Every Newton matrix of a cold JFO solve by SuperLU, with the mesh order, the dofs'
+    positions and the order the solver chose."""
     fm = ef.film_mesh(geom, *n)
+    # SuperLU's orders are the subject: no band LU (DirectSettings.band_max_width)
+    settings = SolverSettings() if settings is None else settings
+    settings = dataclasses.replace(settings, direct=dataclasses.replace(settings.direct, band_max_width=0))
     caps = []
     orig = solvers.LinearSolver.newton_order
 

@@ -261,15 +261,21 @@ def test_low_rank_update_on_a_shared_pattern():
 
 
 def _count_lu(monkeypatch):
-    """Every SuperLU factorisation, by its size."""
+    """Every factorisation (SuperLU's and the band LU's), by its size."""
     sizes = []
 
     def spy(A, *args, _orig=spla.splu, **kw):
         sizes.append(A.shape[0])
         return _orig(A, *args, **kw)
 
+    class BandSpy(solvers.BandLU):
+        def __init__(self, A, order):
+            sizes.append(A.shape[0])
+            super().__init__(A, order)
+
     monkeypatch.setattr(ordering, "splu", spy)
     monkeypatch.setattr(solvers.spla, "splu", spy)
+    monkeypatch.setattr(solvers, "BandLU", BandSpy)
     return sizes
 
 
@@ -277,8 +283,9 @@ def test_small_film_lu_count(bearing, monkeypatch):
     """The ROSS comparison's 120 x 20 film (2520 dofs, 2261 free) as a user solves it, the
     mesh built for the call: one factorisation of the fine Newton matrix and two LU
     updates after the nested start's coarse level (531 free dofs: its linear start and two
-    LUs; before: 3 fine LUs, the linear start's and 3 band LUs). Measured 4 factorisations
-    in all, one of them fine-sized; asserted at most 2 fine-sized and 6 in all."""
+    LUs), all of them band LUs (the strip is cut by the supply groove: kl + ku = 39 on the
+    fine film). Measured 4 factorisations in all, one of them fine-sized; asserted at most 2
+    fine-sized and 6 in all."""
     geom, oil = bearing
     sizes = _count_lu(monkeypatch)
     mesh = ef.film_mesh(geom, 120, 20)
@@ -288,6 +295,7 @@ def test_small_film_lu_count(bearing, monkeypatch):
     assert sol.history.local_solves == 0  # no local rounds below 8000 free dofs
     assert sum(s == max(sizes) for s in sizes) == fine <= 2
     assert len(sizes) <= 6
+    assert sol.history.band_factorizations == fine
     assert mesh._cache.elimination_order is None  # below 3000 unknowns: SuperLU's own order
 
 

@@ -68,6 +68,9 @@ class NewtonHistory:
         With "direct": the Newton steps' sparse LU factorisations, and the steps
         solved instead with an earlier step's LU and a low-rank (Woodbury)
         correction of the few columns that changed (at most ``SolverSettings.direct.lu_update_max_rank``).
+    band_factorizations : int
+        Of the factorisations, those by the band LU of a narrow film
+        (``SolverSettings.direct.band_max_width``).
     """
 
     residuals: tuple
@@ -80,6 +83,7 @@ class NewtonHistory:
     local_solves: int = 0
     factorizations: int = 0
     lu_updates: int = 0
+    band_factorizations: int = 0
 
     @property
     def iterations(self) -> int:
@@ -123,10 +127,11 @@ def free_dofs(prob) -> np.ndarray:
 
 def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
                     rtol: float = 1e-12, Kff: sp.spmatrix | None = None) -> np.ndarray:
-    """The linear Reynolds solution (no cavitation, s = 0) at all dofs, Pa: SuperLU in its
-    symmetric mode (K is symmetric positive definite), or ``solver`` when it is iterative
-    (to the relative residual ``rtol``). ``Kff``: the block ``K[free][:, free]`` where the
-    caller has it."""
+    """The linear Reynolds solution (no cavitation, s = 0) at all dofs, Pa: the band LU of
+    a narrow film (:meth:`~ehdfem.linalg.solvers.LinearSolver.band_factors` of a direct
+    ``solver``), else SuperLU in its symmetric mode (K is symmetric positive definite), or
+    ``solver`` when it is iterative (to the relative residual ``rtol``). ``Kff``: the block
+    ``K[free][:, free]`` where the caller has it."""
     n = prob.K.shape[0]
     p = np.zeros(n)
     p[prob.dirichlet] = prob.p_dirichlet
@@ -134,7 +139,10 @@ def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
     if Kff is None:
         Kff = prob.K[free][:, free]
     if free.size:
-        if solver is None or not solver.iterative:
+        band = None if solver is None or solver.iterative else solver.band_factors(Kff)
+        if band is not None:
+            p[free] = band.solve(rhs)
+        elif solver is None or not solver.iterative:
             p[free] = linear_solve(Kff, rhs, symmetric=True)
         else:
             p[free] = solver.solve(Kff, rhs, rtol=rtol, keep=False)[0]
@@ -809,17 +817,19 @@ def _history(state: _NewtonState, warm: NewtonHistory | None) -> NewtonHistory:
     """The solve's history, a warm start's steps and linear solves counted as its own."""
     solver, w = state.solver, warm
     kry, builds, reuses = list(state.krylov), solver.builds, solver.reuses
-    factorizations, lu_updates = solver.factorizations, solver.lu_updates
+    factorizations, lu_updates, band = solver.factorizations, solver.lu_updates, solver.band_factorizations
     if w is not None and solver.iterative:
         kry = list(w.krylov_iterations) + kry
         builds, reuses = builds + w.hierarchy_builds, reuses + w.hierarchy_reuses
     if w is not None and not solver.iterative:
         factorizations, lu_updates = factorizations + w.factorizations, lu_updates + w.lu_updates
+        band += w.band_factorizations
     return NewtonHistory(residuals=tuple(state.residuals), steps=tuple(state.steps),
                          converged=state.converged, linear_solver=solver.kind,
                          krylov_iterations=tuple(kry), hierarchy_builds=builds,
                          hierarchy_reuses=reuses, local_solves=state.local_solves,
-                         factorizations=factorizations, lu_updates=lu_updates)
+                         factorizations=factorizations, lu_updates=lu_updates,
+                         band_factorizations=band)
 
 
 def _solution(film: _Film, it: Iterate, hist: NewtonHistory) -> FilmProblemSolution:

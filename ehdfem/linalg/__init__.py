@@ -5,6 +5,7 @@ module              responsibility
 ==================  ============================================================
 ``settings``        the solvers' tuning: frozen settings grouped by concern
 ``ordering``        nested-dissection and cavity-last elimination orders, ordered LU
+``band``            ring orders of narrow films and their band LU (LAPACK)
 ``sparse``          graph rings, row gathers and principal blocks of CSR matrices
 ``amg``             Ruge-Stuben hierarchy, rupture-strip preconditioner, BiCGStab
 ``solvers``         the Newton steps' linear solver (SuperLU or AMG), LU updates

@@ -98,8 +98,16 @@ class DirectSettings:
     ----------
     ordered_pivot_threshold : float
         0.1. Diagonal pivot threshold in the mesh order (0.1 and 0.01 gave the same fill).
+    band_max_width : int
+        128. A Newton matrix whose bandwidth kl + ku in the film's ring order
+        (:func:`~ehdfem.linalg.band.ring_order`, the strip cut at a supply line or folded) is
+        at most this is factorised by LAPACK's band LU instead of SuperLU: on the films'
+        Newton matrices 0.14 to 0.75 times SuperLU's factorisation time up to kl + ku = 119,
+        2.3 to 2.6 times at 190, and whole solves 0.64 to 0.93 times the time up to 180 x 60
+        (docs/dev/small_films.md). 0: never.
     mesh_order_min_dofs : int
-        3000. Newton matrices with fewer unknowns are factorised in SuperLU's minimum-degree
+        3000. Newton matrices with fewer unknowns, too wide for the band LU, are factorised in
+        SuperLU's minimum-degree
         order of A^T + A (symmetric mode, the same pivot threshold) instead of the mesh's
         nested dissection: below it that order has 12 to 28 % less fill, factorises as fast
         (0.92 to 1.07 times the time) and spares the mesh order's construction.
@@ -155,6 +163,7 @@ class DirectSettings:
 
     ordered_pivot_threshold: float = 0.1
     mesh_order_min_dofs: int = 3000
+    band_max_width: int = 128
     cavity_last: bool = True
     cavity_last_pairs: float = 8.0
     lu_update_max_rank: int = 16
@@ -166,6 +175,9 @@ class DirectSettings:
     schur_reuse_rtol_max: float = 1e-2
 
     def __post_init__(self):
+        w = self.band_max_width
+        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+            raise ValueError(f"DirectSettings.band_max_width must be an integer >= 0, got {w!r}")
         k = self.schur_reuse_max_iter
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ValueError(f"DirectSettings.schur_reuse_max_iter must be an integer >= 0, got {k!r}")

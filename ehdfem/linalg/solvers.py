@@ -17,6 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
+from .band import BandLU, band_width, ring_order
 from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
@@ -189,7 +190,9 @@ class LinearSolver:
         self.lu = None  # (SuperLU factors, the CSR matrix they factorise) of the last direct solve
         self._workspace = {} if workspace is None else workspace
         self.factorizations = 0
+        self.band_factorizations = 0  # of them, by the band LU
         self.lu_updates = 0
+        self._ring_order = None
 
     @property
     def iterative(self) -> bool:
@@ -405,20 +408,49 @@ class LinearSolver:
                 return x
         return self._factors(A, keep).solve(B)
 
+    def band_factors(self, A: sp.spmatrix) -> BandLU | None:
+        """The band LU of A in a ring order of :attr:`position`
+        (:func:`~ehdfem.linalg.band.ring_order`) when its bandwidth kl + ku there is at most
+        ``settings.direct.band_max_width``; None when it is wider, there is no position, or
+        the band LU meets an exactly singular pivot (the caller then uses SuperLU). On a
+        periodic film the first call compares the strip cut at its widest gap with the
+        folded strip on A and keeps the narrower order for the solve's later matrices."""
+        limit = self.settings.direct.band_max_width
+        if limit <= 0 or A.shape[0] == 0 or self.position is None:
+            return None
+        if self._ring_order is None:
+            x, period = self.position
+            orders = [ring_order(x, period, cut=True)]
+            if period is not None and period > 0:
+                orders.append(ring_order(x, period, cut=False))
+            self._ring_order = min(orders, key=lambda o: sum(band_width(A, o)))
+        kl, ku = band_width(A, self._ring_order)
+        if kl + ku > limit:
+            return None
+        try:
+            return BandLU(A, self._ring_order)
+        except RuntimeError as err:  # SuperLU's pivoting may still get through
+            logger.debug("band LU failed (%s); SuperLU instead", err)
+            return None
+
     def _factors(self, A: sp.spmatrix, keep: bool):
-        """SuperLU's factors of A (kept for later calls with ``keep``)."""
+        """The factors of A (kept for later calls with ``keep``): the band LU of a narrow
+        film (:meth:`band_factors`), else SuperLU's."""
         direct = self.settings.direct
-        # a fixed-pattern Newton matrix stores the eliminated unknowns' columns as zeros: SuperLU
-        # and the cavity-last predictor would take them for entries (more fill)
+        # a fixed-pattern Newton matrix stores the eliminated unknowns' columns as zeros: SuperLU,
+        # the band's width and the cavity-last predictor would take them for entries (more fill)
         Af = _without_zeros(A)
-        if A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
+        lu = self.band_factors(Af)
+        band = lu is not None
+        if lu is None and A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
             lu = factorize(Af, pivot_threshold=direct.ordered_pivot_threshold, minimum_degree=True)
-        else:
+        elif lu is None:
             order = self.newton_order(Af)
             pattern = self._permuted_pattern(Af, order)
             lu = factorize(Af, order=order, pivot_threshold=direct.ordered_pivot_threshold, pattern=pattern)
         if keep:
             self.factorizations += 1
+            self.band_factorizations += band
             self.lu = (lu, sp.csr_matrix(A, copy=True))
         return lu
 

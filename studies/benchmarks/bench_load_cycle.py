@@ -230,6 +230,7 @@ def rig_targets():
         ("viscosity", instant.BearingFilm, "_relative_viscosity_slope"),
         ("assembly", instant, "assemble"),
         ("lu_factor", solvers, "factorize"),
+        ("lu_factor", solvers, "BandLU"),  # the band LU of a narrow film
         ("linear_solve", solvers.LinearSolver, "solve"),
         ("structure", StructureBlock, "residual"),
         ("structure", StructureBlock, "gap"),

@@ -210,6 +210,7 @@ def film_targets():
         ("newton", reynolds, "solve_film_problem"),
         ("newton", _newton, "solve_film_problem"),
         ("lu_factor", _solvers, "factorize"),
+        ("lu_factor", _solvers, "BandLU"),  # the band LU of a narrow film
         ("jacobian_q", ehd, "gap_derivative_vector"),
         ("post", ehd, "film_solution"),
         ("post", results, "film_solution"),

@@ -1,0 +1,168 @@
+"""The band LU of narrow films: LAPACK's partial-pivoting factorisation in a ring order.
+
+A film mesh is a strip: a few tens of nodes across the width, many along the sliding
+direction. Numbered ring by ring (all nodes at one position x, then the next), a P1
+matrix couples a node only to the rings beside it, so it is a band matrix whose
+half-width is about one ring. LAPACK's ``dgbtrf`` factorises such a band with partial
+pivoting at ``2 n kl (kl + ku)`` flops with no symbolic phase and no fill outside the
+band, several times faster than SuperLU on strips of up to about 30 nodes across
+(docs/linear_solvers.md, "Band LU").
+
+A periodic strip has its seam: the first and last rings are neighbours. Where a full
+line of fixed pressure (an axial supply line) cuts the ring of unknowns, the numbering
+starts behind that cut and the band stays one ring wide. An uncut strip is folded: the
+rings are taken from both ends in turn (0, N-1, 1, N-2, ...), so each ring's neighbours
+lie at most two rings away and the band is about twice as wide (:func:`ring_order`).
+
+:class:`BandLU` is a drop-in for SuperLU's factors (its ``solve`` takes and returns the
+matrix's own numbering); :func:`band_width` decides beforehand whether a matrix in an order
+is narrow enough for it (``DirectSettings.band_max_width``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import lapack
+
+__all__ = ["BandLU", "band_width", "ring_order"]
+
+
+def ring_order(x: np.ndarray, period: float | None = None, *, cut: bool = True) -> np.ndarray:
+    """A band-reducing order of unknowns at the positions ``x`` along the sliding direction.
+
+    The unknowns are sorted by a key computed from ``x``; unknowns with equal keys (one
+    ring of a structured mesh) keep their relative numbering. Without a period the key is
+    x itself. On a periodic strip:
+
+    * ``cut=True``: the strip is read from just behind the widest gap between
+      neighbouring positions (where a line of fixed unknowns, an axial supply line,
+      cuts it), once round. Where nothing cuts the strip, its seam couples the first
+      unknowns to the last and the band is as wide as the matrix.
+    * ``cut=False``: the strip is folded. Its rings (the distinct positions, numbered 0
+      to N-1 in increasing x) are taken from both ends in turn (0, N-1, 1, N-2, ...), so
+      each unknown's neighbours, the seam's too, lie at most about two rings away. The
+      fold counts rings, not distances: graded spacing does not disturb it, and a ring
+      the mesh shifts (around a meshed supply hole) is one more ring.
+
+    The caller tries both and keeps the narrower band
+    (:meth:`~ehdfem.linalg.solvers.LinearSolver.band_factors`).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Each unknown's coordinate along the sliding direction.
+    period : float, optional
+        The strip's period in x (None or 0: not periodic).
+    cut : bool
+        See above (ignored without a period).
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        The order: position k holds the unknown numbered k-th.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"x must be one-dimensional, got shape {x.shape}")
+    if x.size == 0 or period is None or not period > 0:
+        return np.argsort(x, kind="stable")
+    s = np.mod(x, period)
+    if cut:
+        xs = np.unique(s)
+        gaps = np.diff(np.append(xs, xs[0] + period))
+        start = xs[(int(np.argmax(gaps)) + 1) % xs.size]
+        key = np.mod(s - start, period)
+    else:  # ring numbers r = 0 .. N-1 (the distinct positions), folded: 0, N-1, 1, N-2, ...
+        _, r = np.unique(s, return_inverse=True)
+        n_rings = int(r.max()) + 1
+        key = np.where(r < (n_rings + 1) // 2, 2 * r, 2 * (n_rings - r) - 1)
+    return np.argsort(key, kind="stable")
+
+
+def band_width(A: sp.spmatrix, order: np.ndarray) -> tuple[int, int]:
+    """(kl, ku): the lower and upper bandwidth of ``A[order][:, order]`` (its stored entries)."""
+    A = sp.csr_matrix(A)
+    n = A.shape[0]
+    if n == 0 or A.nnz == 0:
+        return 0, 0
+    rank = np.empty(n, dtype=np.int64)
+    rank[np.asarray(order)] = np.arange(n)
+    rows = np.repeat(rank, np.diff(A.indptr))
+    d = rows - rank[A.indices]
+    return int(max(d.max(), 0)), int(max(-d.min(), 0))
+
+
+class BandLU:
+    """LU factors of ``A[order][:, order]`` as a band matrix (LAPACK ``dgbtrf``, partial
+    pivoting); :meth:`solve` takes and returns A's numbering.
+
+    Parameters
+    ----------
+    A : sparse (n, n)
+        Its stored entries define the band (drop stored zeros beforehand for the
+        narrowest one).
+    order : ndarray of int, shape (n,)
+        E.g. :func:`ring_order`.
+
+    Attributes
+    ----------
+    kl, ku : int
+        The lower and upper bandwidth in ``order``.
+
+    Raises
+    ------
+    RuntimeError
+        For an exactly singular matrix (LAPACK's info > 0), as SuperLU does.
+    """
+
+    def __init__(self, A: sp.spmatrix, order: np.ndarray):
+        A = sp.csr_matrix(A)
+        if not A.has_canonical_format:  # an entry stored twice: one band slot each
+            A = A.copy()
+            A.sum_duplicates()
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ValueError(f"A must be square, got shape {A.shape}")
+        order = np.asarray(order, dtype=np.int64)
+        if order.shape != (n,):
+            raise ValueError(f"order must have shape ({n},), got {order.shape}")
+        rank = np.empty(n, dtype=np.int64)
+        rank[order] = np.arange(n)
+        r = np.repeat(rank, np.diff(A.indptr))
+        c = rank[A.indices]
+        d = r - c
+        kl, ku = int(max(d.max(initial=0), 0)), int(max(-d.min(initial=0), 0))
+        # LAPACK's band storage with kl extra rows for the pivoting's fill: A[i, j] at
+        # ab[kl + ku + i - j, j]
+        ab = np.zeros((2 * kl + ku + 1, n), order="F")
+        ab[kl + ku + d, c] = A.data
+        lub, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
+        if info < 0:  # an argument LAPACK rejected: a bug here, not a property of A
+            raise ValueError(f"dgbtrf rejected argument {-info}")
+        if info > 0:
+            raise RuntimeError(f"band LU: exactly singular pivot at position {info - 1} of {n}")
+        self.kl, self.ku = kl, ku
+        self.order = order
+        self.shape = (n, n)
+        self._lub, self._piv = lub, piv
+
+    @property
+    def nnz(self) -> int:
+        """Entries of the band storage of L and U, ``n (2 kl + ku + 1)``."""
+        return int(self._lub.size)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x = A^-1 b for b of shape (n,) or (n, k)."""
+        b = np.asarray(b, dtype=float)
+        if b.shape[0] != self.shape[0]:
+            raise ValueError(f"b must have {self.shape[0]} rows, got shape {b.shape}")
+        if b.size == 0:
+            return np.zeros_like(b)
+        y, info = lapack.dgbtrs(self._lub, self.kl, self.ku, b[self.order], self._piv)
+        if info != 0:
+            raise ValueError(f"dgbtrs rejected argument {-info}")
+        x = np.empty_like(y)
+        x[self.order] = y
+        return x
+

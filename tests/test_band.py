@@ -1,0 +1,194 @@
+"""The band LU of narrow films: the ring order, the factors, and their use in the film solves."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import ehdfem as ef
+from ehdfem.linalg import solvers
+from ehdfem.linalg.band import BandLU, band_width, ring_order
+from ehdfem.linalg.settings import DirectSettings, SolverSettings
+
+
+def _strip(nx, nz, rng, *, periodic=False, zero_diagonal=0.0):
+    """A P1-like seven-point matrix on an nx x nz grid (the rings shuffled), nonsymmetric,
+    with a fraction of its diagonal zero (so the LU must pivot); and the x of every unknown."""
+    I = np.arange(nx * nz).reshape(nx, nz)
+    rows, cols = [], []
+    for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1)):
+        ii, jj = np.meshgrid(np.arange(nx), np.arange(nz), indexing="ij")
+        i2, j2 = ii + di, jj + dj
+        keep = (j2 >= 0) & (j2 < nz)
+        if periodic:
+            i2 = np.mod(i2, nx)
+        else:
+            keep &= (i2 >= 0) & (i2 < nx)
+        rows.append(I[ii[keep], jj[keep]])
+        cols.append(I[i2[keep], j2[keep]])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    v = rng.standard_normal(r.size)
+    v[r == c] = np.where(rng.random(nx * nz) < zero_diagonal, 0.0, 6.0 + rng.random(nx * nz))
+    A = sp.csr_matrix((v, (r, c)), shape=(nx * nz,) * 2)
+    A.eliminate_zeros()
+    # the rings numbered in a random order, each ring's nodes across the width in turn (as a
+    # film mesh numbers them)
+    perm = (rng.permutation(nx)[:, None] * nz + np.arange(nz)).ravel()
+    x = np.repeat(np.arange(nx, dtype=float), nz) * 0.1
+    return A[perm][:, perm].tocsr(), x[perm]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_band_lu_solves_to_round_off(seed):
+    """Nonsymmetric strips with a fifth of their diagonal zero (no LU without pivoting), in a
+    shuffled ring numbering: x = A^-1 b for one and for 17 right-hand sides, normwise backward
+    error below 1e-14 (LAPACK's partial pivoting: growth is modest on these), and equal to
+    SuperLU's solution to 1e-10 relative (the condition numbers are up to about 1e4)."""
+    rng = np.random.default_rng(seed)
+    A, x = _strip(40, 9, rng, zero_diagonal=0.2)
+    lu = BandLU(A, ring_order(x))
+    assert (lu.kl, lu.ku) == band_width(A, ring_order(x))
+    assert lu.kl <= 10 and lu.ku <= 10  # one ring of 9 and the diagonal neighbour
+    ref = spla.splu(A.tocsc())
+    for b in (rng.standard_normal(A.shape[0]), rng.standard_normal((A.shape[0], 17))):
+        y = lu.solve(b)
+        assert y.shape == b.shape
+        err = np.abs(A @ y - b).max() / (abs(A).sum(axis=1).max() * np.abs(y).max() + np.abs(b).max())
+        assert err < 1e-14
+        assert np.abs(y - ref.solve(b)).max() < 1e-10 * np.abs(y).max()
+
+
+def test_ring_order_cuts_or_folds_a_periodic_strip():
+    """Periodic 60 x 12 strips. Uncut, the folded order's band is at most two rings and two
+    neighbours wide (kl, ku <= 26; measured 25), against the whole matrix for the order cut
+    at a gap that is not there (the seam). Cut by a missing ring (a line of fixed
+    unknowns): the cut order starts behind the gap and the band is one ring and its
+    diagonal neighbour wide (kl = ku = 13), narrower than the fold's."""
+    rng = np.random.default_rng(0)
+    A, x = _strip(60, 12, rng, periodic=True)
+    period = 6.0
+    folded, cut = ring_order(x, period, cut=False), ring_order(x, period, cut=True)
+    for o in (folded, cut):
+        assert np.array_equal(np.sort(o), np.arange(A.shape[0]))
+    assert max(band_width(A, folded)) <= 26
+    assert max(band_width(A, cut)) > A.shape[0] // 2  # the seam, unfolded
+    keep = x != 2.0  # the ring at x = 2.0 fixed
+    Ac, xc = A[keep][:, keep], x[keep]
+    order = ring_order(xc, period, cut=True)
+    assert band_width(Ac, order) == (13, 13)
+    assert np.all(np.diff(np.mod(xc[order] - 2.1, period)) >= 0)  # from behind the cut on
+    assert max(band_width(Ac, ring_order(xc, period, cut=False))) > 13
+
+
+def test_ring_order_folds_graded_rings_by_count():
+    """A graded strip (ring spacing growing tenfold round the circumference): the fold counts
+    rings, so its band stays two rings and two neighbours wide (kl, ku <= 26)."""
+    rng = np.random.default_rng(1)
+    A, x = _strip(60, 12, rng, periodic=True)
+    graded = (np.geomspace(1.0, 10.0, 60).cumsum() / 10.0)[np.rint(x / 0.1).astype(int)]
+    assert max(band_width(A, ring_order(graded, 40.0, cut=False))) <= 26
+
+
+def test_ring_order_of_a_non_periodic_film_and_its_inputs():
+    """Without a period the rings are taken in increasing x, each ring's unknowns in their
+    own numbering; an empty film has an empty order; x must be one-dimensional."""
+    x = np.array([0.3, 0.1, 0.2, 0.1, 0.3, 0.2])
+    assert ring_order(x).tolist() == [1, 3, 2, 5, 0, 4]
+    assert ring_order(np.zeros(0)).size == 0
+    with pytest.raises(ValueError, match="x must be one-dimensional"):
+        ring_order(np.zeros((2, 3)))
+
+
+def test_band_lu_refuses_a_singular_matrix_and_bad_input():
+    """A zero column is an exactly singular pivot: RuntimeError as SuperLU raises it (the
+    solver then tries SuperLU, and a Newton step reports a ConvergenceError). A non-square
+    matrix, an order of the wrong length and b of the wrong length are ValueErrors."""
+    A = sp.csr_matrix(np.array([[1.0, 2.0, 0.0], [3.0, 4.0, 0.0], [0.0, 5.0, 0.0]]))
+    with pytest.raises(RuntimeError, match="exactly singular"):
+        BandLU(A, np.arange(3))
+    with pytest.raises(ValueError, match="square"):
+        BandLU(sp.csr_matrix(np.ones((2, 3))), np.arange(2))
+    with pytest.raises(ValueError, match="order must have shape"):
+        BandLU(sp.identity(3, format="csr"), np.arange(2))
+    with pytest.raises(ValueError, match="b must have 3 rows"):
+        BandLU(sp.identity(3, format="csr"), np.arange(3)).solve(np.ones(4))
+
+
+def test_band_max_width_is_checked():
+    """The setting is an integer >= 0; the error names it and the value."""
+    with pytest.raises(ValueError, match=r"band_max_width must be an integer >= 0, got -1"):
+        DirectSettings(band_max_width=-1)
+    with pytest.raises(ValueError, match=r"band_max_width must be an integer >= 0, got 12.5"):
+        DirectSettings(band_max_width=12.5)
+
+
+@pytest.fixture
+def groove_bearing():
+    """The ROSS comparison's bearing: L/D = 1, a supply groove across the width at h_max."""
+    geom = ef.BearingGeometry(diameter=0.1, width=0.1, radial_clearance=1e-4,
+                              supply=[ef.SupplyGroove(angle=np.pi, arc_width=1e-3, pressure=0.0)])
+    return geom, ef.Lubricant.newtonian(viscosity=0.01)
+
+
+def test_narrow_films_take_the_band_lu_and_give_the_same_film(groove_bearing):
+    """120 x 20, the groove cutting the strip: every factorisation of the JFO solve is a band
+    LU (kl + ku = 39: 19 free nodes per ring and the diagonal neighbour); with
+    ``band_max_width`` 38 or 0 none is, and the films agree to 1e-12 of p_max (both Newton
+    solves converge to 1e-10 of the residual, through the same active sets; measured 1e-15)."""
+    geom, oil = groove_bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    kw = dict(eccentricity=(0.6e-4, 0.0), speed=100.0, nested=False)
+    band = ef.solve_film(mesh, geom, oil, **kw)
+    h = band.history
+    assert h.factorizations >= 1 and h.band_factorizations == h.factorizations
+    for width in (38, 0):
+        s = SolverSettings(direct=DirectSettings(band_max_width=width))
+        lu = ef.solve_film(mesh, geom, oil, solver_settings=s, **kw)
+        assert lu.history.band_factorizations == 0 and lu.history.factorizations >= 1
+        assert np.abs(np.asarray(lu.pressure) - band.pressure).max() < 1e-12 * band.p_max
+        assert np.abs(np.asarray(lu.fill_fraction) - band.fill_fraction).max() < 1e-12
+
+
+def test_a_failed_band_lu_falls_back_to_superlu(groove_bearing, monkeypatch):
+    """Where the band LU meets an exactly singular pivot, the same matrix goes to SuperLU
+    (whose threshold pivoting may still get through): the solve converges, no band LU counted."""
+    geom, oil = groove_bearing
+    mesh = ef.film_mesh(geom, 60, 10)
+
+    def singular(A, order):
+        raise RuntimeError("band LU: exactly singular pivot")
+
+    monkeypatch.setattr(solvers, "BandLU", singular)
+    sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.6e-4, 0.0), speed=100.0, nested=False)
+    assert sol.history.converged and sol.history.band_factorizations == 0
+    assert sol.history.factorizations >= 1
+
+
+def test_an_uncut_film_is_folded():
+    """The test rig's film (a supply hole, nothing cuts the strip) at 48 x 12: the solver
+    compares the cut and the folded order on its first matrix and keeps the fold (kl + ku =
+    46 against the seam's whole width), every factorisation is a band LU, and the film
+    equals SuperLU's to 1e-12 of p_max."""
+    geom = ef.BearingGeometry(diameter=47.8e-3, width=17.2e-3, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    oil = ef.Lubricant.newtonian(viscosity=8e-3)
+    mesh = ef.film_mesh(geom, 48, 12)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=300.0, nested=False)
+    chosen = []
+    orig = solvers.LinearSolver.band_factors
+
+    def spy(self, A):
+        lu = orig(self, A)
+        chosen.append((lu, band_width(A, self._ring_order)))
+        return lu
+
+    solvers.LinearSolver.band_factors = spy
+    try:
+        band = ef.solve_film(mesh, geom, oil, **kw)
+    finally:
+        solvers.LinearSolver.band_factors = orig
+    assert band.history.band_factorizations == band.history.factorizations >= 1
+    assert all(lu is not None and sum(w) <= 50 for lu, w in chosen)
+    superlu = SolverSettings(direct=DirectSettings(band_max_width=0))
+    ref = ef.solve_film(mesh, geom, oil, solver_settings=superlu, **kw)
+    assert np.abs(np.asarray(ref.pressure) - band.pressure).max() < 1e-12 * band.p_max
