@@ -6,7 +6,7 @@ matrix couples a node only to the rings beside it, so it is a band matrix whose
 half-width is about one ring. LAPACK's ``dgbtrf`` factorises such a band with partial
 pivoting at ``2 n kl (kl + ku)`` flops with no symbolic phase and no fill outside the
 band, several times faster than SuperLU on strips of up to about 30 nodes across
-(docs/linear_solvers.md, "Band LU").
+(docs/linear_solvers.md, "The direct solver").
 
 A periodic strip has its seam: the first and last rings are neighbours. Where a full
 line of fixed pressure (an axial supply line) cuts the ring of unknowns, the numbering
