@@ -204,3 +204,13 @@ def test_ex18_periodic_start():
     # the same cycle from either start, to the Newton tolerance (measured 8e-10)
     assert ex.p_diff < 1e-6
     assert ex.with_orbit.orbit is not None and len(ex.with_orbit.orbit) == 25
+
+
+def test_ex19_narrow_film_band_lu():
+    ex = load("ex19_narrow_film_band_lu")
+    assert ex.band_lus == ex.all_lus and min(ex.all_lus) >= 1
+    assert ex.difference < 1e-12  # the same films as SuperLU's (measured 1.9e-15)
+    # Raimondi and Boyd at eps = 0.6 (the grid's error: the load -0.46 %)
+    assert ex.sommerfeld[ex.k] == pytest.approx(0.121, rel=0.01)
+    assert ex.attitude[ex.k] == pytest.approx(50.58, abs=0.2)
+
