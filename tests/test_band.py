@@ -192,3 +192,26 @@ def test_an_uncut_film_is_folded():
     superlu = SolverSettings(direct=DirectSettings(band_max_width=0))
     ref = ef.solve_film(mesh, geom, oil, solver_settings=superlu, **kw)
     assert np.abs(np.asarray(ref.pressure) - band.pressure).max() < 1e-12 * band.p_max
+
+
+def test_a_non_finite_band_linear_start_falls_back_to_superlu(groove_bearing, monkeypatch):
+    """The linear start (the Reynolds solution without cavitation) takes the band LU; where
+    that gives a non-finite pressure, SuperLU's symmetric factorisation solves it instead and
+    the linear film equals the one with the band LU off (to 1e-12 of p_max)."""
+    geom, oil = groove_bearing
+    mesh = ef.film_mesh(geom, 60, 10)
+    kw = dict(eccentricity=(0.6e-4, 0.0), speed=100.0, cavitation="none")
+    superlu = SolverSettings(direct=DirectSettings(band_max_width=0))
+    ref = ef.solve_film(mesh, geom, oil, solver_settings=superlu, **kw)
+    calls = []
+
+    class NaNBand(solvers.BandLU):
+        def solve(self, b):
+            calls.append(1)
+            return np.full_like(np.asarray(b, dtype=float), np.nan)
+
+    monkeypatch.setattr(solvers, "BandLU", NaNBand)
+    sol = ef.solve_film(mesh, geom, oil, **kw)
+    assert calls  # the band LU was tried
+    assert np.all(np.isfinite(sol.pressure))
+    assert np.abs(np.asarray(sol.pressure) - ref.pressure).max() < 1e-12 * ref.p_max

@@ -140,9 +140,10 @@ def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
         Kff = prob.K[free][:, free]
     if free.size:
         band = None if solver is None or solver.iterative else solver.band_factors(Kff)
-        if band is not None:
-            p[free] = band.solve(rhs)
-        elif solver is None or not solver.iterative:
+        x = None if band is None else band.solve(rhs)
+        if x is not None and np.all(np.isfinite(x)):
+            p[free] = x
+        elif solver is None or not solver.iterative:  # (a non-finite band solution: SuperLU's)
             p[free] = linear_solve(Kff, rhs, symmetric=True)
         else:
             p[free] = solver.solve(Kff, rhs, rtol=rtol, keep=False)[0]

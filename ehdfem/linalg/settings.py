@@ -106,11 +106,11 @@ class DirectSettings:
         2.3 to 2.6 times at 190, and whole solves 0.64 to 0.93 times the time up to 180 x 60
         (docs/dev/small_films.md). 0: never.
     mesh_order_min_dofs : int
-        3000. Newton matrices with fewer unknowns, too wide for the band LU, are factorised in
-        SuperLU's minimum-degree
-        order of A^T + A (symmetric mode, the same pivot threshold) instead of the mesh's
-        nested dissection: below it that order has 12 to 28 % less fill, factorises as fast
-        (0.92 to 1.07 times the time) and spares the mesh order's construction.
+        3000. Newton matrices with fewer unknowns, too wide for the band LU, are factorised
+        in SuperLU's minimum-degree order of A^T + A (symmetric mode, the same pivot
+        threshold) instead of the mesh's nested dissection: below it that order has 12 to
+        28 % less fill, factorises as fast (0.92 to 1.07 times the time) and spares the mesh
+        order's construction.
     cavity_last : bool
         True. Eliminate the cavitated unknowns last, in the flow order, when predicted to
         have less fill (False: the mesh order always).
