@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .film.prolong import barycentric
+
 __all__ = [
     "draw_field",
     "plot_axial_wear_profile",
@@ -936,12 +938,9 @@ def _line_weights(mesh, x, z):
     zc = np.clip(np.asarray(z, dtype=float), mesh.z_min + eps, mesh.z_min + mesh.width - eps)
     xc = np.clip(np.asarray(x, dtype=float), 0.0, mesh.length)
     m = mesh.mesh
-    nodes = np.asarray(m.t)[:, m.element_finder()(xc, zc)]
-    px, pz = m.p[0][nodes], m.p[1][nodes]
-    det = (px[1] - px[0]) * (pz[2] - pz[0]) - (px[2] - px[0]) * (pz[1] - pz[0])
-    l1 = ((xc - px[0]) * (pz[2] - pz[0]) - (px[2] - px[0]) * (zc - pz[0])) / det
-    l2 = ((px[1] - px[0]) * (zc - pz[0]) - (xc - px[0]) * (pz[1] - pz[0])) / det
-    return nodes, np.stack([1.0 - l1 - l2, l1, l2])
+    t = np.asarray(m.t)
+    tri = m.element_finder()(xc, zc)
+    return t[:, tri], barycentric(m.p, t, tri, xc, zc)
 
 
 def _sample_line(mesh, values, line):

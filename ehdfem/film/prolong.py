@@ -26,8 +26,10 @@ def _grid_lines(fm, nx: int, nz: int):
     return np.median(X, axis=1), np.median(Z, axis=0)
 
 
-def _barycentric(p, t, tri, x, z):
-    """Barycentric coordinates (3, n) of points (x, z) in triangles ``tri`` (n,)."""
+def barycentric(p, t, tri, x, z):
+    """Barycentric coordinates (3, n) of points (x, z) in triangles ``tri`` (n,) of the mesh
+    with nodes ``p`` (2, N) and triangles ``t`` (3, M); the P1 interpolant at the points is
+    the sum of the three nodal values weighted by them."""
     a, b, c = (p[:, t[k, tri]] for k in range(3))
     det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
     l1 = ((x - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (z - a[1])) / det
@@ -74,7 +76,7 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
     def consider(idx, cell, xs=None):
         """Keep, per point, the triangle of ``cell`` (either half) it lies deepest in."""
         for tri in (cell, cell + ncell):
-            lam = _barycentric(p, t, tri, x[idx] if xs is None else xs, z[idx])
+            lam = barycentric(p, t, tri, x[idx] if xs is None else xs, z[idx])
             mn = lam.min(axis=0)
             better = mn > best_min[idx]
             sel = idx[better]
