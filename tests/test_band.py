@@ -7,7 +7,7 @@ import scipy.sparse.linalg as spla
 
 import ehdfem as ef
 from ehdfem.linalg import solvers
-from ehdfem.linalg.band import BandLU, band_width, ring_order
+from ehdfem.linalg.band import BandLU, BandTooWide, band_width, ring_order
 from ehdfem.linalg.settings import DirectSettings, SolverSettings
 
 
@@ -102,7 +102,8 @@ def test_ring_order_of_a_non_periodic_film_and_its_inputs():
 def test_band_lu_refuses_a_singular_matrix_and_bad_input():
     """A zero column is an exactly singular pivot: RuntimeError as SuperLU raises it (the
     solver then tries SuperLU, and a Newton step reports a ConvergenceError). A non-square
-    matrix, an order of the wrong length and b of the wrong length are ValueErrors."""
+    matrix, an order of the wrong length and b of the wrong length are ValueErrors; a band
+    wider than ``max_width`` is BandTooWide, naming both."""
     A = sp.csr_matrix(np.array([[1.0, 2.0, 0.0], [3.0, 4.0, 0.0], [0.0, 5.0, 0.0]]))
     with pytest.raises(RuntimeError, match="exactly singular"):
         BandLU(A, np.arange(3))
@@ -112,6 +113,11 @@ def test_band_lu_refuses_a_singular_matrix_and_bad_input():
         BandLU(sp.identity(3, format="csr"), np.arange(2))
     with pytest.raises(ValueError, match="b must have 3 rows"):
         BandLU(sp.identity(3, format="csr"), np.arange(3)).solve(np.ones(4))
+    # a band wider than asked for is refused before anything is allocated
+    tri = sp.diags([np.ones(4), 2 * np.ones(5), np.ones(4)], [-1, 0, 1], format="csr")
+    assert (BandLU(tri, np.arange(5), max_width=2).kl, BandLU(tri, np.arange(5)).ku) == (1, 1)
+    with pytest.raises(BandTooWide, match=r"kl \+ ku = 2 wider than max_width=1"):
+        BandLU(tri, np.arange(5), max_width=1)
 
 
 def test_band_max_width_is_checked():
@@ -155,7 +161,7 @@ def test_a_failed_band_lu_falls_back_to_superlu(groove_bearing, monkeypatch):
     geom, oil = groove_bearing
     mesh = ef.film_mesh(geom, 60, 10)
 
-    def singular(A, order):
+    def singular(A, order, **kw):
         raise RuntimeError("band LU: exactly singular pivot")
 
     monkeypatch.setattr(solvers, "BandLU", singular)

@@ -508,7 +508,7 @@ def test_a_singular_newton_matrix_is_a_convergence_error(monkeypatch):
             raise RuntimeError("Factor is exactly singular")
         return real(A, **kw)
 
-    def singular_band(A, order):  # the band LU's exactly singular pivot: SuperLU is tried next
+    def singular_band(A, order, **kw):  # the band LU's exactly singular pivot: SuperLU is tried next
         raise RuntimeError("band LU: exactly singular pivot")
 
     monkeypatch.setattr(solvers, "factorize", singular_after_the_first)

@@ -269,9 +269,9 @@ def _count_lu(monkeypatch):
         return _orig(A, *args, **kw)
 
     class BandSpy(solvers.BandLU):
-        def __init__(self, A, order):
+        def __init__(self, A, order, **kw):
             sizes.append(A.shape[0])
-            super().__init__(A, order)
+            super().__init__(A, order, **kw)
 
     monkeypatch.setattr(ordering, "splu", spy)
     monkeypatch.setattr(solvers.spla, "splu", spy)

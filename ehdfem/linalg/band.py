@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lapack
 
-__all__ = ["BandLU", "band_width", "ring_order"]
+__all__ = ["BandLU", "BandTooWide", "band_width", "ring_order"]
 
 
 def ring_order(x: np.ndarray, period: float | None = None, *, cut: bool = True) -> np.ndarray:
@@ -80,17 +80,26 @@ def ring_order(x: np.ndarray, period: float | None = None, *, cut: bool = True) 
     return np.argsort(key, kind="stable")
 
 
+def _offsets(A: sp.csr_matrix, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(i - j, j) in ``order``'s numbering for every stored entry (i, j) of the CSR matrix A."""
+    rank = np.empty(A.shape[0], dtype=np.int64)
+    rank[np.asarray(order)] = np.arange(A.shape[0])
+    c = rank[A.indices]
+    return np.repeat(rank, np.diff(A.indptr)) - c, c
+
+
+def _widths(d: np.ndarray) -> tuple[int, int]:
+    """(kl, ku) of the offsets i - j of a matrix's entries."""
+    return int(max(d.max(initial=0), 0)), int(max(-d.min(initial=0), 0))
+
+
 def band_width(A: sp.spmatrix, order: np.ndarray) -> tuple[int, int]:
     """(kl, ku): the lower and upper bandwidth of ``A[order][:, order]`` (its stored entries)."""
-    A = sp.csr_matrix(A)
-    n = A.shape[0]
-    if n == 0 or A.nnz == 0:
-        return 0, 0
-    rank = np.empty(n, dtype=np.int64)
-    rank[np.asarray(order)] = np.arange(n)
-    rows = np.repeat(rank, np.diff(A.indptr))
-    d = rows - rank[A.indices]
-    return int(max(d.max(), 0)), int(max(-d.min(), 0))
+    return _widths(_offsets(sp.csr_matrix(A), order)[0])
+
+
+class BandTooWide(ValueError):
+    """A matrix whose band in the order given is wider than ``max_width`` (:class:`BandLU`)."""
 
 
 class BandLU:
@@ -104,6 +113,9 @@ class BandLU:
         narrowest one).
     order : ndarray of int, shape (n,)
         E.g. :func:`ring_order`.
+    max_width : int, optional
+        The widest band (kl + ku) to factorise: a wider one raises :class:`BandTooWide`
+        before anything is allocated (None: any).
 
     Attributes
     ----------
@@ -114,9 +126,11 @@ class BandLU:
     ------
     RuntimeError
         For an exactly singular matrix (LAPACK's info > 0), as SuperLU does.
+    BandTooWide
+        For kl + ku above ``max_width``.
     """
 
-    def __init__(self, A: sp.spmatrix, order: np.ndarray):
+    def __init__(self, A: sp.spmatrix, order: np.ndarray, *, max_width: int | None = None):
         A = sp.csr_matrix(A)
         if not A.has_canonical_format:  # an entry stored twice: one band slot each
             A = A.copy()
@@ -127,12 +141,10 @@ class BandLU:
         order = np.asarray(order, dtype=np.int64)
         if order.shape != (n,):
             raise ValueError(f"order must have shape ({n},), got {order.shape}")
-        rank = np.empty(n, dtype=np.int64)
-        rank[order] = np.arange(n)
-        r = np.repeat(rank, np.diff(A.indptr))
-        c = rank[A.indices]
-        d = r - c
-        kl, ku = int(max(d.max(initial=0), 0)), int(max(-d.min(initial=0), 0))
+        d, c = _offsets(A, order)
+        kl, ku = _widths(d)
+        if max_width is not None and kl + ku > max_width:
+            raise BandTooWide(f"band kl + ku = {kl + ku} wider than max_width={max_width}")
         # LAPACK's band storage with kl extra rows for the pivoting's fill: A[i, j] at
         # ab[kl + ku + i - j, j]
         ab = np.zeros((2 * kl + ku + 1, n), order="F")

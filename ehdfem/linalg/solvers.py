@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
-from .band import BandLU, band_width, ring_order
+from .band import BandLU, BandTooWide, band_width, ring_order
 from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
@@ -424,11 +424,10 @@ class LinearSolver:
             if period is not None and period > 0:
                 orders.append(ring_order(x, period, cut=False))
             self._ring_order = min(orders, key=lambda o: sum(band_width(A, o)))
-        kl, ku = band_width(A, self._ring_order)
-        if kl + ku > limit:
-            return None
         try:
-            return BandLU(A, self._ring_order)
+            return BandLU(A, self._ring_order, max_width=limit)
+        except BandTooWide:
+            return None
         except RuntimeError as err:  # SuperLU's pivoting may still get through
             logger.debug("band LU failed (%s); SuperLU instead", err)
             return None
@@ -442,9 +441,9 @@ class LinearSolver:
         Af = _without_zeros(A)
         lu = self.band_factors(Af)
         band = lu is not None
-        if lu is None and A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
+        if not band and A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
             lu = factorize(Af, pivot_threshold=direct.ordered_pivot_threshold, minimum_degree=True)
-        elif lu is None:
+        elif not band:
             order = self.newton_order(Af)
             pattern = self._permuted_pattern(Af, order)
             lu = factorize(Af, order=order, pivot_threshold=direct.ordered_pivot_threshold, pattern=pattern)
