@@ -7,7 +7,8 @@ import scipy.sparse.linalg as spla
 
 import ehdfem as ef
 from ehdfem.linalg import solvers
-from ehdfem.linalg.band import BandLU, BandTooWide, band_width, ring_order
+from ehdfem.linalg import band as band_module
+from ehdfem.linalg.band import BandLayout, BandLU, BandTooWide, band_width, ring_order
 from ehdfem.linalg.settings import DirectSettings, SolverSettings
 
 
@@ -56,6 +57,33 @@ def test_band_lu_solves_to_round_off(seed):
         err = np.abs(A @ y - b).max() / (abs(A).sum(axis=1).max() * np.abs(y).max() + np.abs(b).max())
         assert err < 1e-14
         assert np.abs(y - ref.solve(b)).max() < 1e-10 * np.abs(y).max()
+
+
+def test_a_band_layout_serves_every_matrix_on_its_pattern():
+    """A layout computed once for a pattern gives the factors of any matrix stored on it
+    (new values, the same indices) bit for bit as a fresh BandLU does; a matrix on another
+    pattern does not match it and is laid out afresh; an order that contradicts the layout,
+    or neither an order nor a matching layout, is a ValueError."""
+    rng = np.random.default_rng(7)
+    A, x = _strip(30, 7, rng, zero_diagonal=0.2)
+    A.sum_duplicates()  # canonical (sorted indices), as the Newton matrices are
+    order = ring_order(x)
+    layout = BandLayout(A, order)
+    assert (layout.kl, layout.ku) == band_width(A, order) and layout.ldab == 2 * layout.kl + layout.ku + 1
+    A2 = A.copy()
+    A2.data = rng.standard_normal(A.nnz) + np.where(A.indices == np.repeat(np.arange(A.shape[0]),
+                                                                            np.diff(A.indptr)), 5.0, 0.0)
+    assert layout.matches(A2)
+    b = rng.standard_normal((A.shape[0], 3))
+    assert np.array_equal(BandLU(A2, layout=layout).solve(b), BandLU(A2, order).solve(b))
+    A3, _ = _strip(30, 7, np.random.default_rng(8), zero_diagonal=0.2)  # another pattern
+    assert not layout.matches(A3) and not layout.matches(A2.tocsc())
+    y = BandLU(A3, order, layout=layout).solve(b)
+    assert np.abs(A3 @ y - b).max() < 1e-12 * np.abs(b).max() * np.abs(y).max()
+    with pytest.raises(ValueError, match="order differs from the layout"):
+        BandLU(A2, order[::-1], layout=layout)
+    with pytest.raises(ValueError, match="needs an order"):
+        BandLU(A3, layout=layout)
 
 
 def test_ring_order_cuts_or_folds_a_periodic_strip():
@@ -155,6 +183,30 @@ def test_narrow_films_take_the_band_lu_and_give_the_same_film(groove_bearing):
         assert np.abs(np.asarray(lu.fill_fraction) - band.fill_fraction).max() < 1e-12
 
 
+def test_a_kept_mesh_keeps_its_band_layouts(groove_bearing, monkeypatch):
+    """The ring order and the band layouts of a film's matrices are kept with its mesh: a
+    second solve on the same mesh lays out no band (the first lays out the linear start's
+    and the Newton matrices' patterns) and gives the same film bit for bit."""
+    geom, oil = groove_bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    kw = dict(eccentricity=(0.6e-4, 0.0), speed=100.0, nested=False)
+    built = []
+    orig = band_module.BandLayout.__init__
+
+    def counting(self, A, order):
+        built.append(A.shape)
+        orig(self, A, order)
+
+    monkeypatch.setattr(band_module.BandLayout, "__init__", counting)
+    first = ef.solve_film(mesh, geom, oil, **kw)
+    n_first = len(built)
+    again = ef.solve_film(mesh, geom, oil, **kw)
+    assert 1 <= n_first <= first.history.band_factorizations + 1  # the linear start's, the Newton's
+    assert len(built) == n_first
+    assert again.history.band_factorizations == first.history.band_factorizations >= 1
+    assert np.array_equal(np.asarray(again.pressure), np.asarray(first.pressure))
+
+
 def test_a_failed_band_lu_falls_back_to_superlu(groove_bearing, monkeypatch):
     """Where the band LU meets an exactly singular pivot, the same matrix goes to SuperLU
     (whose threshold pivoting may still get through): the solve converges, no band LU counted."""
@@ -185,7 +237,7 @@ def test_an_uncut_film_is_folded():
 
     def spy(self, A):
         lu = orig(self, A)
-        chosen.append((lu, band_width(A, self._ring_order)))
+        chosen.append((lu, None if lu is None else band_width(A, lu.order)))
         return lu
 
     solvers.LinearSolver.band_factors = spy

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lapack
 
-__all__ = ["BandLU", "BandTooWide", "band_width", "ring_order"]
+__all__ = ["BandLU", "BandLayout", "BandTooWide", "band_width", "ring_order"]
 
 
 def ring_order(x: np.ndarray, period: float | None = None, *, cut: bool = True) -> np.ndarray:
@@ -102,6 +102,69 @@ class BandTooWide(ValueError):
     """A matrix whose band in the order given is wider than ``max_width`` (:class:`BandLU`)."""
 
 
+class BandLayout:
+    """Where the stored entries of a CSR pattern go in LAPACK's band storage, in ``order``:
+    computed once per pattern, so that a :class:`BandLU` of any matrix on that pattern (the
+    Newton matrices of a film, their values updated in place) only scatters its values.
+
+    Parameters
+    ----------
+    A : sparse (n, n)
+        The pattern (CSR, canonical: sorted indices, no entry stored twice); its values
+        are not read.
+    order : ndarray of int, shape (n,)
+
+    Attributes
+    ----------
+    kl, ku : int
+        The lower and upper bandwidth of the pattern in ``order``.
+    order : ndarray of int
+    """
+
+    def __init__(self, A: sp.spmatrix, order: np.ndarray):
+        A = _canonical_csr(A)
+        n = A.shape[0]
+        order = np.asarray(order, dtype=np.int64)
+        if order.shape != (n,):
+            raise ValueError(f"order must have shape ({n},), got {order.shape}")
+        d, c = _offsets(A, order)
+        self.kl, self.ku = _widths(d)
+        self.order = order
+        self.shape = (n, n)
+        self._indptr, self._indices = A.indptr.copy(), A.indices.copy()
+        # A[i, j] at ab[kl + ku + i - j, j] of the (2 kl + ku + 1, n) Fortran array, flattened
+        self._flat = (self.kl + self.ku + d) + c * self.ldab
+
+    @property
+    def ldab(self) -> int:
+        """Rows of the band storage, with the kl rows of the pivoting's fill: 2 kl + ku + 1."""
+        return 2 * self.kl + self.ku + 1
+
+    def matches(self, A: sp.csr_matrix) -> bool:
+        """Whether the CSR matrix A stores exactly this layout's entries."""
+        return sp.isspmatrix_csr(A) and A.shape == self.shape and \
+            A.indices.size == self._indices.size and np.array_equal(A.indptr, self._indptr) and \
+            np.array_equal(A.indices, self._indices)
+
+    def band_storage(self, A: sp.csr_matrix) -> np.ndarray:
+        """A's values in LAPACK's band storage (Fortran order, shape (ldab, n))."""
+        ab = np.zeros(self.ldab * self.shape[0])
+        ab[self._flat] = A.data
+        return ab.reshape((self.ldab, self.shape[0]), order="F")
+
+
+def _canonical_csr(A: sp.spmatrix) -> sp.csr_matrix:
+    """A as a square CSR matrix in canonical format (an entry stored twice summed: one
+    band slot each)."""
+    A = sp.csr_matrix(A)
+    if not A.has_canonical_format:
+        A = A.copy()
+        A.sum_duplicates()
+    if A.shape[0] != A.shape[1]:
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    return A
+
+
 class BandLU:
     """LU factors of ``A[order][:, order]`` as a band matrix (LAPACK ``dgbtrf``, partial
     pivoting); :meth:`solve` takes and returns A's numbering.
@@ -111,11 +174,14 @@ class BandLU:
     A : sparse (n, n)
         Its stored entries define the band (drop stored zeros beforehand for the
         narrowest one).
-    order : ndarray of int, shape (n,)
-        E.g. :func:`ring_order`.
+    order : ndarray of int, shape (n,), optional
+        E.g. :func:`ring_order`; may be left out when ``layout`` is given.
     max_width : int, optional
         The widest band (kl + ku) to factorise: a wider one raises :class:`BandTooWide`
-        before anything is allocated (None: any).
+        before the band is allocated (None: any).
+    layout : BandLayout, optional
+        The layout of A's pattern, computed beforehand; used when it matches A (else
+        recomputed from ``order``).
 
     Attributes
     ----------
@@ -130,25 +196,22 @@ class BandLU:
         For kl + ku above ``max_width``.
     """
 
-    def __init__(self, A: sp.spmatrix, order: np.ndarray, *, max_width: int | None = None):
-        A = sp.csr_matrix(A)
-        if not A.has_canonical_format:  # an entry stored twice: one band slot each
-            A = A.copy()
-            A.sum_duplicates()
-        n = A.shape[0]
-        if A.shape != (n, n):
-            raise ValueError(f"A must be square, got shape {A.shape}")
-        order = np.asarray(order, dtype=np.int64)
-        if order.shape != (n,):
-            raise ValueError(f"order must have shape ({n},), got {order.shape}")
-        d, c = _offsets(A, order)
-        kl, ku = _widths(d)
+    def __init__(self, A: sp.spmatrix, order: np.ndarray | None = None, *, max_width: int | None = None,
+                 layout: BandLayout | None = None):
+        if layout is not None and layout.matches(A):
+            if order is not None and not np.array_equal(order, layout.order):
+                raise ValueError("order differs from the layout's order")
+        else:
+            if order is None:
+                raise ValueError("BandLU needs an order, or a layout that matches A")
+            layout = BandLayout(A, order)
+            A = _canonical_csr(A)
+        kl, ku = layout.kl, layout.ku
         if max_width is not None and kl + ku > max_width:
             raise BandTooWide(f"band kl + ku = {kl + ku} wider than max_width={max_width}")
-        # LAPACK's band storage with kl extra rows for the pivoting's fill: A[i, j] at
-        # ab[kl + ku + i - j, j]
-        ab = np.zeros((2 * kl + ku + 1, n), order="F")
-        ab[kl + ku + d, c] = A.data
+        n = layout.shape[0]
+        order = layout.order
+        ab = layout.band_storage(A)
         lub, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
         if info < 0:  # an argument LAPACK rejected: a bug here, not a property of A
             raise ValueError(f"dgbtrf rejected argument {-info}")

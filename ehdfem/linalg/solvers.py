@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
-from .band import BandLU, BandTooWide, band_width, ring_order
+from .band import BandLayout, BandLU, BandTooWide, band_width, ring_order
 from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
@@ -413,34 +413,66 @@ class LinearSolver:
         (:func:`~ehdfem.linalg.band.ring_order`) when its bandwidth kl + ku there is at most
         ``settings.direct.band_max_width``; None when it is wider, there is no position, or
         the band LU meets an exactly singular pivot (the caller then uses SuperLU). On a
-        periodic film the first call compares the strip cut at its widest gap with the
-        folded strip on A and keeps the narrower order for the solve's later matrices."""
+        periodic film the first matrix at a position compares the strip cut at its widest
+        gap with the folded strip and keeps the narrower order; the order and the band
+        layout of each pattern (:class:`~ehdfem.linalg.band.BandLayout`) are kept in the
+        workspace for the later matrices and solves on the same film."""
         limit = self.settings.direct.band_max_width
         if limit <= 0 or A.shape[0] == 0 or self.position is None:
             return None
-        if self._ring_order is None:
-            x, period = self.position
-            orders = [ring_order(x, period, cut=True)]
-            if period is not None and period > 0:
-                orders.append(ring_order(x, period, cut=False))
-            self._ring_order = min(orders, key=lambda o: sum(band_width(A, o)))
+        layout = self._band_layout(A)
         try:
-            return BandLU(A, self._ring_order, max_width=limit)
+            return BandLU(A, layout.order, max_width=limit, layout=layout)
         except BandTooWide:
             return None
         except RuntimeError as err:  # SuperLU's pivoting may still get through
             logger.debug("band LU failed (%s); SuperLU instead", err)
             return None
 
+    def _band_layout(self, A: sp.spmatrix) -> BandLayout:
+        """The band layout of A's pattern in the ring order of :attr:`position`, from the
+        workspace when it has it (built and kept there when not, at most ``_MAX_PATTERNS``
+        per position, the oldest dropped)."""
+        x, period = self.position
+        if self._ring_order is None:
+            for kept in self._workspace.get("band_orders", []):
+                if kept["period"] == period and np.array_equal(kept["x"], x):
+                    self._ring_order = kept
+                    break
+            else:
+                orders = [ring_order(x, period, cut=True)]
+                if period is not None and period > 0:
+                    orders.append(ring_order(x, period, cut=False))
+                order = min(orders, key=lambda o: sum(band_width(A, o)))
+                self._ring_order = {"x": np.array(x, copy=True), "period": period, "order": order,
+                                    "layouts": []}
+                kept_orders = self._workspace.setdefault("band_orders", [])
+                kept_orders.insert(0, self._ring_order)
+                del kept_orders[_MAX_PATTERNS:]
+        layouts = self._ring_order["layouts"]
+        if sp.isspmatrix_csr(A):
+            for k, layout in enumerate(layouts):
+                if layout.matches(A):
+                    if k:
+                        layouts.insert(0, layouts.pop(k))  # most recent first
+                    return layout
+        layout = BandLayout(A, self._ring_order["order"])
+        if sp.isspmatrix_csr(A) and A.has_canonical_format:
+            layouts.insert(0, layout)
+            del layouts[_MAX_PATTERNS:]
+        return layout
+
     def _factors(self, A: sp.spmatrix, keep: bool):
         """The factors of A (kept for later calls with ``keep``): the band LU of a narrow
         film (:meth:`band_factors`), else SuperLU's."""
         direct = self.settings.direct
-        # a fixed-pattern Newton matrix stores the eliminated unknowns' columns as zeros: SuperLU,
-        # the band's width and the cavity-last predictor would take them for entries (more fill)
-        Af = _without_zeros(A)
-        lu = self.band_factors(Af)
+        # the band LU takes A on its fixed pattern (the layout kept for it; the band of the
+        # mesh's couplings is the same with the stored zeros); a fixed-pattern Newton matrix
+        # stores the eliminated unknowns' columns as zeros, which SuperLU and the cavity-last
+        # predictor would take for entries (more fill)
+        lu = self.band_factors(A)
         band = lu is not None
+        Af = None if band else _without_zeros(A)
         if not band and A.shape[0] < direct.mesh_order_min_dofs:  # a small film: SuperLU's own order
             lu = factorize(Af, pivot_threshold=direct.ordered_pivot_threshold, minimum_degree=True)
         elif not band:
