@@ -39,15 +39,21 @@ def _strip(nx, nz, rng, *, periodic=False, zero_diagonal=0.0):
     return A[perm][:, perm].tocsr(), x[perm]
 
 
+@pytest.mark.parametrize("zero_diagonal", [0.2, 0.0])
 @pytest.mark.parametrize("seed", range(4))
-def test_band_lu_solves_to_round_off(seed):
-    """Nonsymmetric strips with a fifth of their diagonal zero (no LU without pivoting), in a
-    shuffled ring numbering: x = A^-1 b for one and for 17 right-hand sides, normwise backward
-    error below 1e-14 (LAPACK's partial pivoting: growth is modest on these), and equal to
-    SuperLU's solution to 1e-10 relative (the condition numbers are up to about 1e4)."""
+def test_band_lu_solves_to_round_off(seed, zero_diagonal):
+    """Nonsymmetric strips in a shuffled ring numbering, with a fifth of their diagonal zero
+    (no LU without pivoting: LAPACK's factors and dgbtrs) or a dominant diagonal (no row
+    interchange: the two triangular bands and dtbsv / dtbtrs): x = A^-1 b for one and for 17
+    right-hand sides, normwise backward error below 1e-14 (partial pivoting: growth is modest
+    on these), and equal to SuperLU's solution to 1e-10 relative (the condition numbers are
+    up to about 1e4)."""
     rng = np.random.default_rng(seed)
-    A, x = _strip(40, 9, rng, zero_diagonal=0.2)
+    A, x = _strip(40, 9, rng, zero_diagonal=zero_diagonal)
     lu = BandLU(A, ring_order(x))
+    assert (lu.interchanges > 0) == (zero_diagonal > 0)
+    n = A.shape[0]
+    assert lu.nnz == n * ((2 * lu.kl + lu.ku + 1) if lu.interchanges else (lu.kl + lu.ku + 2))
     assert (lu.kl, lu.ku) == band_width(A, ring_order(x))
     assert lu.kl <= 10 and lu.ku <= 10  # one ring of 9 and the diagonal neighbour
     ref = spla.splu(A.tocsc())

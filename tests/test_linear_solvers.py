@@ -374,22 +374,30 @@ def test_strip_preconditioner_is_exact_on_the_strip_and_cuts_iterations(newton_m
 def test_max_norm_stop(newton_systems):
     """The step that has to reach Newton's max-norm tolerance (tol 1e-10: a linear residual
     of tol / 10) stops at |r|_inf <= 1e-11 instead of the 2-norm bound 1e-11 / |b|_2, which
-    is stricter by up to sqrt(n). On an active-set step of the rig at 5.2e4 dofs, run to
-    that bound: measured 10 iterations on the 2-norm, 8 with the max-norm stop (asserted:
-    fewer). Every stop is checked on the true residual, so the max-norm bound holds
+    is stricter by up to sqrt(n). On the rig's Newton steps at 5.2e4 dofs, each run to that
+    bound: the max-norm stop never takes more iterations, and where it takes as many, the
+    iteration that reached the max-norm bound also reached the 2-norm one (measured: one
+    iteration fewer on three of the four steps; on the other one residual drop passes both
+    bounds). Every stop is checked on the true residual, so the max-norm bound holds
     exactly; a max-norm bound that is never reached changes nothing."""
-    A, b, _ = newton_systems[1]
-    A = (A @ sp.diags(np.where(A.diagonal() < 0, -1.0, 1.0))).tocsr()
-    M = amg.amg_hierarchy(A)
-    floor = 1e-11 / np.linalg.norm(b)
-    _, h2, ok2 = amg.bicgstab(A, b, M, floor, 200)
-    x, hi, oki = amg.bicgstab(A, b, M, floor, 200, inf_tol=1e-11)
-    assert ok2 and oki
-    assert np.abs(b - A @ x).max() <= 1e-11
-    assert len(hi) < len(h2)  # fewer iterations
-    assert hi[-1] > floor  # stopped by the max norm, before the 2-norm bound
-    _, h0, ok0 = amg.bicgstab(A, b, M, floor, 200, inf_tol=1e-300)
-    assert ok0 and len(h0) == len(h2)
+    fewer = 0
+    for A, b, _ in newton_systems:
+        A = (A @ sp.diags(np.where(A.diagonal() < 0, -1.0, 1.0))).tocsr()
+        M = amg.amg_hierarchy(A)
+        floor = 1e-11 / np.linalg.norm(b)
+        _, h2, ok2 = amg.bicgstab(A, b, M, floor, 200)
+        x, hi, oki = amg.bicgstab(A, b, M, floor, 200, inf_tol=1e-11)
+        assert ok2 and oki
+        assert np.abs(b - A @ x).max() <= 1e-11
+        assert len(hi) <= len(h2)
+        if len(hi) < len(h2):
+            fewer += 1
+            assert hi[-1] > floor  # stopped by the max norm, before the 2-norm bound
+        else:
+            assert hi[-1] <= floor  # the same residual drop passed both
+        _, h0, ok0 = amg.bicgstab(A, b, M, floor, 200, inf_tol=1e-300)
+        assert ok0 and len(h0) == len(h2)
+    assert fewer >= 1
 
 
 def test_no_weak_rows_is_the_plain_v_cycle():

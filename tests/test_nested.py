@@ -40,6 +40,31 @@ def test_prolongation_exact_for_linear_fields(rig):
     assert np.max(np.abs(f[:, 0] - (1.0 + 3.0 * fine.z / geom.width))) < 1e-12
 
 
+def test_prolongation_keeps_where_the_fine_dofs_lie(rig, monkeypatch):
+    """The search for the coarse triangle of every fine dof runs once per (coarse mesh,
+    shape): a second interpolation onto the same mesh, of other values, only applies the
+    kept weights and gives what a fresh search gives, bit for bit; another coarse mesh is
+    searched afresh."""
+    from ehdfem.film import prolong
+
+    geom, _ = rig
+    fine = ef.film_mesh(geom, 120, 30)
+    coarse = _coarse_mesh(fine)
+    searches = []
+    locate = prolong._locate
+    monkeypatch.setattr(prolong, "_locate", lambda *a: searches.append(a[0]) or locate(*a))
+    rng = np.random.default_rng(3)
+    v1, v2 = rng.standard_normal((coarse.n_dofs, 2)), rng.standard_normal((coarse.n_dofs, 2))
+    prolongate(coarse, fine, v1, _shape(coarse))
+    f2 = prolongate(coarse, fine, v2, _shape(coarse))
+    assert len(searches) == 1
+    fresh = ef.film_mesh(geom, 120, 30)  # nothing kept on it
+    assert np.array_equal(prolongate(coarse, fresh, v2, _shape(coarse)), f2)
+    other = ef.film_mesh(geom, 40, 10)
+    prolongate(other, fine, rng.standard_normal((other.n_dofs, 1)), _shape(other))
+    assert len(searches) == 3 and searches[-1] is other
+
+
 def test_prolongation_second_order(rig):
     # a smooth periodic field: the nodal interpolation error of P1 falls as h^2
     # (second order)

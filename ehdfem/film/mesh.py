@@ -97,8 +97,13 @@ class _MeshCache:
         rotating holes' supply dofs at that angle (:meth:`FilmMesh.at_journal_angle`),
         at most 512; the variants with equal dofs are one object.
     solver_workspace : dict
-        What the film's Newton solves keep between calls on this mesh: pattern maps and
-        permuted patterns (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
+        What the film's Newton solves keep between calls on this mesh: pattern maps,
+        permuted patterns, ring orders and band layouts
+        (:attr:`ehdfem.film.reynolds.FilmProblem.workspace`).
+    prolongation : tuple, optional
+        ``(coarse mesh, shape, located)`` of the last nested-start interpolation onto this
+        mesh: the coarse triangle's nodes and barycentric weights of every dof
+        (:func:`ehdfem.film.prolong.prolongate`), or None where it has none.
     memory_checked : set of bool
         The linear-solver paths (True: AMG) whose memory :meth:`FilmMesh.check_memory` has
         decided on for this mesh.
@@ -119,6 +124,7 @@ class _MeshCache:
     nested_coarse_known: bool = False
     supply_at_angle: dict = field(default_factory=dict)
     solver_workspace: dict = field(default_factory=dict)
+    prolongation: tuple | None = None
     memory_checked: set = field(default_factory=set)
 
 

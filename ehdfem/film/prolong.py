@@ -52,7 +52,39 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
     -------
     ndarray, shape (n_fine_dofs, k), or None if the coarse mesh is not a tensor grid
     of that shape (the caller then starts cold).
+
+    Notes
+    -----
+    Where each fine dof lies in the coarse mesh (its triangle's nodes and barycentric
+    weights) depends on the two meshes alone: it is kept on ``fine`` for the coarse mesh
+    and shape of the last call, so that every later nested start on a kept mesh only
+    applies the weights.
     """
+    located = _located(coarse, fine, shape)
+    if located is None:
+        return None
+    nodes, lam = located
+    nodal = coarse.T @ np.asarray(values, dtype=float).reshape(coarse.n_dofs, -1)
+    return sum(lam[k][:, None] * nodal[nodes[k]] for k in range(3))
+
+
+def _located(coarse, fine, shape: tuple[int, int]):
+    """(coarse nodes (3, n_fine_dofs), their weights (3, n_fine_dofs)) of the fine dofs, or
+    None (not a tensor grid of ``shape``, or a dof outside the coarse film); kept on
+    ``fine`` for the last (coarse, shape)."""
+    kept = fine._cache.prolongation
+    if kept is not None and kept[0] is coarse and kept[1] == tuple(shape):
+        return kept[2]
+    located = _locate(coarse, fine, shape)
+    if located is not None:
+        for a in located:
+            a.flags.writeable = False
+    fine._cache.prolongation = (coarse, tuple(shape), located)
+    return located
+
+
+def _locate(coarse, fine, shape: tuple[int, int]):
+    """The search behind :func:`_located`."""
     nx, nz = shape
     lines = _grid_lines(coarse, nx, nz)
     if lines is None:
@@ -60,7 +92,6 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
     xl, zl = lines
     p, t = coarse.mesh.p, coarse.mesh.t
     ncell = (nx - 1) * (nz - 1)
-    nodal = coarse.T @ np.asarray(values, dtype=float).reshape(coarse.n_dofs, -1)
     x, z = fine.x, fine.z
     L = coarse.length
     if coarse.periodic:
@@ -114,5 +145,4 @@ def prolongate(coarse, fine, values: np.ndarray, shape: tuple[int, int]) -> np.n
         return None
     lam = np.clip(best_lam, 0.0, None)
     lam /= lam.sum(axis=0)
-    vals = sum(lam[k][:, None] * nodal[t[k, best_tri]] for k in range(3))
-    return vals
+    return t[:, best_tri], lam

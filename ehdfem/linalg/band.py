@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 __all__ = ["BandLU", "BandLayout", "BandTooWide", "band_width", "ring_order"]
 
@@ -187,6 +187,10 @@ class BandLU:
     ----------
     kl, ku : int
         The lower and upper bandwidth in ``order``.
+    interchanges : int
+        Row interchanges of the partial pivoting. Without any, L and U are kept as two
+        triangular bands (kl and ku wide) and solved by ``dtbsv`` / ``dtbtrs``; with some,
+        the factors stay in LAPACK's form and ``dgbtrs`` solves.
 
     Raises
     ------
@@ -220,12 +224,26 @@ class BandLU:
         self.kl, self.ku = kl, ku
         self.order = order
         self.shape = (n, n)
-        self._lub, self._piv = lub, piv
+        self.interchanges = int(np.count_nonzero(piv != np.arange(n)))
+        if self.interchanges:
+            self._lub, self._piv = lub, piv
+            self._L = self._U = None
+        else:
+            # no row interchange (the films' Newton matrices: measured on every one): L is
+            # unit lower with kl subdiagonals, U upper with ku superdiagonals (the kl rows kept
+            # for the interchanges' fill stay zero), each one triangular band solve (dtbsv)
+            # instead of dgbtrs's n rank-one updates
+            self._lub = self._piv = None
+            self._L = np.asfortranarray(lub[kl + ku:])
+            self._U = np.asfortranarray(lub[kl:kl + ku + 1])
 
     @property
     def nnz(self) -> int:
-        """Entries of the band storage of L and U, ``n (2 kl + ku + 1)``."""
-        return int(self._lub.size)
+        """Entries of the band storage of L and U: ``n (2 kl + ku + 1)``, or ``n (kl + ku + 2)``
+        where the factorisation interchanged no rows."""
+        if self._lub is not None:
+            return int(self._lub.size)
+        return int(self._L.size + self._U.size)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """x = A^-1 b for b of shape (n,) or (n, k)."""
@@ -234,9 +252,18 @@ class BandLU:
             raise ValueError(f"b must have {self.shape[0]} rows, got shape {b.shape}")
         if b.size == 0:
             return np.zeros_like(b)
-        y, info = lapack.dgbtrs(self._lub, self.kl, self.ku, b[self.order], self._piv)
-        if info != 0:
-            raise ValueError(f"dgbtrs rejected argument {-info}")
+        y = b[self.order]
+        if self._lub is not None:
+            y, info = lapack.dgbtrs(self._lub, self.kl, self.ku, y, self._piv, overwrite_b=1)
+        elif y.ndim == 1:
+            y = blas.dtbsv(self.kl, self._L, y, lower=1, diag=1, overwrite_x=1)
+            y, info = blas.dtbsv(self.ku, self._U, y, lower=0, overwrite_x=1), 0
+        else:
+            y, info = lapack.dtbtrs(self._L, y, uplo="L", diag="U", overwrite_b=1)
+            if info == 0:
+                y, info = lapack.dtbtrs(self._U, y, uplo="U", overwrite_b=1)
+        if info != 0:  # an argument LAPACK rejected, or a zero pivot dgbtrf would have refused
+            raise ValueError(f"band triangular solve failed: LAPACK info {info}")
         x = np.empty_like(y)
         x[self.order] = y
         return x
