@@ -65,6 +65,26 @@ def test_prolongation_keeps_where_the_fine_dofs_lie(rig, monkeypatch):
     assert len(searches) == 3 and searches[-1] is other
 
 
+def test_an_equal_geometry_gets_the_nested_start(rig):
+    """The coarse levels are built from the mesh's own geometry: a solve given another
+    object with the same dimensions and supply gets the nested start all the same (and the
+    same film), one with another supply (the mesh still fits it) starts cold."""
+    geom, oil = rig
+    mesh = ef.film_mesh(geom, 96, 24)
+    kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
+    same = ef.BearingGeometry(diameter=geom.diameter, width=geom.width, radial_clearance=geom.radial_clearance,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    assert same is not geom and same == geom
+    a = ef.solve_film(mesh, geom, oil, **kw)
+    b = ef.solve_film(mesh, same, oil, **kw)
+    assert a.extras["coarse_newton_iterations"] > 0
+    assert b.extras["coarse_newton_iterations"] == a.extras["coarse_newton_iterations"]
+    assert np.array_equal(np.asarray(a.pressure), np.asarray(b.pressure))
+    other = ef.BearingGeometry(diameter=geom.diameter, width=geom.width, radial_clearance=geom.radial_clearance,
+                               supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=2e5)])
+    assert ef.solve_film(mesh, other, oil, **kw).extras["coarse_newton_iterations"] == 0
+
+
 def test_prolongation_second_order(rig):
     # a smooth periodic field: the nodal interpolation error of P1 falls as h^2
     # (second order)

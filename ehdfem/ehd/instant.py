@@ -637,7 +637,9 @@ def _nested_start(mesh, geom, oil, e, cavitation, tol, max_iter, kw, linear_solv
     """
     settings = SolverSettings() if settings is None else settings
     spec = mesh._cache.spec
-    if kw is None or spec is None or spec.geom is not geom:
+    # the coarse levels are built from the mesh's own geometry: an equal one (another
+    # object with the same dimensions and supply) is the same bearing
+    if kw is None or spec is None or (spec.geom is not geom and spec.geom != geom):
         return None, 0, 0.0
     coarse = _coarse_mesh(mesh, settings)
     if coarse is None:
@@ -779,7 +781,8 @@ def solve_film(mesh: FilmMesh, geom: BearingGeometry, oil, eccentricity=(0.0, 0.
         iterations and their cost in fine-mesh iterations are
         ``extras["coarse_newton_iterations"]`` and ``extras["coarse_work"]`` of the
         solution. Only for cold steady solves (no ``initial``, ``previous``,
-        profile, displacement, deflection or elastic structure); a fine solve that
+        profile, displacement, deflection or elastic structure) of the geometry the mesh
+        was built for (or one equal to it); a fine solve that
         fails from the nested start is repeated from the linear start (logged).
     linear_solver : {"direct", "amg", "auto"}
         Solver of the Newton systems (see :func:`ehdfem.film.newton.solve_film_problem`

@@ -31,6 +31,10 @@ n_circ x n_axial finite volumes.
 * ``ehdfem_jfo``: ``film_mesh`` + ``solve_film(cavitation="jfo")``, the
   mass-conserving model. Timed: both (the mesh is built every time, as ROSS
   builds its grid every time).
+* ``ehdfem_jfo_kept_mesh``: ``solve_film(cavitation="jfo")`` on a mesh built in the
+  setup and kept between the repetitions, as a study that solves one film many times
+  keeps it (its P1 operators, patterns, orders and the nested start's coarse level
+  stay with it; the warm-up call builds them). Timed: the solve.
 * ``ehdfem_swift_stieber``: the same with ``cavitation="reynolds"``.
 * ``ehdfem_guembel``: the same with ``cavitation="none"`` and the force
   integrated over the positive part of the pressure: ROSS's model, for a
@@ -107,10 +111,11 @@ def answer(force, ecc_dir=(1.0, 0.0)):
     return w, float(np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0))))
 
 
-def ehdfem_solve(n, cavitation):
-    """film_mesh + solve_film at eps = 0.6 towards +X; (load, attitude, dofs, its)."""
+def ehdfem_solve(n, cavitation, mesh=None):
+    """film_mesh + solve_film at eps = 0.6 towards +X (``mesh``: solve on it, kept by the
+    caller); (load, attitude, dofs, its)."""
     geom, oil = bearing()
-    mesh = ef.film_mesh(geom, *n)
+    mesh = ef.film_mesh(geom, *n) if mesh is None else mesh
     model = "none" if cavitation == "guembel" else cavitation
     sol = ef.solve_film(mesh, geom, oil, eccentricity=(EPS * C, 0.0), speed=OMEGA, cavitation=model)
     force = sol.force
@@ -226,6 +231,11 @@ def benchmarks(quick: bool):
                                  (lambda _s, n=n, m=model: ehdfem_solve(n, m)), repeats=5,
                                  show=(*show, "newton_its") if cav != "guembel" else show,
                                  note="film_mesh + solve_film (mesh built in every repetition)"))
+        out.append(Benchmark("ehdfem_jfo_kept_mesh", f"L/D=1 eps=0.6 {n[0]}x{n[1]}",
+                             (lambda mesh, n=n: ehdfem_solve(n, "jfo", mesh)),
+                             setup=(lambda n=n: ef.film_mesh(bearing()[0], *n)), repeats=5,
+                             show=(*show, "newton_its"),
+                             note="solve_film on a mesh built in the setup and kept"))
     for n in PJ_GRIDS_QUICK if quick else PJ_GRIDS:
         out.append(Benchmark("ross_plainjournal", f"L/D=1 eps=0.6 {n[0]}x{n[1]}",
                              (lambda pj, n=n: plainjournal_run(pj, n)),
@@ -313,6 +323,9 @@ def finalize(results):
         if best is not None:
             m["ehdfem_jfo_as_accurate_grid"] = best["grid"]
             m["ross_over_ehdfem_jfo_as_accurate_cpu"] = r.cpu_median / best["cpu"]
+        kept = by.get(("ehdfem_jfo_kept_mesh", case))
+        if kept is not None:
+            m["ross_over_ehdfem_jfo_kept_mesh_cpu"] = r.cpu_median / kept.cpu_median
         if g is not None:
             m["ross_vs_ehdfem_guembel_load"] = r.metrics["load_N"] / g.metrics["load_N"] - 1.0
         rows.append(Result.derived("ross_comparison", case, m))
