@@ -6,8 +6,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import ehdfem as ef
-from ehdfem.linalg import solvers
 from ehdfem.linalg import band as band_module
+from ehdfem.linalg import solvers
 from ehdfem.linalg.band import BandLayout, BandLU, BandTooWide, band_width, ring_order
 from ehdfem.linalg.settings import DirectSettings, SolverSettings
 

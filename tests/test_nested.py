@@ -72,16 +72,15 @@ def test_an_equal_geometry_gets_the_nested_start(rig):
     geom, oil = rig
     mesh = ef.film_mesh(geom, 96, 24)
     kw = dict(eccentricity=(0.0, 0.8 * 24e-6), speed=OMEGA)
-    same = ef.BearingGeometry(diameter=geom.diameter, width=geom.width, radial_clearance=geom.radial_clearance,
-                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    dims = dict(diameter=geom.diameter, width=geom.width, radial_clearance=geom.radial_clearance)
+    same = ef.BearingGeometry(**dims, supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
     assert same is not geom and same == geom
     a = ef.solve_film(mesh, geom, oil, **kw)
     b = ef.solve_film(mesh, same, oil, **kw)
     assert a.extras["coarse_newton_iterations"] > 0
     assert b.extras["coarse_newton_iterations"] == a.extras["coarse_newton_iterations"]
     assert np.array_equal(np.asarray(a.pressure), np.asarray(b.pressure))
-    other = ef.BearingGeometry(diameter=geom.diameter, width=geom.width, radial_clearance=geom.radial_clearance,
-                               supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=2e5)])
+    other = ef.BearingGeometry(**dims, supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=2e5)])
     assert ef.solve_film(mesh, other, oil, **kw).extras["coarse_newton_iterations"] == 0
 
 

@@ -25,7 +25,6 @@ solve. Suite member (``run_all.py --only 'band_*'``); standalone::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -107,7 +106,6 @@ def _metrics(st, lu, x, b, A):
 
 def _factor(st, variant):
     from ehdfem.linalg.band import BandLU
-
     from ehdfem.linalg.solvers import factorize
 
     for _ in range(INNER):
@@ -216,14 +214,9 @@ def finalize(results):
 
 
 def main(argv=None):
-    from harness import measure, table
+    from harness import standalone_main
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    results = [measure(b) for b in benchmarks(args.quick)]
-    results += finalize(results)
-    print(table(results))
+    return standalone_main(benchmarks, finalize, argv, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ nd_build``); standalone::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -152,14 +151,9 @@ def finalize(results):
 
 
 def main(argv=None):
-    from harness import measure, table
+    from harness import standalone_main
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    results = [measure(b) for b in benchmarks(args.quick)]
-    results += finalize(results)
-    print(table(results))
+    return standalone_main(benchmarks, finalize, argv, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

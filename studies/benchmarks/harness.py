@@ -24,6 +24,7 @@ keeps the last one and records whether the metrics changed between repetitions
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import math
@@ -264,3 +265,17 @@ def write_json(path: Path, env: dict, settings: dict, results: list[Result]) -> 
                         for r in results]}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_plain(data), indent=1) + "\n")
+
+
+def standalone_main(benchmarks: Callable, finalize: Callable | None = None, argv=None,
+                    description: str = "") -> list[Result]:
+    """The standalone command of a suite module (``python bench_NAME.py [--quick]``): its
+    benchmarks measured in turn, the rows of its ``finalize``, and the table printed."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    results = [measure(b) for b in benchmarks(args.quick)]
+    if finalize is not None:
+        results += finalize(results)
+    print(table(results))
+    return results
