@@ -213,6 +213,20 @@ def test_a_kept_mesh_keeps_its_band_layouts(groove_bearing, monkeypatch):
     assert np.array_equal(np.asarray(again.pressure), np.asarray(first.pressure))
 
 
+def test_a_film_too_wide_for_the_band_keeps_no_layouts(groove_bearing):
+    """A film whose first matrix is wider than ``band_max_width`` in its ring order goes to
+    SuperLU, and its workspace keeps the order's width but no band layout (at 2e5 dofs a
+    layout's maps would hold about 17 MB per pattern for nothing)."""
+    geom, oil = groove_bearing
+    mesh = ef.film_mesh(geom, 60, 10)
+    narrow = SolverSettings(direct=DirectSettings(band_max_width=10))  # kl + ku = 19 here
+    sol = ef.solve_film(mesh, geom, oil, eccentricity=(0.6e-4, 0.0), speed=100.0, nested=False,
+                        solver_settings=narrow)
+    assert sol.history.band_factorizations == 0 and sol.history.factorizations >= 1
+    (entry,) = mesh._cache.solver_workspace["band_orders"]
+    assert entry["width"] > 10 and entry["layouts"] == []
+
+
 def test_a_failed_band_lu_falls_back_to_superlu(groove_bearing, monkeypatch):
     """Where the band LU meets an exactly singular pivot, the same matrix goes to SuperLU
     (whose threshold pivoting may still get through): the solve converges, no band LU counted."""

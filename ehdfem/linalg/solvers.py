@@ -420,7 +420,9 @@ class LinearSolver:
         limit = self.settings.direct.band_max_width
         if limit <= 0 or A.shape[0] == 0 or self.position is None:
             return None
-        layout = self._band_layout(A)
+        layout = self._band_layout(A, limit)
+        if layout is None:
+            return None
         try:
             return BandLU(A, layout.order, max_width=limit, layout=layout)
         except BandTooWide:
@@ -429,10 +431,12 @@ class LinearSolver:
             logger.debug("band LU failed (%s); SuperLU instead", err)
             return None
 
-    def _band_layout(self, A: sp.spmatrix) -> BandLayout:
+    def _band_layout(self, A: sp.spmatrix, limit: int) -> BandLayout | None:
         """The band layout of A's pattern in the ring order of :attr:`position`, from the
         workspace when it has it (built and kept there when not, at most ``_MAX_PATTERNS``
-        per position, the oldest dropped)."""
+        per position, the oldest dropped); None for a film whose first matrix was wider
+        than ``limit`` in its order (the Newton matrices' fixed pattern holds the first
+        matrix's, so they are as wide or wider: no layout is built or kept for them)."""
         x, period = self.position
         if self._ring_order is None:
             for kept in self._workspace.get("band_orders", []):
@@ -443,12 +447,14 @@ class LinearSolver:
                 orders = [ring_order(x, period, cut=True)]
                 if period is not None and period > 0:
                     orders.append(ring_order(x, period, cut=False))
-                order = min(orders, key=lambda o: sum(band_width(A, o)))
-                self._ring_order = {"x": np.array(x, copy=True), "period": period, "order": order,
-                                    "layouts": []}
+                width, order = min(((sum(band_width(A, o)), k) for k, o in enumerate(orders)))
+                self._ring_order = {"x": np.array(x, copy=True), "period": period,
+                                    "order": orders[order], "width": width, "layouts": []}
                 kept_orders = self._workspace.setdefault("band_orders", [])
                 kept_orders.insert(0, self._ring_order)
                 del kept_orders[_MAX_PATTERNS:]
+        if self._ring_order["width"] > limit:
+            return None
         layouts = self._ring_order["layouts"]
         if sp.isspmatrix_csr(A):
             for k, layout in enumerate(layouts):
