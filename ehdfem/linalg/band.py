@@ -225,7 +225,8 @@ class BandLU:
         self.order = order
         self.shape = (n, n)
         self.interchanges = int(np.count_nonzero(piv != np.arange(n)))
-        if self.interchanges:
+        # (the fill rows are zero without interchanges; checked, not assumed: a few us)
+        if self.interchanges or lub[:kl].any():
             self._lub, self._piv = lub, piv
             self._L = self._U = None
         else:
