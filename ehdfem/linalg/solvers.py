@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
-from .band import BandLayout, BandLU, BandTooWide, band_width, ring_order
+from .band import BandLayout, BandLU, BandTooWide, ring_order
 from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
@@ -439,34 +439,32 @@ class LinearSolver:
         matrix's, so they are as wide or wider: no layout is built or kept for them)."""
         x, period = self.position
         if self._ring_order is None:
-            for kept in self._workspace.get("band_orders", []):
-                if kept["period"] == period and np.array_equal(kept["x"], x):
-                    self._ring_order = kept
-                    break
-            else:
-                orders = [ring_order(x, period, cut=True)]
-                if period is not None and period > 0:
-                    orders.append(ring_order(x, period, cut=False))
-                width, order = min(((sum(band_width(A, o)), k) for k, o in enumerate(orders)))
-                self._ring_order = {"x": np.array(x, copy=True), "period": period,
-                                    "order": orders[order], "width": width, "layouts": []}
-                kept_orders = self._workspace.setdefault("band_orders", [])
-                kept_orders.insert(0, self._ring_order)
-                del kept_orders[_MAX_PATTERNS:]
-        if self._ring_order["width"] > limit:
+            kept_orders = self._workspace.setdefault("band_orders", [])
+            self._ring_order = _kept(
+                kept_orders, lambda e: e["period"] == period and np.array_equal(e["x"], x),
+                lambda: self._new_ring_order(A, x, period, limit))
+        entry = self._ring_order
+        if entry["width"] > limit:
             return None
-        layouts = self._ring_order["layouts"]
-        if sp.isspmatrix_csr(A):
-            for k, layout in enumerate(layouts):
-                if layout.matches(A):
-                    if k:
-                        layouts.insert(0, layouts.pop(k))  # most recent first
-                    return layout
-        layout = BandLayout(A, self._ring_order["order"])
-        if sp.isspmatrix_csr(A) and A.has_canonical_format:
-            layouts.insert(0, layout)
-            del layouts[_MAX_PATTERNS:]
-        return layout
+        if not (sp.isspmatrix_csr(A) and A.has_canonical_format):  # a one-off layout
+            return BandLayout(A, entry["order"])
+        return _kept(entry["layouts"], lambda lay: lay.matches(A), lambda: BandLayout(A, entry["order"]))
+
+    @staticmethod
+    def _new_ring_order(A: sp.spmatrix, x: np.ndarray, period, limit: int) -> dict:
+        """The workspace entry of a film position: the ring order (the strip cut at its widest
+        gap, or folded where that is narrower on A), the first matrix's width kl + ku in it,
+        and the band layouts kept for it (the first matrix's already, where it is no wider
+        than ``limit``)."""
+        cut = BandLayout(A, ring_order(x, period, cut=True))
+        best = cut
+        if period is not None and period > 0:
+            folded = BandLayout(A, ring_order(x, period, cut=False))
+            if folded.kl + folded.ku < cut.kl + cut.ku:
+                best = folded
+        keep = sp.isspmatrix_csr(A) and A.has_canonical_format and best.kl + best.ku <= limit
+        return {"x": np.array(x, copy=True), "period": period, "order": best.order,
+                "width": best.kl + best.ku, "layouts": [best] if keep else []}
 
     def _factors(self, A: sp.spmatrix, keep: bool):
         """The factors of A (kept for later calls with ``keep``): the band LU of a narrow
@@ -513,15 +511,21 @@ class LinearSolver:
         if order is None or not sp.isspmatrix_csr(A):
             return None
         kept = self._workspace.setdefault("permuted_patterns", [])
-        for k, pp in enumerate(kept):
-            if pp.matches(A, order):
-                if k:
-                    kept.insert(0, kept.pop(k))  # most recent first
-                return pp
-        pp = PermutedPattern(A, order)
-        kept.insert(0, pp)
-        del kept[_MAX_PATTERNS:]
-        return pp
+        return _kept(kept, lambda pp: pp.matches(A, order), lambda: PermutedPattern(A, order))
+
+
+def _kept(kept: list, matches, build):
+    """The first item of ``kept`` that ``matches``, moved to the front; else ``build()``,
+    put in front, the list cut to ``_MAX_PATTERNS`` (the least recently used dropped)."""
+    for k, item in enumerate(kept):
+        if matches(item):
+            if k:
+                kept.insert(0, kept.pop(k))  # most recent first
+            return item
+    item = build()
+    kept.insert(0, item)
+    del kept[_MAX_PATTERNS:]
+    return item
 
 
 #: permuted patterns a workspace keeps: the Newton steps of a JFO solve use the mesh
