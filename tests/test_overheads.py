@@ -214,6 +214,44 @@ def test_cached_arrays_are_read_only_and_right():
     assert np.allclose(sol.moment, F[2:], rtol=0, atol=1e-12 * np.abs(F[:2]).max() * geom.width)
 
 
+@pytest.mark.parametrize("kind", ["groove", "graded_zone", "hole"])
+def test_quadrature_trig_is_the_direct_evaluation(kind, monkeypatch):
+    """cos and sin at the quadrature points equal numpy's on every point, to the bit: from
+    two cell rows copied on a tensor film mesh (a groove; graded, zone-refined), from all
+    points where a hole's nodes moved. A perturbed angle makes the copy's check fail and
+    the points are evaluated directly."""
+    from ehdfem.film import gap
+
+    if kind == "hole":
+        geom, fm = rig((48, 12))
+    else:
+        geom = ef.BearingGeometry(diameter=0.1, width=0.08, radial_clearance=1e-4,
+                                  supply=[ef.SupplyGroove(angle=np.pi, arc_width=np.deg2rad(10),
+                                                          axial_length=0.06, pressure=0.0)])
+        kw = dict(axial_grading=0.5, circumferential_zone=(0.3, 2.0), circumferential_refinement=2.0) \
+            if kind == "graded_zone" else {}
+        fm = ef.film_mesh(geom, 60, 11, **kw)
+    evaluated = []
+    real_cos = np.cos
+
+    def counted(a, *args, **kwargs):
+        evaluated.append(np.size(a))
+        return real_cos(a, *args, **kwargs)
+
+    monkeypatch.setattr(gap.np, "cos", counted)
+    phi, cq, sq = quadrature_trig(fm)
+    monkeypatch.undo()
+    assert np.array_equal(cq, np.cos(phi)) and np.array_equal(sq, np.sin(phi))
+    copied = evaluated[0] < phi.size
+    assert copied == (kind != "hole")
+    if copied:
+        assert evaluated[0] == 4 * phi.shape[1] * fm._cache.grid_lines[0].size  # two rows of both halves
+        bent = phi.copy()
+        bent[7, 1] += 1e-9
+        c2, s2 = gap._cos_sin(fm, bent)
+        assert np.array_equal(c2, np.cos(bent)) and np.array_equal(s2, np.sin(bent))
+
+
 def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
     geom, _ = rig()
     calls = []
@@ -233,6 +271,27 @@ def test_film_mesh_with_hole_builds_one_basis(monkeypatch):
     assert np.any(np.isclose(np.hypot(dx, fm.z[hole] - geom.supply[0].z), r, rtol=1e-12))
     # and the quadrature weights integrate the area of the film
     assert np.isclose(np.asarray(fm.basis.dx).sum(), fm.length * fm.width, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n", [(8, 1), (9, 4), (12, 5)])
+def test_tensor_triangles_come_sorted(n):
+    """The tensor mesh's triangles list their vertices in ascending order, as scikit-fem's
+    own sort (skipped for them) would: the same mesh, integer for integer, with an odd
+    and even number of axial cells (the mirrored diagonals) and a single one."""
+    from skfem import MeshTri1
+
+    x = np.linspace(0.0, 0.1, n[0] + 1)
+    z = np.linspace(-0.02, 0.02, n[1] + 1) ** 3  # uneven axial spacing
+    fast = mesh_mod._tensor_triangles(x, z)
+    resorted = MeshTri1(fast.p, fast.t[::-1])  # scikit-fem's sort of reversed vertex lists
+    np.testing.assert_array_equal(fast.t, resorted.t)
+    assert fast.t.dtype == resorted.t.dtype
+    # every cell holds its two triangles, each with positive area (no vertex repeated)
+    p, t = fast.p, fast.t
+    det = (p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]]) - \
+        (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]])
+    assert t.shape[1] == 2 * n[0] * n[1] and np.all(np.abs(det) > 0)
+    np.testing.assert_allclose(0.5 * np.abs(det).sum(), 0.1 * (z[-1] - z[0]), rtol=1e-13)
 
 
 def test_lazy_basis_is_the_eager_basis():

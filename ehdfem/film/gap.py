@@ -67,13 +67,38 @@ def quadrature_trig(fm: FilmMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if fm._cache.trig_q is None:
         if fm.radius is None:
             raise ValueError("quadrature_trig needs a bearing film mesh (from film_mesh)")
-        xq, _ = fm.quadrature_points()
-        phiq = xq / fm.radius
-        out = (phiq, np.cos(phiq), np.sin(phiq))
+        fm.quadrature_points()
+        phiq = fm._cache.xq[0] / fm.radius  # (the cached points: no copy needed)
+        out = (phiq, *_cos_sin(fm, phiq))
         for a in out:
             a.flags.writeable = False
         fm._cache.trig_q = out
     return fm._cache.trig_q
+
+
+def _cos_sin(fm: FilmMesh, phiq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of the quadrature points' angles ``phiq`` (n_elements, n_quad).
+
+    On a tensor-product film mesh (:func:`~ehdfem.film.mesh.film_mesh` without holes) the
+    angle of a quadrature point depends on its cell's column and on the cell's diagonal,
+    which differs only between the two axial halves: every cell row repeats the first
+    row's angles (below the mid-plane) or the last row's (above it). There cos and sin are
+    evaluated on those two rows and copied, after checking that the angles are those
+    rows' copies to the bit (so the values are exactly the direct evaluation's); a 120 x 20
+    film evaluates 2 880 points instead of 28 800. Any other mesh evaluates them all.
+    """
+    lines = fm._cache.grid_lines
+    if lines is not None and phiq.ndim == 2:
+        nxc, z = lines[0].size, lines[1]
+        nzc = z.size - 1
+        if nzc > 2 and phiq.shape[0] == 2 * nxc * nzc:
+            p4 = phiq.reshape(2, nxc, nzc, phiq.shape[1])
+            upper = (0.5 * (z[:-1] + z[1:]) > 0.5 * (z[0] + z[-1])).astype(np.intp)
+            rows = p4[:, :, [0, -1], :]
+            if np.array_equal(rows[:, :, upper, :], p4):
+                return (np.cos(rows)[:, :, upper, :].reshape(phiq.shape),
+                        np.sin(rows)[:, :, upper, :].reshape(phiq.shape))
+    return np.cos(phiq), np.sin(phiq)
 
 
 def _trig(fm: FilmMesh):

@@ -579,10 +579,12 @@ def _tensor_triangles(x, z) -> MeshTri1:
     zc = 0.5 * (z[:-1] + z[1:])
     upper = (zc > 0.5 * (z[0] + z[-1]))[None, :] ^ (np.arange(nx - 1) % 2 == 1)[:, None]
     upper = upper.ravel()
-    # lower half: diagonal a-c; upper half: diagonal b-d (mirror images)
-    t1 = np.where(upper, np.vstack([a, b, d]), np.vstack([a, b, c]))
-    t2 = np.where(upper, np.vstack([b, c, d]), np.vstack([a, c, d]))
-    return MeshTri1(p, np.hstack([t1, t2]))
+    # lower half: diagonal a-c; upper half: diagonal b-d (mirror images). Each triangle's
+    # vertices in ascending order (a < d = a + 1 < b = a + nz < c), the order scikit-fem's
+    # sort would give them: the mesh skips that sort (0.16 of the 0.35 ms this took at 120 x 20)
+    t1 = np.where(upper, np.vstack([a, d, b]), np.vstack([a, b, c]))
+    t2 = np.where(upper, np.vstack([d, b, c]), np.vstack([a, d, c]))
+    return MeshTri1(p, np.hstack([t1, t2]).astype(np.int32), sort_t=False)
 
 
 class _LazyCellBasis(CellBasis):
