@@ -251,6 +251,7 @@ def test_run_sizes_the_blas_pools(tmp_path, monkeypatch, flag, expected):
 
     monkeypatch.setitem(runners.RUNNERS, "static", spy)
     (tmp_path / "tiny.toml").write_text(
-        SMALL.replace("n_circumferential = 48", "n_circumferential = 24").replace("n_axial = 12", "n_axial = 6"))
+        SMALL.replace("n_circumferential = 48", "n_circumferential = 24")
+        .replace("n_axial = 12", "n_axial = 6"))
     assert main(["run", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "o"), "--quiet", *flag]) == 0
     assert seen == [expected]

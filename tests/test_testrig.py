@@ -55,7 +55,8 @@ def test_testrig_running_in_main_job(tmp_path):
     middle, as the paper reports."""
     s, x, z, wear = run_case("running_in.toml", tmp_path / "rih")
     lo, hi, mid = edge_and_middle(x, z, wear)
-    # measured: 0.348 um at both edges (zones 0.85 and 0.77 mm from the edges), 0 on the mid-plane, after 3.28 h
+    # measured: 0.348 um at both edges (zones 0.85 and 0.77 mm from the edges), 0 on the mid-plane,
+    # after 3.28 h
     assert abs(s["max_wear_location"][1]) == pytest.approx(B / 2, abs=1e-9)
     assert max(lo, hi) == pytest.approx(s["max_wear_depth"], rel=1e-9)
     assert min(lo, hi) > 0.3 * s["max_wear_depth"]

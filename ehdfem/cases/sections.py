@@ -1599,7 +1599,8 @@ class ThermalSection:
     density: float | None = key(
         None, POSITIVE, "kg/m^3", "oil density in the balance (default: the lubricant's)"
     )
-    tolerance: float = key(0.01, POSITIVE, "K", "converged when the balance's temperature residual g(T) - T is within this")
+    tolerance: float = key(0.01, POSITIVE, "K",
+                           "converged when the balance's temperature residual g(T) - T is within this")
     max_iterations: int = key(30, Integer(min=2, max=1000), "-", "film solves allowed")
 
     def validate(self, k: str) -> None:

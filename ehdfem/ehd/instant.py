@@ -264,8 +264,8 @@ class BearingFilm:
         if self.contact is not None and self.contact.flow_factors:
             # averaged Reynolds: k(h) and phi_s on the nominal gap, h_T in Couette/storage;
             # the AveragedFilm's coefficients carry rho / rho_0 (eta / rho there)
-            conductance, shear_flow, avg = averaged_film_terms(self.contact, gq, gn,
-                                                               eta if rho is None else eta / rho, self.u_slide)
+            conductance, shear_flow, avg = averaged_film_terms(
+                self.contact, gq, gn, eta if rho is None else eta / rho, self.u_slide)
         prob, eta, gfq = assemble(self.supply_mesh, _QuadGap(gfn, gfq), self.u_sum, eta, self.bc,
                                   self.previous, self.dt, C_up=self.C_up, conductance=conductance,
                                   shear_flow=shear_flow, density=rho)
@@ -533,7 +533,8 @@ class FilmCoupling:
         else:  # the averaged film: diag(k_x, k_z) on the nominal gap, and the shear flow
             fluxes = [(avg.dconductance_q[0], vgx), (avg.dconductance_q[1], vgz)]
             if thin is not None:
-                fluxes += [(-avg.conductance_q[0] * thin * dfq, vgx), (-avg.conductance_q[1] * thin * dfq, vgz)]
+                fluxes += [(-avg.conductance_q[0] * thin * dfq, vgx),
+                           (-avg.conductance_q[1] * thin * dfq, vgz)]
             w_cou = w_cou - 0.5 * film.u_slide * avg.dshear_q
         fluxes = [(w * dx, vg) for w, vg in fluxes]  # vg (3, ne): v . grad phi_i
         w_cou = rho * w_cou * dx

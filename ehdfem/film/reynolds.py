@@ -90,7 +90,8 @@ def gap_jacobian_matrix(fm: FilmMesh, prob: FilmProblem, p, s, speed: float, eta
         zero = np.zeros_like(pg[0])
         J = ops.flux_matrix(dconductance[0], np.array([pg[0], zero])) \
             + ops.flux_matrix(dconductance[1], np.array([zero, pg[1]]))
-    couette = ops.convection_x(float(speed)) if density is None else ops.flux_matrix(-0.5 * float(speed) * rho, ones)
+    couette = (ops.convection_x(float(speed)) if density is None
+               else ops.flux_matrix(-0.5 * float(speed) * rho, ones))
     J = J + couette - prob.C_up @ sp.diags(s)
     if dshear is not None:
         us, dq, dn = dshear

@@ -306,7 +306,8 @@ class PermutedPattern:
     def matches(self, A: sp.csr_matrix, order: np.ndarray) -> bool:
         """Whether A has this pattern and ``order`` is this order."""
         return (A.shape == self.shape and np.array_equal(order, self.order)
-                and np.array_equal(A.indptr, self._pattern[0]) and np.array_equal(A.indices, self._pattern[1]))
+                and np.array_equal(A.indptr, self._pattern[0])
+                and np.array_equal(A.indices, self._pattern[1]))
 
     def permute(self, A: sp.csr_matrix) -> sp.csc_matrix:
         """``A[order][:, order]`` in CSC, for A on this pattern."""

@@ -98,7 +98,7 @@ class ColumnScaledSum:
     def matches(self, B1: sp.csr_matrix, B2: sp.csr_matrix) -> bool:
         """Whether B1 and B2 have the patterns this sum was built for."""
         return all(B.shape == self.shape and np.array_equal(B.indptr, ip) and np.array_equal(B.indices, ix)
-                   for B, (ip, ix) in zip((B1, B2), self._patterns))
+                   for B, (ip, ix) in zip((B1, B2), self._patterns, strict=True))
 
     def new_matrix(self) -> sp.csr_matrix:
         """A matrix on the union pattern (zero values), for :meth:`fill`'s ``out``."""

@@ -631,7 +631,7 @@ def truncated_report(records: dict, dev: dict, ref: str, frozen: dict | None = N
              "| peak asperity p (MPa) | peak film p (MPa) | residual under p_c, bound (um) "
              "| steady solve (s) | one 24-step cycle (s) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for n, r in records.items():
+    for r in records.values():
         cyc = "-" if r["cycle_wall_time"] is None else f"{r['cycle_wall_time']:.0f}"
         vals = " | ".join(f"{r[q] * SCALE[QUANTITIES[q][0]]:.4f}" for q in TRUNCATED_QUANTITIES)
         lines.append(f"| {r['modes']} | {r['residual']} | {vals} | "

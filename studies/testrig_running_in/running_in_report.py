@@ -147,7 +147,8 @@ def _oil_row(c: dict) -> str:
     lub, ct = c["lubricant"], c["contact"]
     law = lub.get("pressure_law", "none")
     parts = [f"`{lub.get('model')}` preset: Vogel in temperature, Cross shear thinning",
-             "no pressure-viscosity law" if law in (None, "none") else f"{law.capitalize()} pressure-viscosity",
+             "no pressure-viscosity law" if law in (None, "none")
+             else f"{law.capitalize()} pressure-viscosity",
              "Dowson-Higginson density (compressible film)" if lub.get("density_law") == "dowson_higginson"
              else "constant density",
              "Patir-Cheng flow factors" if ct.get("flow_factors") else "no flow factors"]
