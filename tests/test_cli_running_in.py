@@ -434,13 +434,13 @@ def test_the_final_state_starts_from_the_last_cycle(running_in_runs):
     the cold start's state (load continuation) to the Newton tolerance: 1e-7 relative on
     every scalar (the two Newton runs stop at different residuals below 1e-10)."""
     from ehdfem.cases import runners
-    from ehdfem.running_in.loop import _WarmState
+    from ehdfem.running_in.loop import WarmState
 
     folder, out, _, s2, _ = running_in_runs
     case = load_case(folder / "case.toml")
     setup = runners._set_up_running_in(case, out)
     with np.load(out / CHECKPOINT_NAME) as a:
-        orbit = _WarmState.from_arrays(a).orbit
+        orbit = WarmState.from_arrays(a).orbit
     assert orbit is not None and len(orbit) == case.running_in.n_steps + 1
     profile = np.load(out / "worn_profile.npz")["profile"]
     args = (setup.mesh, setup.geom, setup.oil, setup.points[0], case.operating, profile,

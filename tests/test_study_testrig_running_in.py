@@ -239,3 +239,60 @@ def test_converged_settings_run_the_zone_resolved_case(study_module):
     assert report._flags(study.CONVERGED) == ["--converged"]
     assert report._flags(study.DEFAULT) == [] and report._flags(study.RIGID) == ["--rigid"]
     assert "within 5 %" in report._resolution_word(128, study.CONVERGED.case)
+
+
+def test_stage2_starts_from_stage1_and_matches_static_starts(run, study_module, tiny, tmp_path):
+    """The stage-2 cycles start from stage 1's last load cycle (its checkpoint's film state
+    and orbit) and reach the periodic state that each cycle's own static equilibrium leads
+    to. The cycles stop once a cycle changes the orbit and the film content by less than
+    the periodicity tolerance (1e-3 of c and of the film's oil), so two starts agree to
+    about that (measured here: 3.1e-4 at most, in the friction power): 3e-3 relative on the
+    minimum gap and the friction power, 1e-2 on the peak asperity pressure, which is steep
+    in the gap (0.6 % measured on the full study's worn baseline). Each start has its own
+    cycle files (the start is part of their keys), and the warm starts need no more
+    cycles in all than the static ones (10 against 14 measured)."""
+    import dataclasses
+
+    out, warm_run = run
+    assert warm_run["stage2_start"] == "stage1_last_cycle"
+    assert warm_run["settings"]["warm_start"] is True
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "every cycle starts from the film state and orbit of stage 1's last load cycle" in report
+    cold = study_module.run(dataclasses.replace(tiny, warm_start=False), tmp_path, work=out / "work")
+    assert cold["stage2_start"] == "static_equilibrium"
+    assert cold["stage1"]["steps_resumed"] == cold["stage1"]["steps"]  # stage 1 is shared
+    assert cold["timing"]["stage2_computed"] == 4  # nothing reused across the two starts
+    assert "every cycle starts from its static equilibrium" in (tmp_path / "report.md").read_text(
+        encoding="utf-8")
+    cycles = {"warm": 0, "cold": 0}
+    for shell in ("new", "worn"):
+        for lab, w in warm_run["stage2"][shell].items():
+            c = cold["stage2"][shell][lab]
+            assert w["converged"] and c["converged"]
+            cycles["warm"] += w["cycles"]
+            cycles["cold"] += c["cycles"]
+            for k, rel in (("gap_min", 3e-3), ("friction_power", 3e-3), ("peak_asperity_pressure", 1e-2)):
+                assert w[k] == pytest.approx(c[k], rel=rel), (shell, lab, k)
+    assert cycles["warm"] <= cycles["cold"]
+
+
+def test_checkpoint_warm_state(tmp_path, run, tiny):
+    """The warm state read from a running-in checkpoint is the one the running-in kept: its
+    film arrays and orbit round-trip exactly; a missing file is an error that names the
+    path."""
+    import numpy as np
+
+    from ehdfem.running_in import WarmState, checkpoint_warm_state
+
+    out, _ = run
+    path = out / "work" / f"stage1_{tiny.label}" / "running_in_checkpoint.npz"
+    warm = checkpoint_warm_state(path)
+    assert isinstance(warm, WarmState) and warm.orbit is not None
+    with np.load(path) as a:
+        np.testing.assert_array_equal(warm.pressure, a["warm_pressure"])
+        np.testing.assert_array_equal(warm.fill_fraction, a["warm_fill_fraction"])
+    again = WarmState.from_arrays(warm.arrays())
+    for k, v in warm.arrays().items():
+        np.testing.assert_array_equal(again.arrays()[k], v)
+    with pytest.raises(FileNotFoundError, match="no running-in checkpoint"):
+        checkpoint_warm_state(tmp_path / "none.npz")

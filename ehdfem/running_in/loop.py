@@ -237,8 +237,11 @@ class RunningInResult:
         return {k: [getattr(r, k) for r in self.records] for k in keys}
 
 
-class _WarmState:
-    """The film state that warm-starts the next load cycle (exactly restorable)."""
+class WarmState:
+    """The film state that warm-starts the next load cycle (exactly restorable): the
+    pressure, fill fraction, film content and journal (and structure) position at the end
+    of a cycle, with the cycle's orbit where it was kept. ``run_load_cycle(...,
+    initial=...)`` takes it (:func:`checkpoint_warm_state`)."""
 
     SCALARS = ("gap_min", "p_max", "friction_torque", "friction_power", "supply_flow", "side_flow",
                "cavity_volume", "film_content", "peak_asperity_pressure", "asperity_load_share",
@@ -269,7 +272,7 @@ class _WarmState:
         return out
 
     @classmethod
-    def from_arrays(cls, a) -> _WarmState:
+    def from_arrays(cls, a) -> WarmState:
         self = cls.__new__(cls)
         self.pressure = np.array(a["warm_pressure"])
         self.fill_fraction = np.array(a["warm_fill_fraction"])
@@ -284,11 +287,35 @@ class _WarmState:
         return self
 
 
+def checkpoint_warm_state(path) -> WarmState | None:
+    """The film state that ended the last finished step of a running-in checkpoint
+    (``running_in_checkpoint.npz``), with that step's load cycle as its orbit where the
+    cycle kept one; None where the checkpoint holds no step yet.
+
+    A Newton start for load cycles on the same mesh and steps per cycle at other
+    operating points or on another profile (``run_load_cycle(..., initial=...)``), in
+    place of their own static equilibria: the test-rig study's stage-2 cycles start from
+    the running-in's last one. The periodic state they reach is the same to the
+    periodicity tolerance.
+
+    Raises
+    ------
+    FileNotFoundError
+        When there is no file at ``path``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"path: no running-in checkpoint at {str(path)!r}")
+    with np.load(path, allow_pickle=False) as a:
+        arrays = {k: np.array(a[k]) for k in a.files if k.startswith("warm_")}
+    return WarmState.from_arrays(arrays) if arrays else None
+
+
 def _resume(path: Path, fingerprint: str):
     """(records, profile, warm state, point, time in point) from a checkpoint."""
     c = load_checkpoint(path, fingerprint)
     records = [RunningInRecord(**r, wear=w) for r, w in zip(c.records, c.wear_history, strict=True)]
-    warm = None if c.warm is None else _WarmState.from_arrays(c.warm)
+    warm = None if c.warm is None else WarmState.from_arrays(c.warm)
     return records, c.profile, warm, c.point, c.time_in_point
 
 
@@ -417,7 +444,7 @@ def running_in(mesh, geom, oil, programme, wear: WearModel, *, contact, elastic=
                 cycles=res.cycles, wear=profile - (0 if profile0 is None else profile0),
                 metrics=res.metrics())
             records.append(rec)
-            warm = _WarmState(res.final, res.orbit)
+            warm = WarmState(res.final, res.orbit)
             logger.info("running-in step %d (%s): peak p_c %.3g MPa, share %.3g, max wear %.3g um",
                         rec.step, op.name, peak / 1e6, share, rec.max_wear_depth * 1e6)
             done_point = met or (op.duration is not None and t_point >= op.duration * (1 - 1e-12))

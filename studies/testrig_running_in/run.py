@@ -22,8 +22,10 @@ film with 24 steps per load cycle. Options: ``--fine`` (192 x 48 film, 48 steps 
 ``--converged`` (the zone-resolved case ``studies/testrig/running_in_edge_zone.toml``: 128 x 48
 film, ``rod_edge_060`` with the distributed load transfer; within 5 % of its convergence
 study's extrapolation),
-``--rigid`` (a rigid housing instead of the rod), ``--progress`` (progress bars
-on stderr); ``--housing`` (the rod) is accepted for older scripts: it is the default.
+``--rigid`` (a rigid housing instead of the rod), ``--static-starts`` (every stage-2
+cycle from its static equilibrium instead of from stage 1's last load cycle),
+``--progress`` (progress bars on stderr); ``--housing`` (the rod) is accepted for older
+scripts: it is the default.
 """
 
 from __future__ import annotations
@@ -53,6 +55,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--work", type=Path, default=None, help="folder of the bulky files")
     ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
+    ap.add_argument("--static-starts", action="store_true",
+                    help="every stage-2 cycle from its static equilibrium, not from stage 1's last cycle")
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS|serial",
                     help="stage 2 on the dask scheduler at ADDRESS (tcp://host:8786), or "
                          "'serial' in this process (default: a LocalCluster on this machine)")
@@ -70,6 +74,9 @@ def main(argv=None) -> int:
     if args.rigid:
         settings = study.RIGID if not args.fine else dataclasses.replace(
             settings, housing=False, label="fine_rigid", flag="--fine --rigid")
+    if args.static_starts:
+        settings = dataclasses.replace(settings, warm_start=False,
+                                       flag=f"{settings.flag} --static-starts".strip())
     out = args.out
     if out is None and (args.fine or args.rigid or args.converged):  # the default run's stay
         out = study.HERE / ("results_" + "_".join(

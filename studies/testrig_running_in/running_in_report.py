@@ -363,7 +363,14 @@ def write_report(path: Path, results: dict, stage2: dict, settings) -> Path:
         "## Stage 2: speed, temperature and roughness on the new and the worn shell",
         "",
         "One load cycle per row, run until periodic, with the baseline values for the two "
-        "parameters not varied. *peak p_c*: the largest asperity pressure over the cycle; "
+        "parameters not varied; "
+        + ("every cycle starts from the film state and orbit of stage 1's last load cycle "
+           "(the same periodic state as from its own static equilibrium, to the periodicity "
+           "tolerance; a sensitive output such as the baseline's peak asperity pressure "
+           "moves by up to about 1 % with the start). "
+           if results.get("stage2_start") == "stage1_last_cycle"
+           else "every cycle starts from its static equilibrium at t = 0. ")
+        + "*peak p_c*: the largest asperity pressure over the cycle; "
         "*share*: the asperities' share of the load (largest and cycle mean); *min gap*: the "
         "smallest nominal gap (negative while the rough surfaces' mean planes overlap); "
         "*friction power*: cycle mean; *mu mean*: the cycle-mean friction force over the "

@@ -72,6 +72,13 @@ class Settings:
         zone, grading and housing mesh are kept; ``running_in_rigid.toml`` without).
     flag : str
         The ``run.py`` option that selects these settings (for the report).
+    warm_start : bool
+        True (default): every stage-2 cycle starts from the film state and orbit of
+        stage 1's last load cycle (its checkpoint,
+        :func:`ehdfem.running_in.checkpoint_warm_state`) instead of its own static
+        equilibrium. The periodic state is the same to the periodicity tolerance, for
+        about three quarters of the stage-2 work. False (``run.py --static-starts``):
+        each cycle from its static equilibrium.
     """
 
     housing: bool = True
@@ -86,6 +93,7 @@ class Settings:
     label: str = "default"
     case: str = "running_in.toml"
     flag: str = ""
+    warm_start: bool = True
 
 
 #: the default run (elastic rod, the quick case's 96 x 24 film, 24 steps per cycle)
@@ -198,7 +206,7 @@ class Bearing:
         self.fingerprint = _digest(d)
 
 
-def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
+def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int, initial=None) -> dict:
     """One periodic load cycle at ``point`` on ``profile``; the study's outputs, SI.
 
     Parameters
@@ -210,6 +218,8 @@ def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
         ``speed_rpm``, ``temperature_C``, ``roughness_factor``.
     n_steps : int
         Time steps per cycle.
+    initial : ehdfem.running_in.WarmState, optional
+        The cycles' start (stage 1's last cycle); None: the static equilibrium at t = 0.
 
     Returns
     -------
@@ -245,7 +255,8 @@ def cycle_case(bearing: Bearing, profile, point: dict, n_steps: int) -> dict:
         res = run_load_cycle(mesh, geom, oil, cycle, n_steps, max_cycles=max(ri.max_cycles, 12),
                              periodic_tol=ri.periodic_tol, periodic_norm=ri.periodic_norm,
                              scheme=ri.scheme, step_refinement=ri.step_refinement,
-                             cavitation=op.cavitation, elastic=bearing.elastic, options=film)
+                             cavitation=op.cavitation, elastic=bearing.elastic, options=film,
+                             initial=initial)
     except (ConvergenceError, ValueError) as err:
         logger.warning("load cycle %s did not converge: %s", case_label(point), err)
         return {"converged": False, "error": str(err)[:300], "wall_time": time.perf_counter() - t0}
@@ -309,24 +320,35 @@ def bearing_for(case_data: dict, source: str | None) -> Bearing:
     return _BEARINGS[key]
 
 
-def cycle_task(case_data: dict, source: str | None, profile, point: dict, n_steps: int) -> dict:
+def cycle_task(case_data: dict, source: str | None, profile, point: dict, n_steps: int,
+               initial=None) -> dict:
     """One stage-2 cycle as a task (in this process or a dask worker): :func:`cycle_case`
     on the case's bearing, with the BLAS thread pools limited to one thread."""
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1):
-        return cycle_case(bearing_for(case_data, source), profile, point, n_steps)
+        return cycle_case(bearing_for(case_data, source), profile, point, n_steps, initial)
 
 
-def stage2_tasks(bearing: Bearing, profiles: dict, settings: Settings, folder: Path) -> list:
-    """Every stage-2 cycle: (profile name, case label, point, JSON path, input key, profile)."""
+def _warm_key(warm) -> list:
+    """What identifies a stage-2 start in the cycles' keys: [] for the static equilibria,
+    else the digest of the warm state's arrays."""
+    if warm is None:
+        return []
+    return [_digest(*(np.asarray(v) for _, v in sorted(warm.arrays().items())))]
+
+
+def stage2_tasks(bearing: Bearing, profiles: dict, settings: Settings, folder: Path,
+                 warm=None) -> list:
+    """Every stage-2 cycle: (profile name, case label, point, JSON path, input key, profile);
+    ``warm``: the cycles' start (None: each its static equilibrium), part of the key."""
     out = []
     for pname, profile in profiles.items():
         for point in sensitivity_cases(settings):
             label = case_label(point)
             key = _digest(bearing.fingerprint, None if profile is None else profile,
                           [point["speed_rpm"], point["temperature_C"], point["roughness_factor"]],
-                          settings.n_steps)
+                          settings.n_steps, *_warm_key(warm))
             out.append((pname, label, point, folder / f"{pname}_{label}.json", key, profile))
     return out
 
@@ -343,11 +365,14 @@ def _reuse(path: Path, key: str) -> dict | None:
 
 
 def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path, *,
-               scheduler=None, n_workers: int | None = None, progress: bool = False) -> dict:
+               scheduler=None, n_workers: int | None = None, progress: bool = False,
+               warm=None) -> dict:
     """All stage-2 cycles: {profile name: {case label: point dict with its results}}.
 
+    ``warm``: the start of every cycle (:class:`ehdfem.running_in.WarmState`, stage 1's
+    last cycle), None for each cycle's static equilibrium.
     A case whose JSON file in ``work/cases_<label>`` was written for the same inputs
-    (bearing, profile, point, steps) is read back instead of recomputed. The others are
+    (bearing, profile, point, steps, start) is read back instead of recomputed. The others are
     independent tasks (:func:`ehdfem.cases.parallel.run_tasks`): on a dask
     ``LocalCluster`` of ``n_workers`` processes (default: the cores, at most the cycles
     to run), the workers of the dask scheduler at the address ``scheduler``, or in this
@@ -365,7 +390,7 @@ def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path,
 
     folder = work / f"cases_{settings.label}"
     folder.mkdir(parents=True, exist_ok=True)
-    tasks = stage2_tasks(bearing, profiles, settings, folder)
+    tasks = stage2_tasks(bearing, profiles, settings, folder, warm)
     entries, todo = {}, []
     for task in tasks:
         pname, label, point, path, key, profile = task
@@ -407,7 +432,7 @@ def run_stage2(bearing: Bearing, profiles: dict, settings: Settings, work: Path,
             print(line, flush=True)
 
     try:
-        run_tasks(cycle_task, [(t, (case_data, source, t[5], t[2], settings.n_steps))
+        run_tasks(cycle_task, [(t, (case_data, source, t[5], t[2], settings.n_steps, warm))
                                for t in todo], done, scheduler=scheduler, n_workers=n_workers,
                   upload_files=(Path(__file__).resolve(),), key_prefix="testrig-stage2")
     finally:
@@ -604,7 +629,7 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
     dict
         The contents of results.json.
     """
-    from ehdfem.running_in.loop import load_profile
+    from ehdfem.running_in.loop import checkpoint_warm_state, load_profile
 
     out = HERE / "results" if out is None else Path(out)
     if work is None:
@@ -638,10 +663,15 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
     case = stage1_case(settings)
     bearing = Bearing(case)
     worn = load_profile(stage1_dir / "worn_profile.npz", bearing.mesh)
-    print(f"stage 2: {len(sensitivity_cases(settings))} operating points x 2 shells", flush=True)
+    warm = None
+    if settings.warm_start:
+        warm = checkpoint_warm_state(stage1_dir / "running_in_checkpoint.npz")
+    print(f"stage 2: {len(sensitivity_cases(settings))} operating points x 2 shells, "
+          + ("each from stage 1's last load cycle" if warm is not None
+             else "each from its static equilibrium"), flush=True)
     t0 = time.perf_counter()
     stage2 = run_stage2(bearing, {"new": None, "worn": worn}, settings, work,
-                        scheduler=scheduler, n_workers=n_workers, progress=progress)
+                        scheduler=scheduler, n_workers=n_workers, progress=progress, warm=warm)
     t_stage2 = time.perf_counter() - t0
 
     figures = {}
@@ -673,6 +703,7 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
         "stage2": {p: {lab: {k: v for k, v in e.items() if k != "history"}
                        for lab, e in cases.items()} for p, cases in stage2.items()},
         "trends": {"/".join(k): v for k, v in trends(stage2, settings).items()},
+        "stage2_start": "static_equilibrium" if warm is None else "stage1_last_cycle",
         "timing": {"wall_time": wall, "stage1": t_stage1, "stage2": t_stage2,
                    "stage1_compute": compute1,
                    "stage2_compute": sum(e["wall_time"] for c in stage2.values()
