@@ -74,7 +74,7 @@ def force_functionals(mesh: FilmMesh, *, moments: bool = False) -> np.ndarray:
         _, cq, sq = quadrature_trig(mesh)
         weights = [cq, sq]
         if moments:
-            _, zq = mesh.quadrature_points()
+            _, zq = mesh._quadrature_xz()
             weights += [zq * cq, zq * sq]
         f = np.array([-mesh.ops.load(w) for w in weights])
         f.flags.writeable = False

@@ -67,8 +67,7 @@ def quadrature_trig(fm: FilmMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if fm._cache.trig_q is None:
         if fm.radius is None:
             raise ValueError("quadrature_trig needs a bearing film mesh (from film_mesh)")
-        fm.quadrature_points()
-        phiq = fm._cache.xq[0] / fm.radius  # (the cached points: no copy needed)
+        phiq = fm._quadrature_xz()[0] / fm.radius
         out = (phiq, *_cos_sin(fm, phiq))
         for a in out:
             a.flags.writeable = False
@@ -137,7 +136,7 @@ def bearing_gap(fm: FilmMesh, geom: BearingGeometry, position: JournalPosition, 
     """
     if fm.radius is None:
         raise ValueError("bearing_gap needs a bearing film mesh (from film_mesh)")
-    xq, zq = fm.quadrature_points()
+    xq, zq = fm._quadrature_xz()  # read-only: callables below get copies
     # rigid_gap with the cached cos and sin (the journal position changes, phi does not)
     cn, sn, cq, sq = _trig(fm)
     (eX, eY), (tX, tY) = position.eccentricity, position.tilt
@@ -148,14 +147,14 @@ def bearing_gap(fm: FilmMesh, geom: BearingGeometry, position: JournalPosition, 
     if deflection is not None:
         wX, wY = deflection(zn)
         eXn, eYn = eXn + wX, eYn + wY
-        wX, wY = deflection(zq)
+        wX, wY = deflection(zq.copy())
         eXq, eYq = eXq + wX, eYq + wY
     if geom.profile is None:
         gn = c - (eXn * cn + eYn * sn)
         gq = c - (eXq * cq + eYq * sq)
     else:  # the profile callable is evaluated every time (it is the user's function)
         gn = c + geom.profile_at(fm.phi, zn) - (eXn * cn + eYn * sn)
-        gq = c + geom.profile_at(xq / fm.radius, zq) - (eXq * cq + eYq * sq)
+        gq = c + geom.profile_at(xq / fm.radius, zq.copy()) - (eXq * cq + eYq * sq)
     for name, field in (("profile", profile), ("displacement", displacement)):
         if field is None:
             continue

@@ -292,11 +292,18 @@ class FilmMesh:
 
     def quadrature_points(self) -> tuple[np.ndarray, np.ndarray]:
         """(x, z) of the quadrature points, each shape (n_elements, n_quad), m."""
-        if self._cache.xq is None:
-            xq = np.asarray(self.basis.global_coordinates())
-            self._cache.xq = (xq[0], xq[1])
-        xq, zq = self._cache.xq
+        xq, zq = self._quadrature_xz()
         return xq.copy(), zq.copy()
+
+    def _quadrature_xz(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kept (x, z) of the quadrature points, read-only (no copies: for the
+        library's own passes that only read them)."""
+        if self._cache.xq is None:
+            xq = np.array(self.basis.global_coordinates())
+            for a in xq:
+                a.flags.writeable = False
+            self._cache.xq = (xq[0], xq[1])
+        return self._cache.xq
 
     def lumped_mass(self) -> np.ndarray:
         """Integral of each dof's shape function, m^2."""

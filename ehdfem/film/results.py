@@ -221,8 +221,7 @@ def _force_weights(fm: FilmMesh) -> np.ndarray:
     """Rows (cos phi, sin phi, z cos phi, z sin phi) dx over the flattened quadrature
     points, kept on the mesh (recomputing the trigonometry was 8 % of a load-cycle step)."""
     if fm._cache.force_weights is None:
-        fm.quadrature_points()  # makes sure the (read-only) coordinates are kept on the mesh
-        zq = fm._cache.xq[1]
+        zq = fm._quadrature_xz()[1]
         _, cq, sq = quadrature_trig(fm)  # the trigonometry the gap already needed
         dx = np.asarray(fm.basis.dx)
         W = np.empty((4,) + dx.shape)  # written in place: no temporaries of the film's size
@@ -427,7 +426,7 @@ def film_metrics(sol: FilmSolution) -> dict:
     peak = float(sol.peak_asperity_pressure)
     if peak > 0:
         if pc_q is not None:
-            xq, zq = fm.quadrature_points()
+            xq, zq = fm._quadrature_xz()
             j = _argmax_mid(pc_q, zq, z_mid)
             out["peak_asperity_pressure_phi"] = float(np.mod(xq.ravel()[j] / fm.radius, two_pi))
             out["peak_asperity_pressure_z"] = float(zq.ravel()[j])

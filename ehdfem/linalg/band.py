@@ -122,7 +122,7 @@ class BandLayout:
     """
 
     def __init__(self, A: sp.spmatrix, order: np.ndarray):
-        A = _canonical_csr(A)
+        A = canonical_csr(A)
         n = A.shape[0]
         order = np.asarray(order, dtype=np.int64)
         if order.shape != (n,):
@@ -153,7 +153,7 @@ class BandLayout:
         return ab.reshape((self.ldab, self.shape[0]), order="F")
 
 
-def _canonical_csr(A: sp.spmatrix) -> sp.csr_matrix:
+def canonical_csr(A: sp.spmatrix) -> sp.csr_matrix:
     """A as a square CSR matrix in canonical format (an entry stored twice summed: one
     band slot each)."""
     A = sp.csr_matrix(A)
@@ -203,13 +203,13 @@ class BandLU:
     def __init__(self, A: sp.spmatrix, order: np.ndarray | None = None, *, max_width: int | None = None,
                  layout: BandLayout | None = None):
         if layout is not None and layout.matches(A):
-            if order is not None and not np.array_equal(order, layout.order):
+            if order is not None and order is not layout.order and not np.array_equal(order, layout.order):
                 raise ValueError("order differs from the layout's order")
         else:
             if order is None:
                 raise ValueError("BandLU needs an order, or a layout that matches A")
             layout = BandLayout(A, order)
-            A = _canonical_csr(A)
+            A = canonical_csr(A)
         kl, ku = layout.kl, layout.ku
         if max_width is not None and kl + ku > max_width:
             raise BandTooWide(f"band kl + ku = {kl + ku} wider than max_width={max_width}")

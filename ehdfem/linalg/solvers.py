@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from .amg import StripPreconditioner, amg_hierarchy, bicgstab
-from .band import BandLayout, BandLU, BandTooWide, ring_order
+from .band import BandLayout, BandLU, BandTooWide, canonical_csr, ring_order
 from .ordering import OrderedLU, PermutedPattern, cavity_coupling_pairs, cavity_last
 from .settings import DirectSettings, SolverSettings
 
@@ -420,6 +420,8 @@ class LinearSolver:
         limit = self.settings.direct.band_max_width
         if limit <= 0 or A.shape[0] == 0 or self.position is None:
             return None
+        if not (sp.isspmatrix_csr(A) and A.has_canonical_format):  # once, for the layout and LU
+            A = canonical_csr(A)
         layout = self._band_layout(A, limit)
         if layout is None:
             return None
@@ -432,7 +434,7 @@ class LinearSolver:
             return None
 
     def _band_layout(self, A: sp.spmatrix, limit: int) -> BandLayout | None:
-        """The band layout of A's pattern in the ring order of :attr:`position`, from the
+        """The band layout of A's pattern (canonical CSR) in the ring order of :attr:`position`, from the
         workspace when it has it (built and kept there when not, at most ``_MAX_PATTERNS``
         per position, the oldest dropped); None for a film whose first matrix was wider
         than ``limit`` in its order (the Newton matrices' fixed pattern holds the first
@@ -446,8 +448,6 @@ class LinearSolver:
         entry = self._ring_order
         if entry["width"] > limit:
             return None
-        if not (sp.isspmatrix_csr(A) and A.has_canonical_format):  # a one-off layout
-            return BandLayout(A, entry["order"])
         return _kept(entry["layouts"], lambda lay: lay.matches(A), lambda: BandLayout(A, entry["order"]))
 
     @staticmethod
@@ -462,7 +462,7 @@ class LinearSolver:
             folded = BandLayout(A, ring_order(x, period, cut=False))
             if folded.kl + folded.ku < cut.kl + cut.ku:
                 best = folded
-        keep = sp.isspmatrix_csr(A) and A.has_canonical_format and best.kl + best.ku <= limit
+        keep = best.kl + best.ku <= limit
         return {"x": np.array(x, copy=True), "period": period, "order": best.order,
                 "width": best.kl + best.ku, "layouts": [best] if keep else []}
 

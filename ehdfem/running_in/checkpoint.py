@@ -37,6 +37,7 @@ __all__ = [
     "open_case_checkpoint",
     "run_fingerprint",
     "save_checkpoint",
+    "warm_arrays",
 ]
 
 #: running-in's checkpoint in a case's output folder, and the record of the case that wrote it
@@ -85,6 +86,12 @@ def save_checkpoint(path, *, records, profile, warm, point, time_in_point, finge
     os.replace(tmp, path)
 
 
+def warm_arrays(a) -> dict | None:
+    """The ``warm_*`` arrays of an open checkpoint ``a`` (an ``np.load`` of it), copied;
+    None where it holds none (no step finished yet)."""
+    return {k: np.array(a[k]) for k in a.files if k.startswith("warm_")} or None
+
+
 def load_checkpoint(path, fingerprint: str) -> Checkpoint:
     """Read a checkpoint; :class:`CheckpointMismatchError` if another run wrote it."""
     with np.load(path, allow_pickle=False) as a:
@@ -94,7 +101,7 @@ def load_checkpoint(path, fingerprint: str) -> Checkpoint:
                 f"{str(a['fingerprint'])} != {fingerprint}); remove it or choose another "
                 "checkpoint path"
             )
-        warm = {k: np.array(a[k]) for k in a.files if k.startswith("warm_")} or None
+        warm = warm_arrays(a)
         return Checkpoint(
             records=json.loads(str(a["records"])),
             wear_history=np.array(a["wear_history"]),

@@ -26,7 +26,7 @@ from .._validation import finite, positive
 from ..ehd.load_cycle import CycleSettings, LoadCycle, Orbit, run_load_cycle
 from ..ehd.options import FilmOptions, as_options
 from ..wear import WearModel, cycle_wear_rate, step_duration, worn_volume
-from .checkpoint import load_checkpoint, run_fingerprint, save_checkpoint
+from .checkpoint import load_checkpoint, run_fingerprint, save_checkpoint, warm_arrays
 
 logger = logging.getLogger(__name__)
 
@@ -307,8 +307,8 @@ def checkpoint_warm_state(path) -> WarmState | None:
     if not path.is_file():
         raise FileNotFoundError(f"path: no running-in checkpoint at {str(path)!r}")
     with np.load(path, allow_pickle=False) as a:
-        arrays = {k: np.array(a[k]) for k in a.files if k.startswith("warm_")}
-    return WarmState.from_arrays(arrays) if arrays else None
+        arrays = warm_arrays(a)
+    return None if arrays is None else WarmState.from_arrays(arrays)
 
 
 def _resume(path: Path, fingerprint: str):

@@ -629,6 +629,7 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
     dict
         The contents of results.json.
     """
+    from ehdfem.running_in.checkpoint import CHECKPOINT_NAME
     from ehdfem.running_in.loop import checkpoint_warm_state, load_profile
 
     out = HERE / "results" if out is None else Path(out)
@@ -665,7 +666,7 @@ def run(settings: Settings = DEFAULT, out: Path | None = None, work: Path | None
     worn = load_profile(stage1_dir / "worn_profile.npz", bearing.mesh)
     warm = None
     if settings.warm_start:
-        warm = checkpoint_warm_state(stage1_dir / "running_in_checkpoint.npz")
+        warm = checkpoint_warm_state(stage1_dir / CHECKPOINT_NAME)
     print(f"stage 2: {len(sensitivity_cases(settings))} operating points x 2 shells, "
           + ("each from stage 1's last load cycle" if warm is not None
              else "each from its static equilibrium"), flush=True)
