@@ -293,3 +293,25 @@ def test_a_non_finite_band_linear_start_falls_back_to_superlu(groove_bearing, mo
     assert calls  # the band LU was tried
     assert np.all(np.isfinite(sol.pressure))
     assert np.abs(np.asarray(sol.pressure) - ref.pressure).max() < 1e-12 * ref.p_max
+
+
+def test_first_and_later_solves_agree_from_several_threads():
+    """A factorisation's first solve goes through LAPACK's dgbtrs, the later ones through the
+    two triangular bands copied out at the second solve: the same x to 1e-14 relative (two
+    orders of the same substitutions). Four threads solving at once on a fresh factorisation
+    (a Schur complement's columns) all get that x."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(11)
+    A, x = _strip(60, 11, rng)
+    b = rng.standard_normal(A.shape[0])
+    first = BandLU(A, ring_order(x))
+    assert first.interchanges == 0
+    y1 = first.solve(b)
+    y2 = first.solve(b)
+    assert np.abs(y1 - y2).max() < 1e-14 * np.abs(y1).max()
+    fresh = BandLU(A, ring_order(x))
+    with ThreadPoolExecutor(4) as pool:
+        ys = list(pool.map(lambda _: fresh.solve(b), range(16)))
+    for y in ys:
+        assert np.abs(y - y1).max() < 1e-14 * np.abs(y1).max()

@@ -20,7 +20,7 @@ from ehdfem._validation import ConvergenceError
 from ehdfem.ehd.instant import BearingFilm, FilmCoupling, solve_instant
 from ehdfem.film import newton
 from ehdfem.linalg import amg, solvers
-from ehdfem.linalg.settings import AMGSettings, DirectSettings, SolverSettings
+from ehdfem.linalg.settings import AMGSettings, DirectSettings, NewtonSettings, SolverSettings
 
 OMEGA = 3000 * 2 * np.pi / 60
 #: pressure agreement of the two solvers, relative to p_max (see the module docstring)
@@ -466,12 +466,15 @@ def test_low_rank_update_refuses_a_singular_update():
 
 
 def test_jfo_steps_reuse_the_lu_with_the_same_answer(rig):
-    # the active-set phase's last step switches 2 to 12 nodes: solved by the update,
-    # with the film of fresh factorisations (Newton exactness unchanged)
+    # the general active-set phase's last step switches 2 to 12 nodes: solved by the
+    # update, with the film of fresh factorisations (Newton exactness unchanged); the
+    # compact steps, which never update, are switched off for both
     geom, oil, mesh = rig
     e = (0.0, 0.8 * geom.radial_clearance)
-    new = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, nested=False)
-    no_updates = SolverSettings(direct=DirectSettings(lu_update_max_rank=0))
+    general = NewtonSettings(compact=False)
+    new = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, nested=False,
+                        solver_settings=SolverSettings(newton=general))
+    no_updates = SolverSettings(direct=DirectSettings(lu_update_max_rank=0), newton=general)
     old = ef.solve_film(mesh, geom, oil, eccentricity=e, speed=OMEGA, nested=False,
                         solver_settings=no_updates)
     assert old.history.lu_updates == 0

@@ -281,11 +281,11 @@ def _count_lu(monkeypatch):
 
 def test_small_film_lu_count(bearing, monkeypatch):
     """The ROSS comparison's 120 x 20 film (2520 dofs, 2261 free) as a user solves it, the
-    mesh built for the call: one factorisation of the fine Newton matrix and two LU
-    updates after the nested start's coarse level (531 free dofs: its linear start and two
-    LUs), all of them band LUs (the strip is cut by the supply groove: kl + ku = 39 on the
-    fine film). Measured 4 factorisations in all, one of them fine-sized; asserted at most 2
-    fine-sized and 6 in all."""
+    mesh built for the call: after the nested start's coarse level (531 free dofs: its
+    linear start and two compact active-set steps) three compact steps on the fine film,
+    each one band factorisation (the strip is cut by the supply groove: kl + ku = 39 on the
+    fine film) and no LU update. Measured 6 factorisations in all, 3 of them fine-sized;
+    asserted at most 3 fine-sized and 7 in all."""
     geom, oil = bearing
     sizes = _count_lu(monkeypatch)
     mesh = ef.film_mesh(geom, 120, 20)
@@ -293,8 +293,9 @@ def test_small_film_lu_count(bearing, monkeypatch):
     fine = int(sol.history.factorizations)
     assert sol.extras["coarse_newton_iterations"] > 0  # the nested start from 2000 dofs
     assert sol.history.local_solves == 0  # no local rounds below 8000 free dofs
-    assert sum(s == max(sizes) for s in sizes) == fine <= 2
-    assert len(sizes) <= 6
+    assert sol.history.lu_updates == 0 and fine == sol.history.iterations  # compact steps
+    assert sum(s == max(sizes) for s in sizes) == fine <= 3
+    assert len(sizes) <= 7
     assert sol.history.band_factorizations == fine
     assert mesh._cache.elimination_order is None  # below 3000 unknowns: SuperLU's own order
 
@@ -341,3 +342,86 @@ def test_warm_start_from_the_solution_needs_no_factorisation(bearing, monkeypatc
     warm = ef.solve_film(mesh, geom, oil, initial=sol, **KW)
     assert warm.history.iterations == 0 and sizes == []
     np.testing.assert_array_equal(warm.pressure, sol.pressure)
+
+
+#: the general active-set steps only (the compact ones off)
+GENERAL = SolverSettings(newton=NewtonSettings(compact=False))
+
+
+def _hole_rig():
+    """The test rig's bearing with its supply hole (the strip is not cut: a folded band)."""
+    geom = ef.BearingGeometry(diameter=0.0478, width=0.0172, radial_clearance=24e-6,
+                              supply=[ef.SupplyHole(angle=-np.pi / 2, diameter=5e-3, pressure=3e5)])
+    return geom, ef.Lubricant.newtonian(viscosity=0.008), dict(eccentricity=(0.3 * 24e-6, 0.8 * 24e-6),
+                                                                speed=314.0)
+
+
+@pytest.mark.parametrize("nested", [False, None])
+@pytest.mark.parametrize("case", ["ross 120x20", "ross 60x20", "rig 96x24", "groove 96x24"])
+def test_compact_steps_give_the_general_steps_film(bearing, case, nested):
+    """The compact active-set steps (a fresh band LU of every step's matrix, the kept unknowns
+    solved outright) take the iterates of the general active-set steps: the same number of
+    Newton iterations and the same film, pressures and fill fractions within 1e-12 of p_max
+    and of 1 (measured 1.6e-15 to 6.1e-15: the two differ in round-off only, the general
+    steps solving for increments and updating the LU); every compact step is one band
+    factorisation and no LU update. Cut strips (the ROSS bearing's supply line), a folded
+    one (the rig's hole) and a partial groove, from the cold and the nested start."""
+    name, grid = case.split()
+    if name == "ross":
+        geom, oil = bearing
+        kw = KW
+    elif name == "rig":
+        geom, oil, kw = _hole_rig()
+    else:
+        geom = ef.BearingGeometry(diameter=0.05, width=0.025, radial_clearance=30e-6,
+                                  supply=[ef.SupplyGroove(angle=np.pi / 2, arc_width=0.3, pressure=2e5,
+                                                          axial_length=0.012)])
+        oil, kw = ef.Lubricant.newtonian(viscosity=0.008), dict(eccentricity=(0.7 * 30e-6, 0.0), speed=300.0)
+    n = tuple(int(v) for v in grid.split("x"))
+    compact = ef.solve_film(ef.film_mesh(geom, *n), geom, oil, nested=nested, **kw)
+    general = ef.solve_film(ef.film_mesh(geom, *n), geom, oil, nested=nested, solver_settings=GENERAL, **kw)
+    h = compact.history
+    assert h.converged and h.iterations == general.history.iterations
+    assert h.lu_updates == 0 and h.factorizations == h.band_factorizations == h.iterations
+    assert np.abs(compact.pressure - general.pressure).max() < 1e-12 * general.p_max
+    assert np.abs(np.asarray(compact.fill_fraction) - np.asarray(general.fill_fraction)).max() < 1e-12
+
+
+def test_compact_steps_hand_over_to_the_general_steps(bearing):
+    """Where the band LU does not take the Newton matrix (``band_max_width=0``: SuperLU only)
+    the compact steps stop before their first step and the general steps solve the film;
+    where the set has not settled in ``n_active_set`` steps (1 here) the general phases go
+    on from the last compact iterate. Both give the film of the general steps alone to
+    1e-12 of p_max (the round-off of either path, measured below 1e-14)."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    ref = ef.solve_film(mesh, geom, oil, nested=False, solver_settings=GENERAL, **KW)
+    no_band = SolverSettings(direct=DirectSettings(band_max_width=0))
+    sol = ef.solve_film(mesh, geom, oil, nested=False, solver_settings=no_band, **KW)
+    assert sol.history.band_factorizations == 0 and sol.history.lu_updates >= 1  # the general steps
+    assert np.abs(sol.pressure - ref.pressure).max() < 1e-12 * ref.p_max
+    prob = ef.ehd.instant.BearingFilm(mesh, geom, oil, speed=KW["speed"]).state(KW["eccentricity"]).prob
+    from ehdfem.film.newton import solve_film_problem
+    one = solve_film_problem(prob, "jfo", n_active_set=1)
+    full = solve_film_problem(prob, "jfo", settings=GENERAL)
+    assert one.history.converged and one.history.iterations > 1
+    assert np.abs(one.pressure - full.pressure).max() < 1e-9 * full.pressure.max()
+
+
+def test_compact_steps_in_a_time_step(bearing):
+    """A transient film step (backward Euler: the storage term in the void fraction's
+    columns), the journal moved from the steady position: the compact steps give the general
+    steps' film to 1e-12 of p_max, with no LU update."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    steady = ef.solve_film(mesh, geom, oil, **KW)
+    moved = dict(KW, eccentricity=(0.62 * C, 0.03 * C))
+    a = ef.solve_film(mesh, geom, oil, previous=steady, dt=1e-3, **moved)
+    b = ef.solve_film(mesh, geom, oil, previous=steady, dt=1e-3, solver_settings=GENERAL, **moved)
+    assert a.history.converged and a.history.iterations > 0 and a.history.lu_updates == 0
+    assert np.abs(a.pressure - b.pressure).max() < 1e-12 * b.p_max
+
+
+def test_compact_setting_is_a_bool():
+    with pytest.raises(TypeError, match="compact"):
+        NewtonSettings(compact=1)

@@ -704,6 +704,68 @@ def _active_set_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_
             state.it = _local_rounds(film, state, active)
 
 
+def _compact_applies(film: _Film, state: _NewtonState) -> bool:
+    """Whether the compact active-set steps are tried (NewtonSettings.compact): JFO without
+    global unknowns, solved by the direct solver, on a film below the local rounds' size
+    (``NewtonSettings.local_min_dofs``; from there the rounds save more than the compact
+    steps would)."""
+    return film.jfo and film.coupling is None and film.settings.newton.compact and \
+        not state.solver.iterative and film.free.size > 0 and not _local_rounds_apply(film, state)
+
+
+def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set: int) -> None:
+    """Primal-dual active-set steps, each a fresh band factorisation (docs/linear_solvers.md,
+    "Compact active-set steps").
+
+    With the active set fixed the film's equations are linear in the kept unknowns (p / P
+    where the film is full, s in the cavity): the step solves them outright instead of for
+    an increment, ``A(active) y = -D^-1 R(p_dirichlet, 0)`` with the fixed-pattern Newton
+    matrix of :class:`_FreeBlocks`, and the next active set is read from the signs of y
+    (a full node with p < 0 cavitates, a cavitated one with s < 0 fills; a tie fills, as
+    :func:`~ehdfem.film.cavitation.min_function`). An unchanged set is the solution.
+    These are the iterates of the general active-set steps to round-off; what the compact
+    steps leave out is the low-rank update (on a narrow band a factorisation costs about
+    as much as the update's solves) and the per-step bookkeeping of the line search. They
+    stop, leaving the iterate to the general phases, where the band LU does not take the
+    matrix, a step would raise the residual beyond :func:`_active_set_bound`, or the set
+    has not settled in ``n_active_set`` steps."""
+    blocks, solver, free, P = state.blocks, state.solver, film.free, film.P
+    prob = state.it.prob
+    Ja = blocks.get("K", prob.K, lambda: prob.K, film.dinv, film.P)  # D^-1 K_ff P
+    Jsd = blocks.get("Js", prob, prob.jacobian_s, film.dinv)  # D^-1 (dR/ds)_ff
+    n = prob.K.shape[0]
+    p0 = np.zeros(n)
+    p0[prob.dirichlet] = prob.p_dirichlet
+    rhs = -prob.residual(p0, np.zeros(n))[free] * film.dinv
+    cavity = _with_ncp(film, state.it, min_function).da > 0.5
+    for _ in range(min(max_iter, n_active_set)):
+        if state.converged:
+            return
+        kept_s = cavity.astype(float)
+        A = blocks.newton_matrix(Ja, 1.0 - kept_s, Jsd, kept_s)
+        lu = solver.band_factors(A)
+        if lu is None:  # too wide for the band, or a zero pivot: the general steps
+            return
+        solver.factorizations += 1
+        solver.band_factorizations += 1
+        y = lu.solve(rhs)
+        if not np.all(np.isfinite(y)):
+            return
+        p, s = state.it.p.copy(), state.it.s.copy()
+        p[free] = np.where(cavity, 0.0, P * y)
+        s[free] = np.where(cavity, y, 0.0)
+        it = _iterate(film, prob, p, s, None)
+        if not np.isfinite(it.norm()) or it.norm() > _active_set_bound(film, state):
+            return
+        state.accept(it, 1.0, film.tol)
+        new_cavity = np.where(cavity, y > 0.0, y < 0.0)
+        if np.array_equal(new_cavity, cavity):
+            return  # the set's solution: converged, or round-off left for the line search
+        logger.debug("compact active-set step %d: %d nodes changed, residual %.2e", len(state.steps),
+                     int(np.count_nonzero(new_cavity != cavity)), state.residuals[-1])
+        cavity = new_cavity
+
+
 def _active_set_bound(film: _Film, state: _NewtonState) -> float:
     """The largest residual a full active-set step may reach (NewtonSettings.active_set_growth*):
     ``active_set_growth`` times the first residual (at least 1), ``active_set_growth_step``
@@ -849,6 +911,8 @@ def _run_phases(film: _Film, state: _NewtonState, max_iter: int, n_active_set: i
     """The active-set and the line-search phases on ``state``; an exactly singular Newton
     matrix (a diverged iterate) ends them with ``state.failure`` set."""
     try:
+        if _compact_applies(film, state):
+            _compact_phase(film, state, max_iter, n_active_set)
         _active_set_phase(film, state, max_iter, n_active_set)
         _line_search_phase(film, state, max_iter)
     except (RuntimeError, np.linalg.LinAlgError) as err:

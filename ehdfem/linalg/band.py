@@ -21,6 +21,8 @@ is narrow enough for it (``DirectSettings.band_max_width``).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas, lapack
@@ -225,26 +227,38 @@ class BandLU:
         self.order = order
         self.shape = (n, n)
         self.interchanges = int(np.count_nonzero(piv != np.arange(n)))
-        # (the fill rows are zero without interchanges; checked, not assumed: a few us)
-        if self.interchanges or lub[:kl].any():
-            self._lub, self._piv = lub, piv
-            self._L = self._U = None
-        else:
-            # no row interchange (the films' Newton matrices: measured on every one): L is
-            # unit lower with kl subdiagonals, U upper with ku superdiagonals (the kl rows kept
-            # for the interchanges' fill stay zero), each one triangular band solve (dtbsv)
-            # instead of dgbtrs's n rank-one updates
-            self._lub = self._piv = None
-            self._L = np.asfortranarray(lub[kl + ku:])
-            self._U = np.asfortranarray(lub[kl:kl + ku + 1])
+        self._lub, self._piv = lub, piv
+        self._L_U = None  # (L, U) once copied out (_triangles)
+        self._solves = 0
+        self._lock = threading.Lock()
+        # no row interchange (the films' Newton matrices: measured on every one): L is unit
+        # lower with kl subdiagonals, U upper with ku superdiagonals (the kl rows kept for the
+        # interchanges' fill stay zero; checked, not assumed: a few us), each one triangular
+        # band solve (dtbsv) instead of dgbtrs's n rank-one updates. The two triangles are
+        # copied out of LAPACK's array at the second solve: for a factorisation solved once
+        # (an active-set step) the copies cost about as much as the solve saves
+        self._triangular = not (self.interchanges or lub[:kl].any())
 
     @property
     def nnz(self) -> int:
         """Entries of the band storage of L and U: ``n (2 kl + ku + 1)``, or ``n (kl + ku + 2)``
         where the factorisation interchanged no rows."""
-        if self._lub is not None:
-            return int(self._lub.size)
-        return int(self._L.size + self._U.size)
+        n = self.shape[0]
+        return n * (self.kl + self.ku + 2) if self._triangular else n * (2 * self.kl + self.ku + 1)
+
+    def _triangles(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(L, U) as two triangular bands from the second solve on (None: solve by dgbtrs).
+        The copies are made once, under a lock (the columns of a many-column solve may come
+        from several threads); LAPACK's array stays, for a thread already in dgbtrs."""
+        triangles = self._L_U
+        if triangles is not None or not self._triangular:
+            return triangles
+        with self._lock:
+            self._solves += 1
+            if self._L_U is None and self._solves > 1:
+                kl, ku = self.kl, self.ku
+                self._L_U = (np.asfortranarray(self._lub[kl + ku:]), np.asfortranarray(self._lub[kl:kl + ku + 1]))
+            return self._L_U
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """x = A^-1 b for b of shape (n,) or (n, k)."""
@@ -254,15 +268,16 @@ class BandLU:
         if b.size == 0:
             return np.zeros_like(b)
         y = b[self.order]
-        if self._lub is not None:
+        triangles = self._triangles()
+        if triangles is None:
             y, info = lapack.dgbtrs(self._lub, self.kl, self.ku, y, self._piv, overwrite_b=1)
         elif y.ndim == 1:
-            y = blas.dtbsv(self.kl, self._L, y, lower=1, diag=1, overwrite_x=1)
-            y, info = blas.dtbsv(self.ku, self._U, y, lower=0, overwrite_x=1), 0
+            y = blas.dtbsv(self.kl, triangles[0], y, lower=1, diag=1, overwrite_x=1)
+            y, info = blas.dtbsv(self.ku, triangles[1], y, lower=0, overwrite_x=1), 0
         else:
-            y, info = lapack.dtbtrs(self._L, y, uplo="L", diag="U", overwrite_b=1)
+            y, info = lapack.dtbtrs(triangles[0], y, uplo="L", diag="U", overwrite_b=1)
             if info == 0:
-                y, info = lapack.dtbtrs(self._U, y, uplo="U", overwrite_b=1)
+                y, info = lapack.dtbtrs(triangles[1], y, uplo="U", overwrite_b=1)
         if info != 0:  # an argument LAPACK rejected, or a zero pivot dgbtrf would have refused
             raise ValueError(f"band triangular solve failed: LAPACK info {info}")
         x = np.empty_like(y)

@@ -214,6 +214,14 @@ class NewtonSettings:
     local_min_dofs : int
         8000. The rounds only on films with at least this many free dofs: below, the Newton
         steps they save cost less than the rounds (measured crossover between 4.9e3 and 9.4e3).
+    compact : bool
+        True. The active-set steps of a film without global unknowns whose Newton matrices
+        fit the band LU (``DirectSettings.band_max_width``) are solved as plain primal-dual
+        active-set steps: each a fresh band factorisation of the matrix of the new active set
+        and one solve, no low-rank update, no line-search bookkeeping (docs/linear_solvers.md,
+        "Compact active-set steps"). Where the band does not take the matrix, the active set
+        cycles, or a step raises the residual beyond ``active_set_growth``, the general steps
+        go on from the last iterate. False: the general steps only.
     active_set_growth : float
         1e3. A full active-set step is taken while its residual stays below this times the
         solve's first one (at least 1): moving the cavitation boundary may raise the
@@ -240,9 +248,14 @@ class NewtonSettings:
     local_max_fraction: float = 0.1
     local_rounds_amg: bool = True
     local_min_dofs: int = 8000
+    compact: bool = True
     active_set_growth: float = 1e3
     active_set_growth_nonlinear: float = 1.0
     active_set_growth_step: float = 10.0
+
+    def __post_init__(self):
+        if not isinstance(self.compact, bool):
+            raise TypeError(f"compact must be a bool, got {self.compact!r}")
 
 
 @dataclass(frozen=True)
