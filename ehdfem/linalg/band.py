@@ -257,7 +257,8 @@ class BandLU:
             self._solves += 1
             if self._L_U is None and self._solves > 1:
                 kl, ku = self.kl, self.ku
-                self._L_U = (np.asfortranarray(self._lub[kl + ku:]), np.asfortranarray(self._lub[kl:kl + ku + 1]))
+                self._L_U = (np.asfortranarray(self._lub[kl + ku:]),
+                             np.asfortranarray(self._lub[kl:kl + ku + 1]))
             return self._L_U
 
     def solve(self, b: np.ndarray) -> np.ndarray:
