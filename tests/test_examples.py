@@ -214,3 +214,13 @@ def test_ex19_narrow_film_band_lu():
     assert ex.sommerfeld[ex.k] == pytest.approx(0.121, rel=0.01)
     assert ex.attitude[ex.k] == pytest.approx(50.58, abs=0.2)
 
+
+
+def test_ex20_compact_active_set():
+    ex = load("ex20_compact_active_set")
+    hc, hg = ex.hc, ex.hg
+    # the same iterates as the general steps (measured: 6 iterations each, residuals equal
+    # to 1e-15 relative but the last, which is round-off in both)
+    assert hc.iterations == hg.iterations == len(hc.residuals) - 1
+    assert hc.lu_updates == 0 and hc.band_factorizations == hc.iterations
+    assert ex.difference < 1e-12  # measured 4.8e-15

@@ -13,7 +13,8 @@ LAPACK's band LU (``DirectSettings.band_max_width`` = 128; docs/linear_solvers.m
 Checked:
 
 - every factorisation of the fine film, at every point, is a band LU
-  (``history.band_factorizations``; one per point after the nested start's coarse level);
+  (``history.band_factorizations``; one per compact active-set step after the nested
+  start's coarse level);
 - SuperLU (``band_max_width=0``) gives the same films: pressures within 1e-12 of
   p_max (both Newton solves converge to 1e-10 through the same active sets; measured
   below 1e-14);
