@@ -222,5 +222,6 @@ def test_ex20_compact_active_set():
     # the same iterates as the general steps (measured: 6 iterations each, residuals equal
     # to 1e-15 relative but the last, which is round-off in both)
     assert hc.iterations == hg.iterations == len(hc.residuals) - 1
-    assert hc.lu_updates == 0 and hc.band_factorizations == hc.iterations
+    # one band LU or one update per step (measured 4 and 2)
+    assert hc.band_factorizations + hc.lu_updates == hc.iterations
     assert ex.difference < 1e-12  # measured 4.8e-15

@@ -282,10 +282,11 @@ def _count_lu(monkeypatch):
 def test_small_film_lu_count(bearing, monkeypatch):
     """The ROSS comparison's 120 x 20 film (2520 dofs, 2261 free) as a user solves it, the
     mesh built for the call: after the nested start's coarse level (531 free dofs: its
-    linear start and two compact active-set steps) three compact steps on the fine film,
-    each one band factorisation (the strip is cut by the supply groove: kl + ku = 39 on the
-    fine film) and no LU update. Measured 6 factorisations in all, 3 of them fine-sized;
-    asserted at most 3 fine-sized and 7 in all."""
+    linear start and its compact active-set steps) three compact steps on the fine film,
+    each a band factorisation (the strip is cut by the supply groove: kl + ku = 39 on the
+    fine film) or, where the set moved by at most 6 nodes, a low-rank update of the last
+    one. Measured 2 fine factorisations and 1 update, 5 factorisations in all; asserted at
+    most 3 fine-sized and 7 in all."""
     geom, oil = bearing
     sizes = _count_lu(monkeypatch)
     mesh = ef.film_mesh(geom, 120, 20)
@@ -293,7 +294,7 @@ def test_small_film_lu_count(bearing, monkeypatch):
     fine = int(sol.history.factorizations)
     assert sol.extras["coarse_newton_iterations"] > 0  # the nested start from 2000 dofs
     assert sol.history.local_solves == 0  # no local rounds below 8000 free dofs
-    assert sol.history.lu_updates == 0 and fine == sol.history.iterations  # compact steps
+    assert fine + sol.history.lu_updates == sol.history.iterations  # one LU or update a step
     assert sum(s == max(sizes) for s in sizes) == fine <= 3
     assert len(sizes) <= 7
     assert sol.history.band_factorizations == fine
@@ -359,13 +360,14 @@ def _hole_rig():
 @pytest.mark.parametrize("nested", [False, None])
 @pytest.mark.parametrize("case", ["ross 120x20", "ross 60x20", "rig 96x24", "groove 96x24"])
 def test_compact_steps_give_the_general_steps_film(bearing, case, nested):
-    """The compact active-set steps (a fresh band LU of every step's matrix, the kept unknowns
-    solved outright) take the iterates of the general active-set steps: the same number of
-    Newton iterations and the same film, pressures and fill fractions within 1e-12 of p_max
-    and of 1 (measured 1.6e-15 to 6.1e-15: the two differ in round-off only, the general
-    steps solving for increments and updating the LU); every compact step is one band
-    factorisation and no LU update. Cut strips (the ROSS bearing's supply line), a folded
-    one (the rig's hole) and a partial groove, from the cold and the nested start."""
+    """The compact active-set steps (the kept unknowns solved outright, each step a band LU
+    or a low-rank update of the last one where the set moved by a few nodes) take the
+    iterates of the general active-set steps: the same number of Newton iterations and the
+    same film, pressures and fill fractions within 1e-12 of p_max and of 1 (measured 1.5e-15
+    to 5.3e-15: the two differ in round-off only, the general steps solving for
+    increments); every compact step is one band factorisation or one update. Cut strips
+    (the ROSS bearing's supply line), a folded one (the rig's hole) and a partial groove,
+    from the cold and the nested start."""
     name, grid = case.split()
     if name == "ross":
         geom, oil = bearing
@@ -382,7 +384,8 @@ def test_compact_steps_give_the_general_steps_film(bearing, case, nested):
     general = ef.solve_film(ef.film_mesh(geom, *n), geom, oil, nested=nested, solver_settings=GENERAL, **kw)
     h = compact.history
     assert h.converged and h.iterations == general.history.iterations
-    assert h.lu_updates == 0 and h.factorizations == h.band_factorizations == h.iterations
+    assert h.factorizations == h.band_factorizations >= 1
+    assert h.factorizations + h.lu_updates == h.iterations
     assert np.abs(compact.pressure - general.pressure).max() < 1e-12 * general.p_max
     assert np.abs(np.asarray(compact.fill_fraction) - np.asarray(general.fill_fraction)).max() < 1e-12
 
@@ -411,14 +414,15 @@ def test_compact_steps_hand_over_to_the_general_steps(bearing):
 def test_compact_steps_in_a_time_step(bearing):
     """A transient film step (backward Euler: the storage term in the void fraction's
     columns), the journal moved from the steady position: the compact steps give the general
-    steps' film to 1e-12 of p_max, with no LU update."""
+    steps' film to 1e-12 of p_max, each step one band LU or one update."""
     geom, oil = bearing
     mesh = ef.film_mesh(geom, 120, 20)
     steady = ef.solve_film(mesh, geom, oil, **KW)
     moved = dict(KW, eccentricity=(0.62 * C, 0.03 * C))
     a = ef.solve_film(mesh, geom, oil, previous=steady, dt=1e-3, **moved)
     b = ef.solve_film(mesh, geom, oil, previous=steady, dt=1e-3, solver_settings=GENERAL, **moved)
-    assert a.history.converged and a.history.iterations > 0 and a.history.lu_updates == 0
+    h = a.history
+    assert h.converged and h.iterations > 0 and h.factorizations + h.lu_updates == h.iterations
     assert np.abs(a.pressure - b.pressure).max() < 1e-12 * b.p_max
 
 

@@ -1,24 +1,25 @@
-"""Compact active-set steps: each step one band factorisation, the general steps' film.
+"""Compact active-set steps: the general steps' iterates without their bookkeeping.
 
 The test rig's bearing (D = 47.8 mm, B = 17.2 mm, c = 24 um, a 5 mm supply hole at
 3 bar) at eccentricity ratio 0.85 and 3000 rpm on a 96 x 24 film, from the cold start
 (``nested=False``: the clipped linear solution). With the active set fixed the film's
 equations are linear in the kept unknowns (the pressure where the film is full, the void
-fraction in the cavity); each compact step solves them outright with a fresh band LU and
-reads the next active set from the signs (docs/linear_solvers.md, "Compact active-set
-steps"). The general steps (``NewtonSettings(compact=False)``) solve the same linear
-models for increments, updating an earlier LU where few columns changed.
+fraction in the cavity); each compact step solves them outright, by a band LU or, where
+the set moved by a few nodes, a low-rank update of the last LU, and reads the next
+active set from the signs (docs/linear_solvers.md, "Compact active-set steps"). The
+general steps (``NewtonSettings(compact=False)``) solve the same linear models for
+increments inside the line search's bookkeeping.
 
 Checked:
 
 - both take the same Newton iterations with the same residual history (to 1e-9 of
   each residual or 1e-14 absolute: the two paths differ in round-off only);
-- every compact step is one band factorisation and no low-rank update; the general
-  steps update the LU at least once;
+- every compact step is one band factorisation or one low-rank update (measured 4 and
+  2, as the general steps here);
 - the films are equal to 1e-12 of p_max (measured about 5e-15).
 
 The CPU times of both are printed, not asserted (on the 2-core machine the compact steps
-took 0.85 to 0.93 of the general steps' time on films of 1 300 to 2 500 dofs with the mesh
+took 0.90 to 0.97 of the general steps' time on films of 1 300 to 2 500 dofs with the mesh
 kept; docs/dev/small_films.md).
 """
 
@@ -51,8 +52,7 @@ difference = float(np.abs(compact.pressure - general.pressure).max() / general.p
 
 assert hc.converged and hc.iterations == hg.iterations
 assert np.allclose(hc.residuals, hg.residuals, rtol=1e-9, atol=1e-14)
-assert hc.lu_updates == 0 and hc.factorizations == hc.band_factorizations == hc.iterations
-assert hg.lu_updates >= 1
+assert hc.factorizations == hc.band_factorizations and hc.factorizations + hc.lu_updates == hc.iterations
 assert difference < 1e-12
 
 if __name__ == "__main__":

@@ -24,7 +24,14 @@ import scipy.sparse.linalg as spla
 
 from .._validation import ConvergenceError
 from ..linalg.settings import KrylovSettings, SolverSettings
-from ..linalg.solvers import LINEAR_SOLVERS, LinearSolver, free_order, free_position, linear_solve
+from ..linalg.solvers import (
+    LINEAR_SOLVERS,
+    LinearSolver,
+    free_order,
+    free_position,
+    linear_solve,
+    low_rank_update_solve,
+)
 from ..linalg.sparse import (
     ColumnScaled,
     ColumnScaledSum,
@@ -723,9 +730,12 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
     matrix of :class:`_FreeBlocks`, and the next active set is read from the signs of y
     (a full node with p < 0 cavitates, a cavitated one with s < 0 fills; a tie fills, as
     :func:`~ehdfem.film.cavitation.min_function`). An unchanged set is the solution.
-    These are the iterates of the general active-set steps to round-off; what the compact
-    steps leave out is the low-rank update (on a narrow band a factorisation costs about
-    as much as the update's solves) and the per-step bookkeeping of the line search. They
+    These are the iterates of the general active-set steps to round-off. A step whose set
+    differs from the factorised one in at most :func:`_band_update_rank` nodes is solved by
+    the factorisation and a low-rank (Woodbury) correction of those columns; any other step
+    factorises afresh (on a narrow band a factorisation costs as much as the 7 to 21 solves
+    of an update of that many columns, where the general steps update up to 16). They leave
+    out the per-step bookkeeping of the line search. They
     stop, leaving the iterate to the general phases, where the band LU does not take the
     matrix, a step would raise the residual beyond :func:`_active_set_bound`, or the set
     has not settled in ``n_active_set`` steps."""
@@ -738,17 +748,30 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
     p0[prob.dirichlet] = prob.p_dirichlet
     rhs = -prob.residual(p0, np.zeros(n))[free] * film.dinv
     cavity = _with_ncp(film, state.it, min_function).da > 0.5
+    direct = film.settings.direct
+    factored = None  # (band LU, the matrix it factorises, its active set)
     for _ in range(min(max_iter, n_active_set)):
         if state.converged:
             return
         kept_s = cavity.astype(float)
         A = blocks.newton_matrix(Ja, 1.0 - kept_s, Jsd, kept_s)
-        lu = solver.band_factors(A)
-        if lu is None:  # too wide for the band, or a zero pivot: the general steps
-            return
-        solver.factorizations += 1
-        solver.band_factorizations += 1
-        y = lu.solve(rhs)
+        y = None
+        if factored is not None:
+            # a set a few nodes away from the factorised one: the earlier LU and a Woodbury
+            # correction of its k columns, where k + 1 solves cost less than a factorisation
+            lu, A0, set0 = factored
+            rank = min(direct.lu_update_max_rank, _band_update_rank(lu))
+            if 0 < np.count_nonzero(cavity != set0) <= rank:
+                y = low_rank_update_solve(lu, A0, A, rhs, rank, direct.lu_update_tol)
+                solver.lu_updates += y is not None
+        if y is None:
+            lu = solver.band_factors(A)
+            if lu is None:  # too wide for the band, or a zero pivot: the general steps
+                return
+            solver.factorizations += 1
+            solver.band_factorizations += 1
+            factored = (lu, A.copy(), cavity)
+            y = lu.solve(rhs)
         if not np.all(np.isfinite(y)):
             return
         p, s = state.it.p.copy(), state.it.s.copy()
@@ -764,6 +787,21 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
         logger.debug("compact active-set step %d: %d nodes changed, residual %.2e", len(state.steps),
                      int(np.count_nonzero(new_cavity != cavity)), state.residuals[-1])
         cavity = new_cavity
+
+
+#: single right-hand-side band solves one band factorisation costs, per unit of kl + ku:
+#: measured 7 to 21 solves on the films' bands at kl + ku = 39 to 118 (docs/dev/small_films.md)
+BAND_LU_SOLVES_PER_WIDTH = 1.0 / 5.5
+
+
+def _band_update_rank(lu) -> int:
+    """The most columns a low-rank update of the band LU ``lu`` may correct in a compact step:
+    its k solves for the columns and one for the right-hand side below the cost of a
+    factorisation (0 for other factors)."""
+    width = getattr(lu, "kl", None)
+    if width is None:
+        return 0
+    return max(int(BAND_LU_SOLVES_PER_WIDTH * (lu.kl + lu.ku)) - 1, 0)
 
 
 def _active_set_bound(film: _Film, state: _NewtonState) -> float:

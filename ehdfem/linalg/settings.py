@@ -217,11 +217,13 @@ class NewtonSettings:
     compact : bool
         True. The active-set steps of a film without global unknowns whose Newton matrices
         fit the band LU (``DirectSettings.band_max_width``) are solved as plain primal-dual
-        active-set steps: each a fresh band factorisation of the matrix of the new active set
-        and one solve, no low-rank update, no line-search bookkeeping (docs/linear_solvers.md,
-        "Compact active-set steps"). Where the band does not take the matrix, the active set
-        cycles, or a step raises the residual beyond ``active_set_growth``, the general steps
-        go on from the last iterate. False: the general steps only.
+        active-set steps: the kept unknowns of each new active set solved outright, by a band
+        factorisation, or by a low-rank update of the last one where the set moved by so few
+        nodes that the update's solves cost less than a factorisation; no line-search
+        bookkeeping (docs/linear_solvers.md, "Compact active-set steps"). Where the band does
+        not take the matrix, the active set cycles, or a step raises the residual beyond
+        ``active_set_growth``, the general steps go on from the last iterate. False: the
+        general steps only.
     active_set_growth : float
         1e3. A full active-set step is taken while its residual stays below this times the
         solve's first one (at least 1): moving the cavitation boundary may raise the
