@@ -749,7 +749,8 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
     rhs = -prob.residual(p0, np.zeros(n))[free] * film.dinv
     cavity = _with_ncp(film, state.it, min_function).da > 0.5
     direct = film.settings.direct
-    factored = None  # (band LU, the matrix it factorises, its active set)
+    # (band LU, the values of the matrix it factorises, its active set, the in-place matrix)
+    factored = None
     for _ in range(min(max_iter, n_active_set)):
         if state.converged:
             return
@@ -759,9 +760,11 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
         if factored is not None:
             # a set a few nodes away from the factorised one: the earlier LU and a Woodbury
             # correction of its k columns, where k + 1 solves cost less than a factorisation
-            lu, A0, set0 = factored
+            lu, data0, set0, A_f = factored
             rank = min(direct.lu_update_max_rank, _band_update_rank(lu))
-            if 0 < np.count_nonzero(cavity != set0) <= rank:
+            if A is A_f and 0 < np.count_nonzero(cavity != set0) <= rank:
+                # (A's pattern is fixed: the factorised matrix is A's pattern with those values)
+                A0 = sp.csr_matrix((data0, A.indices, A.indptr), shape=A.shape)
                 y = low_rank_update_solve(lu, A0, A, rhs, rank, direct.lu_update_tol)
                 solver.lu_updates += y is not None
         if y is None:
@@ -770,7 +773,7 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
                 return
             solver.factorizations += 1
             solver.band_factorizations += 1
-            factored = (lu, A.copy(), cavity)
+            factored = (lu, A.data.copy(), cavity, A)
             y = lu.solve(rhs)
         if not np.all(np.isfinite(y)):
             return
