@@ -33,6 +33,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from . import __version__
 from .cases.build import SolveError
 from .cases.kinds import load_case
+from .cases.parallel import SERIAL
 from .cases.runners import run_case
 from .cases.schema import CaseError
 from .cases.summary import format_table
@@ -171,6 +172,8 @@ def _run(args) -> int:
             return 0
         if args.command == "sweep":
             out_dir = args.out if args.out is not None else Path("out") / f"{args.case.stem}_sweep"
+            if args.scheduler == SERIAL:  # the cases run in this process: its allocator as `run`'s
+                tune_allocator()
             result = sweep(case, args.param, out_dir=out_dir, scheduler=args.scheduler,
                            n_workers=args.workers, progress=not args.no_progress,
                            mode="zip" if args.zip else "product")

@@ -339,3 +339,27 @@ def test_run_tunes_the_allocator_unless_told_not_to(tmp_path, monkeypatch, flag,
     case = Path(__file__).resolve().parents[1] / "studies" / "testrig" / "static.toml"
     assert main(["run", str(case), "--out", str(tmp_path / "o"), "--quiet", *flag]) == 0
     assert len(seen) == calls
+
+
+@pytest.mark.parametrize("scheduler, calls", [("serial", 1), ("tcp://127.0.0.1:1", 0)])
+def test_a_serial_sweep_tunes_the_allocator_of_its_process(tmp_path, monkeypatch, scheduler, calls):
+    """``ehdfem sweep --scheduler serial`` runs its cases in the command's own process, which
+    gets ``ehdfem run``'s allocator; with a scheduler the workers' environment does it."""
+    import ehdfem.cli as cli
+
+    class Result:
+        failed = ()
+        rows = ()
+
+        @staticmethod
+        def summary_line():
+            return ""
+
+    seen = []
+    monkeypatch.setattr(cli, "tune_allocator", lambda: seen.append(1) or True)
+    monkeypatch.setattr(cli, "sweep", lambda *a, **k: Result())
+    case = Path(__file__).resolve().parents[1] / "studies" / "testrig" / "static.toml"
+    argv = ["sweep", str(case), "-p", "speed=100", "--scheduler", scheduler, "--out", str(tmp_path / "s"),
+            "--no-progress"]
+    assert main(argv) == 0
+    assert len(seen) == calls

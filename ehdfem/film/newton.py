@@ -768,6 +768,11 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
                 y = low_rank_update_solve(lu, A0, A, rhs, rank, direct.lu_update_tol)
                 solver.lu_updates += y is not None
         if y is None:
+            # the last factorisation freed first: its band storage is the size of the next one's,
+            # which then reuses it instead of growing the heap (glibc hands a freed top of heap
+            # back to the kernel, and each new array faulted its pages in again: measured 0.3 s
+            # of system time per 300 solves at 120 x 20)
+            factored = lu = None
             lu = solver.band_factors(A)
             if lu is None:  # too wide for the band, or a zero pivot: the general steps
                 return
