@@ -429,3 +429,20 @@ def test_compact_steps_in_a_time_step(bearing):
 def test_compact_setting_is_a_bool():
     with pytest.raises(TypeError, match="compact"):
         NewtonSettings(compact=1)
+
+
+def test_compact_steps_update_the_lu_on_a_warm_start(bearing):
+    """A solve warm-started from the film at a nearby eccentricity moves the active set by a
+    few nodes per step: the compact steps solve those steps by the last band LU and a
+    low-rank update (at most (kl + ku) / 5.5 - 1 = 6 columns on this band of 39), and give
+    the general steps' film to 1e-12 of p_max (measured below 1e-14)."""
+    geom, oil = bearing
+    mesh = ef.film_mesh(geom, 120, 20)
+    start = ef.solve_film(mesh, geom, oil, **KW)
+    near = dict(KW, eccentricity=(0.62 * C, 0.0))
+    a = ef.solve_film(mesh, geom, oil, initial=start, **near)
+    b = ef.solve_film(mesh, geom, oil, initial=start, solver_settings=GENERAL, **near)
+    h = a.history
+    assert h.lu_updates >= 1 and h.factorizations + h.lu_updates == h.iterations
+    assert h.iterations == b.history.iterations
+    assert np.abs(a.pressure - b.pressure).max() < 1e-12 * b.p_max
