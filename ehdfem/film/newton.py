@@ -132,6 +132,20 @@ def free_dofs(prob) -> np.ndarray:
     return np.flatnonzero(~fixed)
 
 
+def prescribed_pressure(prob) -> np.ndarray:
+    """The pressure at all dofs with the prescribed values and zero elsewhere, Pa."""
+    p = np.zeros(prob.K.shape[0])
+    p[prob.dirichlet] = prob.p_dirichlet
+    return p
+
+
+def prescribed_residual(prob) -> np.ndarray:
+    """R(p_prescribed, s = 0) at all dofs, m^3/s: the part of the residual that no free
+    unknown carries."""
+    p = prescribed_pressure(prob)
+    return prob.residual(p, np.zeros(p.size))
+
+
 def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
                     rtol: float = 1e-12, Kff: sp.spmatrix | None = None) -> np.ndarray:
     """The linear Reynolds solution (no cavitation, s = 0) at all dofs, Pa: the band LU of
@@ -139,10 +153,8 @@ def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
     ``solver``), else SuperLU in its symmetric mode (K is symmetric positive definite), or
     ``solver`` when it is iterative (to the relative residual ``rtol``). ``Kff``: the block
     ``K[free][:, free]`` where the caller has it."""
-    n = prob.K.shape[0]
-    p = np.zeros(n)
-    p[prob.dirichlet] = prob.p_dirichlet
-    rhs = -(prob.residual(p, np.zeros(n)))[free]
+    p = prescribed_pressure(prob)
+    rhs = -prob.residual(p, np.zeros(p.size))[free]
     if Kff is None:
         Kff = prob.K[free][:, free]
     if free.size:
@@ -721,8 +733,8 @@ def _compact_applies(film: _Film, state: _NewtonState) -> bool:
 
 
 def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set: int) -> None:
-    """Primal-dual active-set steps, each a fresh band factorisation (docs/linear_solvers.md,
-    "Compact active-set steps").
+    """Primal-dual active-set steps on the band LU (docs/linear_solvers.md, "Compact
+    active-set steps").
 
     With the active set fixed the film's equations are linear in the kept unknowns (p / P
     where the film is full, s in the cavity): the step solves them outright instead of for
@@ -735,18 +747,15 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
     the factorisation and a low-rank (Woodbury) correction of those columns; any other step
     factorises afresh (on a narrow band a factorisation costs as much as the 7 to 21 solves
     of an update of that many columns, where the general steps update up to 16). They leave
-    out the per-step bookkeeping of the line search. They
-    stop, leaving the iterate to the general phases, where the band LU does not take the
-    matrix, a step would raise the residual beyond :func:`_active_set_bound`, or the set
-    has not settled in ``n_active_set`` steps."""
+    out the per-step bookkeeping of the line search. They stop, leaving the iterate to the
+    general phases, where the band LU does not take the matrix, a step would raise the
+    residual beyond :func:`_active_set_bound`, or the set has not settled in
+    ``n_active_set`` steps."""
     blocks, solver, free, P = state.blocks, state.solver, film.free, film.P
     prob = state.it.prob
     Ja = blocks.get("K", prob.K, lambda: prob.K, film.dinv, film.P)  # D^-1 K_ff P
     Jsd = blocks.get("Js", prob, prob.jacobian_s, film.dinv)  # D^-1 (dR/ds)_ff
-    n = prob.K.shape[0]
-    p0 = np.zeros(n)
-    p0[prob.dirichlet] = prob.p_dirichlet
-    rhs = -prob.residual(p0, np.zeros(n))[free] * film.dinv
+    rhs = -prescribed_residual(prob)[free] * film.dinv
     cavity = _with_ncp(film, state.it, min_function).da > 0.5
     direct = film.settings.direct
     # (band LU, the values of the matrix it factorises, its active set, the in-place matrix)
@@ -768,11 +777,7 @@ def _compact_phase(film: _Film, state: _NewtonState, max_iter: int, n_active_set
                 y = low_rank_update_solve(lu, A0, A, rhs, rank, direct.lu_update_tol)
                 solver.lu_updates += y is not None
         if y is None:
-            # the last factorisation freed first: its band storage is the size of the next one's,
-            # which then reuses it instead of growing the heap (glibc hands a freed top of heap
-            # back to the kernel, and each new array faulted its pages in again: measured 0.3 s
-            # of system time per 300 solves at 120 x 20)
-            factored = lu = None
+            factored = None  # (one band factorisation alive at a time)
             lu = solver.band_factors(A)
             if lu is None:  # too wide for the band, or a zero pivot: the general steps
                 return
@@ -805,10 +810,7 @@ BAND_LU_SOLVES_PER_WIDTH = 1.0 / 5.5
 def _band_update_rank(lu) -> int:
     """The most columns a low-rank update of the band LU ``lu`` may correct in a compact step:
     its k solves for the columns and one for the right-hand side below the cost of a
-    factorisation (0 for other factors)."""
-    width = getattr(lu, "kl", None)
-    if width is None:
-        return 0
+    factorisation."""
     return max(int(BAND_LU_SOLVES_PER_WIDTH * (lu.kl + lu.ku)) - 1, 0)
 
 
