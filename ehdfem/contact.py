@@ -293,17 +293,24 @@ def _tail_table(twice_n: int) -> np.ndarray:
 
 
 def _tail(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F_{n-1}, F_n) for lam in [_LAM_CF, _LAM_ZERO) from :func:`_tail_table` (Horner)."""
+    """(F_{n-1}, F_n) for lam in [_LAM_CF, _LAM_ZERO) from :func:`_tail_table` (Horner).
+
+    Each coefficient is gathered from its own contiguous row of the table by a 1-D
+    ``np.take`` (numpy's advanced indexing of a (2, pieces) block by the pieces took five
+    times as long, 5.2 against 1.0 ms on 3.2e4 points)."""
     coef = _tail_table(twice_n)
     t = (np.log(lam) - _LOG_LAM_CF) * (_TAIL_PIECES / (_LOG_LAM_ZERO - _LOG_LAM_CF))
     piece = np.minimum(t.astype(np.intp), _TAIL_PIECES - 1)
     x = 2.0 * (t - piece) - 1.0
-    y = coef[0][:, piece]  # (2, points)
-    for k in range(1, _TAIL_DEGREE + 1):
-        y *= x
-        y += coef[k][:, piece]
-    y -= 0.5 * lam * lam
-    out = np.exp(y)
+    half_sq = 0.5 * lam * lam
+    out = []
+    for which in (0, 1):
+        y = np.take(coef[0, which], piece)
+        for k in range(1, _TAIL_DEGREE + 1):
+            y *= x
+            y += np.take(coef[k, which], piece)
+        y -= half_sq
+        out.append(np.exp(y))
     return out[0], out[1]
 
 
@@ -313,14 +320,16 @@ def _orders(twice_n: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     The upward recurrence below _LAM_CF, the continued fraction's interpolant
     (:func:`_tail`) from there on.
     """
+    low = lam < _LAM_CF
+    if not low.any():  # (the usual case: every point in the tail, no gather or scatter)
+        return _tail(twice_n, lam)
+    if low.all():
+        return _forward(twice_n, lam)
     f_prev = np.empty_like(lam)
     f_cur = np.empty_like(lam)
-    low = lam < _LAM_CF
-    if np.any(low):
-        f_prev[low], f_cur[low] = _forward(twice_n, lam[low])
+    f_prev[low], f_cur[low] = _forward(twice_n, lam[low])
     high = ~low
-    if np.any(high):
-        f_prev[high], f_cur[high] = _tail(twice_n, lam[high])
+    f_prev[high], f_cur[high] = _tail(twice_n, lam[high])
     return f_prev, f_cur
 
 
@@ -350,24 +359,25 @@ def _evaluate_pair(twice_n: int, lam) -> tuple:
             if rest.any():
                 f0[rest], f1[rest] = _evaluate_pair(2, lam[rest])
             return f0, f1
-    outs = (np.empty(lam.shape), np.empty(lam.shape))
+    # lam >= _LAM_ZERO (and +inf) underflows to 0: the zeros everything else overwrites
+    outs = (np.zeros(lam.shape), np.zeros(lam.shape))
     flat_lam = lam.reshape(-1)
-    live = (flat_lam >= _LAM_ASYMPTOTIC) & (flat_lam < _LAM_ZERO)  # False for NaN
-    pair = _orders(twice_n, flat_lam[live]) if np.any(live) else None
+    live = np.flatnonzero((flat_lam >= _LAM_ASYMPTOTIC) & (flat_lam < _LAM_ZERO))  # not NaN
+    pair = _orders(twice_n, flat_lam[live]) if live.size else None
     deep = flat_lam < _LAM_ASYMPTOTIC  # includes -inf
+    any_deep = bool(deep.any())
+    nan = np.isnan(flat_lam)
+    any_nan = bool(nan.any())
     for which, out in enumerate(outs):
         flat_out = out.reshape(-1)
         if pair is not None:
             flat_out[live] = pair[which]
-        if np.any(deep):
+        if any_deep:
             order = 0.5 * twice_n - (1.0 - which)
-            if order < 0.0:  # phi(lam) for the derivative of F_0
-                flat_out[deep] = 0.0
-            else:
+            if order >= 0.0:  # (phi(lam), the derivative of F_0, stays 0 there)
                 flat_out[deep] = _deep_negative(order, -flat_lam[deep])
-        # lam >= _LAM_ZERO (and +inf) underflows to 0; NaN stays NaN.
-        flat_out[flat_lam >= _LAM_ZERO] = 0.0
-        flat_out[np.isnan(flat_lam)] = np.nan
+        if any_nan:  # NaN stays NaN
+            flat_out[nan] = np.nan
     return outs[0][()], outs[1][()]
 
 

@@ -157,6 +157,26 @@ def test_open_film_shortcut_is_the_recurrence_bit_for_bit():
     assert f0[-2] == 1.0 and f1[-2] == np.inf and f0[-1] == 0.0 and f1[-1] == 0.0
 
 
+@pytest.mark.parametrize("twice_n", [-1, 0, 1, 3, 5, 10])
+def test_array_evaluation_is_each_elements_own(twice_n):
+    # An array's F_{n-1}, F_n are its elements' scalar values bit for bit, whichever branches
+    # it mixes: all in the continued fraction's tail, all below it (the recurrence), both,
+    # the deep expansion, underflow, NaN and the infinities (the vectorised pass has a
+    # shortcut for an array in one branch and fills its underflow with the zeros it starts
+    # from). No tolerance: every branch is elementwise.
+    rng = np.random.default_rng(5)
+    tail = rng.uniform(2.0, 40.0, 300)
+    low = rng.uniform(-30.0, 2.0, 300)
+    special_values = np.array([-np.inf, -2e4, -1e4, 0.0, 1e-31, 2.0, np.nextafter(2.0, 0.0),
+                               39.999, 40.0, 45.0, np.inf, np.nan])
+    for lam in (tail, low, np.concatenate([tail, low, special_values]), special_values):
+        got = contact._evaluate_pair(twice_n, lam)
+        for k, v in enumerate(lam):
+            one = contact._evaluate_pair(twice_n, v)
+            np.testing.assert_array_equal([got[0][k], got[1][k]], [one[0], one[1]],
+                                          err_msg=f"2n = {twice_n}, lam = {v!r}")
+
+
 def test_F_shape_scalar_and_no_mutation():
     gap_like = np.linspace(-1.0, 5.0, 12).reshape(3, 4)
     before = gap_like.copy()

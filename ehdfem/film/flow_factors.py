@@ -153,12 +153,16 @@ def _phi_x_table(k: int, H):
 
 def _phi_s_table(k: int, H):
     """Phi_s and d Phi_s / dH of the tabulated gamma number k, H > 0."""
-    low = H <= _SHEAR_H_BRANCH
-    Hl = np.minimum(H, _SHEAR_H_BRANCH)  # the polynomial branch only where it applies
-    a = _SHEAR_A1[k] * Hl ** _SHEAR_ALPHA1[k] * np.exp(-_SHEAR_ALPHA2[k] * Hl + _SHEAR_ALPHA3[k] * Hl**2)
-    da = a * (_SHEAR_ALPHA1[k] / Hl - _SHEAR_ALPHA2[k] + 2.0 * _SHEAR_ALPHA3[k] * Hl)
+    H = np.asarray(H, dtype=float)
     b = _SHEAR_A2[k] * np.exp(-0.25 * H)
-    return np.where(low, a, b), np.where(low, da, -0.25 * b)
+    value, slope = np.array(b, dtype=float), np.array(-0.25 * b, dtype=float)
+    low = H <= _SHEAR_H_BRANCH
+    if np.any(low):  # the power-law branch only where it applies (the film near contact)
+        Hl = H[low]
+        a = _SHEAR_A1[k] * Hl ** _SHEAR_ALPHA1[k] * np.exp(-_SHEAR_ALPHA2[k] * Hl + _SHEAR_ALPHA3[k] * Hl**2)
+        value[low] = a
+        slope[low] = a * (_SHEAR_ALPHA1[k] / Hl - _SHEAR_ALPHA2[k] + 2.0 * _SHEAR_ALPHA3[k] * Hl)
+    return value, slope
 
 
 def pressure_fit_range(gamma: float = 1.0) -> float:
