@@ -139,10 +139,11 @@ def prescribed_pressure(prob) -> np.ndarray:
     return p
 
 
-def prescribed_residual(prob) -> np.ndarray:
+def prescribed_residual(prob, p: np.ndarray | None = None) -> np.ndarray:
     """R(p_prescribed, s = 0) at all dofs, m^3/s: the part of the residual that no free
-    unknown carries."""
-    p = prescribed_pressure(prob)
+    unknown carries (``p``: :func:`prescribed_pressure` where the caller has it)."""
+    if p is None:
+        p = prescribed_pressure(prob)
     return prob.residual(p, np.zeros(p.size))
 
 
@@ -154,7 +155,7 @@ def linear_pressure(prob, free: np.ndarray, solver: LinearSolver | None = None,
     ``solver`` when it is iterative (to the relative residual ``rtol``). ``Kff``: the block
     ``K[free][:, free]`` where the caller has it."""
     p = prescribed_pressure(prob)
-    rhs = -prob.residual(p, np.zeros(p.size))[free]
+    rhs = -prescribed_residual(prob, p)[free]
     if Kff is None:
         Kff = prob.K[free][:, free]
     if free.size:
