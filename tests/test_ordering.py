@@ -1,6 +1,7 @@
 """The nested-dissection elimination order of the film's direct solves."""
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from scipy.sparse.csgraph import connected_components
 import ehdfem as ef
 from ehdfem.ehd.instant import BearingFilm
 from ehdfem.film import newton
-from ehdfem.linalg import solvers
+from ehdfem.linalg import ordering, solvers
 from ehdfem.linalg.ordering import OrderedLU, cavity_coupling_pairs, cavity_last, fill_in, nested_dissection
 from ehdfem.linalg.settings import DirectSettings, SolverSettings
 
@@ -227,6 +228,67 @@ def test_order_of_irregular_graphs_is_a_permutation(seed):
     b = rng.standard_normal(n)
     x = solvers.factorize(A, order=order).solve(b)
     assert np.linalg.norm(A @ x - b) < 1e-10 * np.linalg.norm(b)
+
+
+def _random_geometric_graph(rng, n, d, radius):
+    xy = rng.random((n, d))
+    dist = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+    return sp.csr_matrix((dist < radius) & (dist > 0.0), dtype=float), xy
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_thinned_separator_separates_and_is_no_larger(seed):
+    """``_thin_separator`` on three boxes of random 3-D geometric graphs (no edges
+    between the boxes), each cut at the middle of a random axis: no edge joins the two
+    halves it returns outside the separator, in any box; each box's separator lies inside
+    the chosen side's plain one (the nodes of that half with a neighbour across) and has
+    at most as many nodes as the plain lower-side separator."""
+    rng = np.random.default_rng(100 + seed)
+    parts = [_random_geometric_graph(rng, int(rng.integers(60, 200)), 3, 0.25) for _ in range(3)]
+    g = sp.block_diag([a for a, _ in parts]).tocsr()
+    g = ((g + g.T) > 0).astype(float).tocsr()
+    b = np.concatenate([np.full(a.shape[0], k) for k, (a, _) in enumerate(parts)])
+    xyz = np.vstack([xy for _, xy in parts])
+    up = xyz[np.arange(b.size), rng.integers(0, 3, size=3)[b]] >= 0.5
+    active = np.arange(b.size)
+    sep, halves = ordering._thin_separator(g, active, up, b, 3, np.zeros(b.size))
+    rest = ~sep
+    across = g[np.flatnonzero(rest & halves)][:, np.flatnonzero(rest & ~halves)]
+    assert across.nnz == 0
+    plain_lo = ~up & ((g @ up.astype(float)) > 0)
+    plain_up = up & ((g @ (~up).astype(float)) > 0)
+    for k in range(3):
+        box = b == k
+        inside = np.all(~sep[box] | plain_lo[box]) or np.all(~sep[box] | plain_up[box])
+        assert inside
+        assert np.count_nonzero(sep[box]) <= np.count_nonzero(plain_lo[box])
+
+
+def test_thinned_separators_cut_the_fill_of_quadratic_tetrahedra():
+    """The stiffness of the ring housing (quadratic tetrahedra, 6 705 free dofs): the
+    thinned separators give the LU 0.62 of the fill of the plain bisection (the same
+    boxes, cut on the same coordinates, each separator the lower side's nodes with a
+    neighbour across; measured 2.04 M against 3.31 M nonzeros, 0.63 and 0.65 on the
+    ring's medium mesh and the rig's coarse rod). The order is deterministic, so the
+    bound 0.7 guards the thinning itself; the LU in that order solves to round-off."""
+    from ehdfem.structure.housing import ElasticMaterial, Support, load_housing
+
+    meshes = Path(__file__).resolve().parents[1] / "meshes"
+    ring = load_housing(meshes / "ring_coarse.msh", ElasticMaterial(2.1e11, 0.3),
+                        supports=(Support("end_neg", "z"), Support("end_pos", "z")))
+    free = ring.free_dofs
+    K = ring.stiffness[free][:, free].tocsr()
+    xyz = ring.doflocs[:, free // 3].T
+    pattern = sp.csr_matrix(K, dtype=float, copy=True)
+    pattern.data[:] = 1.0
+    thinned = nested_dissection(K, xyz)
+    plain = nested_dissection(K, xyz, cut_coordinates=ordering._grid_coordinates(pattern, xyz))
+    assert not np.array_equal(thinned, plain)
+    ratio = fill_in(K, thinned, diag_pivot_thresh=0.0) / fill_in(K, plain, diag_pivot_thresh=0.0)
+    assert ratio < 0.7
+    rhs = np.random.default_rng(0).standard_normal(K.shape[0])
+    x = OrderedLU(K, thinned, diag_pivot_thresh=0.0).solve(rhs)
+    assert np.linalg.norm(K @ x - rhs) < 1e-10 * np.linalg.norm(rhs)
 
 
 def test_cavity_coupling_pairs_by_hand():

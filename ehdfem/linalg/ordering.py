@@ -5,18 +5,22 @@ structured, circumferentially periodic film meshes a geometric nested dissection
 gives the Newton matrices 20 to 28 % less fill than COLAMD from 5e4 dofs, and
 factorisations 1.33 (3.5e3 dofs) to 2.0 (2.1e5 dofs) times faster
 (docs/linear_solvers.md, "The direct solver"). The 3-D
-housing stiffness factorises 3.3 times faster than with minimum degree at 6.4e4
+housing stiffness factorises 7.8 times faster than with minimum degree at 6.3e4
 dofs (docs/structures.md).
 
 :func:`nested_dissection` is recursive coordinate bisection with vertex separators:
 every box of nodes is cut across its longer side (measured in edge lengths, so
 stretched cells are cut where the separator has the fewest nodes) at the median
-node; the nodes of the lower half that have a graph neighbour in the upper half
-form the separator; both halves are ordered recursively, the separator after them.
+node; the nodes of one half that have a graph neighbour in the other form the
+separator; both halves are ordered recursively, the separator after them.
 Because the separator is read off the graph, it is a true vertex separator on any
 mesh, periodic ones included (the first cut of a periodic film separates both the
-middle and the seam). The order is a permutation only: any order gives the same
-solution, a poor one just more fill.
+middle and the seam). On a tensor-product film (the caller's grid coordinates) the
+separator is one grid line, the lower half's; on any other mesh it is thinned
+(:func:`_thin_separator`): the separator nodes without a neighbour in the rest of
+their half cross over, and the thinner of the two sides' separators is kept. On
+quadratic tetrahedra that cuts the LU's fill by a third. The order is a permutation
+only: any order gives the same solution, a poor one just more fill.
 """
 
 from __future__ import annotations
@@ -99,6 +103,8 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
     heap = np.ones(1, dtype=np.int64)
     lo, hi = u.min(axis=0)[None, :], u.max(axis=0)[None, :]
     upper_f = np.zeros(n)
+    # a grid's cut is a grid line, a separator as thin as it gets; elsewhere thin it
+    thin = cut_coordinates is None
     for depth in range(_MAX_DEPTH + 1):
         counts = np.bincount(box[active], minlength=heap.size)
         small = counts[box[active]] <= leaf_size
@@ -113,11 +119,14 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
         cut = 0.5 * (lo[np.arange(heap.size), axis] + hi[np.arange(heap.size), axis])
         b = box[active]
         up = u[active, axis[b]] >= cut[b]
-        # the separator: lower-half nodes with an upper-half neighbour (nodes of other
-        # boxes are never neighbours of active ones: the separators in between are out)
-        upper_f[:] = 0.0
-        upper_f[active[up]] = 1.0
-        sep = ~up & ((g @ upper_f)[active] > 0.0)
+        if thin:
+            sep, up = _thin_separator(g, active, up, b, heap.size, upper_f)
+        else:
+            # the separator: lower-half nodes with an upper-half neighbour (nodes of other
+            # boxes are never neighbours of active ones: the separators in between are out)
+            upper_f[:] = 0.0
+            upper_f[active[up]] = 1.0
+            sep = ~up & ((g @ upper_f)[active] > 0.0)
         final[active[sep]] = heap[b[sep]]
         keep = ~sep
         active, b, up = active[keep], b[keep], up[keep]
@@ -138,6 +147,42 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
     # the key of every tree node once (a few hundred), not of every mesh node
     tree, which = np.unique(final, return_inverse=True)
     return np.lexsort((np.arange(n), _postorder_key(tree)[which.ravel()]))
+
+
+def _thin_separator(g: sp.csr_matrix, active: np.ndarray, up: np.ndarray, b: np.ndarray,
+                    n_boxes: int, work: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The thinner of two vertex separators of every box cut into halves (``up`` and not):
+    (separator mask, the halves with the separator's dropped nodes moved) over ``active``.
+
+    On either side, the nodes with a neighbour in the other half separate the halves.
+    Those of them without a neighbour in the rest of their own half are not needed: they
+    join the other half, and the rest of their own half still has no neighbour across.
+    Per box the side with fewer separator nodes is kept (the lower one on a tie; a side
+    with no node beyond its separator is not eligible, and where neither is, the lower
+    side's separator stays whole, as in the plain bisection). On the
+    quadratic tetrahedra of a housing the plain separator (the lower side's, unthinned)
+    is about two node layers deep; thinned, the main job's rod factorises with a third
+    less fill in half the time (docs/structures.md, "The compliance")."""
+    def touches(mask):
+        work[:] = 0.0
+        work[active[mask]] = 1.0
+        return (g @ work)[active] > 0.0
+
+    sides = []
+    for own in (~up, up):  # the lower side's separator, then the upper side's
+        wide = own & touches(~own)
+        rest = own & ~wide
+        sep = wide & touches(rest)
+        # a side that is all separator would cut nothing once thinned: not eligible
+        size = np.where(np.bincount(b[rest], minlength=n_boxes) > 0,
+                        np.bincount(b[sep], minlength=n_boxes), np.inf)
+        sides.append((wide, sep, size))
+    (wide_lo, sep_lo, n_lo), (wide_up, sep_up, n_up) = sides
+    use_up = (n_up < n_lo)[b]
+    plain = (np.isinf(n_lo) & np.isinf(n_up))[b]  # neither: the lower side's, unthinned
+    sep = np.where(use_up, sep_up, np.where(plain, wide_lo, sep_lo))
+    # the dropped nodes cross over (the kept ones leave the box, whichever half they are in)
+    return sep, np.where(use_up, up & ~wide_up, np.where(plain, up, up | wide_lo))
 
 
 def _grid_coordinates(g: sp.csr_matrix, coords: np.ndarray) -> np.ndarray:

@@ -668,9 +668,9 @@ def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int |
     Schur complement of the interior, and (K^-1)_bb = (L_bb U_bb)^-1: B K^-1 B^T =
     B_b U_bb^-1 L_bb^-1 B_b^T, two dense triangular solves of B's rows. No sparse
     right-hand side is solved. Measured on the main job's rod (51 390 free dofs, 1 140
-    bore nodes on 2 280 radial dofs): the factorisation 18.5 s and the trailing solves
-    0.5 s on one thread against 15.0 s and 23.2 s (two threads) for the solves' route,
-    the same S_b to 7.5e-13. Returns (B K^-1 B^T, the time after the factorisation)."""
+    bore nodes on 2 280 radial dofs): the ordering and factorisation 11.9 s and the
+    trailing solves 3.1 s on one thread against 7.5 s and 19.1 s (two threads) for the
+    solves' route, the same S_b to 8.8e-13. Returns (B K^-1 B^T, the time after the factorisation)."""
     free = housing.free_dofs
     Bf = sp.csr_matrix(B)[:, free]
     loaded = np.unique(Bf.indices)

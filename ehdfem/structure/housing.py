@@ -134,9 +134,9 @@ def _check_load_transfer(load_transfer) -> str:
 
 
 #: ``Housing.factorize`` orders the stiffness by nested dissection from this many free
-#: dofs (below, minimum degree): measured factorisations 0.26 against 0.19 s on
-#: ring_coarse (7.7e3 dofs), 0.99 against 1.10 s on rod_coarse (1.7e4), 12.7 against
-#: 44.5 s on rod_fine (6.4e4; docs/structures.md)
+#: dofs (below, minimum degree): measured factorisations 0.27 against 0.28 s on
+#: ring_coarse (7.7e3 dofs: even), 0.75 against 1.43 s on rod_coarse (1.7e4), 6.0 against
+#: 46.9 s on rod_fine (6.3e4; docs/structures.md)
 ORDER_MIN_DOFS = 12_000
 
 
@@ -146,8 +146,8 @@ def splu_factorization(K: sp.spmatrix, coords: np.ndarray | None = None
 
     With ``coords`` (n, 3), the position of every row's node: SuperLU in the
     nested-dissection order of K's graph (:func:`ehdfem.linalg.ordering.nested_dissection`),
-    diagonal pivots. On the test rig's connecting rod (P2, 6.4e4 dofs) it factorises
-    in 13.3 s against 43.5 s with the minimum-degree order (docs/structures.md).
+    diagonal pivots. On the test rig's fine connecting rod (P2, 6.3e4 dofs) it factorises
+    in 6.0 s against 46.9 s with the minimum-degree order (docs/structures.md).
     Without: ``permc_spec="MMD_AT_PLUS_A"`` with symmetric mode and diagonal
     pivoting, measured 4-13x faster than the default COLAMD ordering for
     elasticity (docs/structures.md, "Measured numbers").
