@@ -363,3 +363,72 @@ def test_a_serial_sweep_tunes_the_allocator_of_its_process(tmp_path, monkeypatch
             "--no-progress"]
     assert main(argv) == 0
     assert len(seen) == calls
+
+
+def _rod_coarse():
+    from ehdfem.structure.housing import ElasticMaterial, Support, load_housing
+
+    steel = ElasticMaterial(210e9, 0.3)
+    mats = {"rod": steel, "back": steel, "lining": ElasticMaterial(70e9, 0.33)}
+    return load_housing(ROOT / "meshes" / "rod_coarse.msh", mats, supports=(Support("shank_end"),))
+
+
+def test_housing_fill_model_against_the_factors_of_a_rod():
+    """The housing fill model takes the top of the shipped meshes' fill (3.8 to 5.5 n^1.5
+    measured, 5.5 in the model): on rod_coarse (3.8) it gives 1.44 times the nested
+    dissection's fill and 1.36 times the trailing route's. Held to [1, 1.6]: below 1 the
+    memory check would let a build through that does not fit; much above the spread of
+    the meshes it would refuse builds that fit."""
+    import scipy.sparse as sp
+
+    from ehdfem.linalg.ordering import OrderedLU, nested_dissection
+
+    rod = _rod_coarse()
+    free = rod.free_dofs
+    K = rod.stiffness[free][:, free].tocsr()
+    coords = rod.doflocs[:, free // 3].T
+    loaded = np.unique(sp.csr_matrix(rod.radial_operator())[:, free].indices)
+    interior = np.setdiff1d(np.arange(free.size), loaded)
+    trailing = np.concatenate([interior[nested_dissection(K[interior][:, interior], coords[interior])],
+                               loaded])
+    for order, b in [(nested_dissection(K, coords), 0), (trailing, loaded.size)]:
+        lu = OrderedLU(K, order, diag_pivot_thresh=0.0).lu
+        ratio = memory.housing_lu_nonzeros(free.size, b) / (lu.L.nnz + lu.U.nnz)
+        assert 1.0 <= ratio <= 1.6, (b, ratio)
+    with pytest.raises(ValueError, match="n_trailing"):
+        memory.housing_lu_nonzeros(100, 101)
+    with pytest.raises(ValueError, match="n_free_dofs"):
+        memory.housing_memory(0)
+    with pytest.raises(ValueError, match="n_columns"):
+        memory.housing_memory(100, n_columns=-1)
+
+
+def test_compliance_refused_for_the_housings_factors(tmp_path, monkeypatch):
+    """A compliance whose matrices fit but whose housing factors do not is refused before
+    the factorisation, the factors named as the largest part; read from its cache, the
+    same compliance needs no factors and is not refused."""
+    import scipy.sparse as sp
+
+    from ehdfem.structure import compliance
+
+    rod = _rod_coarse()
+    mesh = ef.film_mesh(GEOM, 120, 30)
+    built = compliance.compliance_matrix(rod, mesh, cache_dir=tmp_path)  # into the cache
+    n_bore = rod.transfer(mesh).shape[1]
+    loaded = np.unique(sp.csr_matrix(rod.radial_operator())[:, rod.free_dofs].indices).size
+    matrices = memory.compliance_memory(mesh.n_dofs, n_bore=n_bore).total
+    factors = memory.housing_memory(rod.free_dofs.size, loaded)
+    assert factors > 2 * matrices  # the case this test is about
+
+    def factorise(*args, **kwargs):
+        raise AssertionError("factorised before the memory check")
+
+    monkeypatch.setattr(compliance, "_trailing_compliance", factorise)
+    # room for the matrices (at the 0.8 fraction) but not for the factors beside them
+    monkeypatch.setattr(memory, "available_memory", lambda: int(2 * matrices / 0.8))
+    with pytest.raises(ef.InsufficientMemoryError,
+                       match="housing_factorization.*coarser housing mesh") as err:
+        compliance.compliance_matrix(rod, mesh, use_cache=False)
+    assert err.value.parts["housing_factorization"] == pytest.approx(factors)
+    cached = compliance.compliance_matrix(rod, mesh, cache_dir=tmp_path)
+    assert np.array_equal(cached.bore, built.bore)

@@ -7,6 +7,10 @@ the shaft. The constants are measured (docs/performance.md, "Memory before the s
 ``studies/benchmarks/bench_memory.py``): the estimate is within 0.8 to 1.3 times the
 measured peak resident memory of steady film solves from 4e3 to 5e5 nodes (SuperLU
 1.0 to 1.1, AMG 0.8 to 1.3, on the high side from 5e4 nodes).
+:func:`housing_memory` estimates a 3-D housing's sparse factors, which
+:func:`ehdfem.structure.compliance.compliance_matrix` checks before it factorises the
+housing (``bench_memory.py``'s housing rows: 1.10 to 1.68 times the measured peak on the
+shipped rods from 2.4e4 free dofs).
 :func:`check_memory` compares it with :func:`available_memory` (times
 ``MemorySettings.fraction``) and raises :class:`InsufficientMemoryError` before the
 expensive set-up, unless ``MemorySettings.check`` is False.
@@ -66,6 +70,23 @@ COMPLIANCE_FACTORED_COPIES = 5.0
 #: dense (2 stations)^2 arrays of the shaft: its compliance at the film's axial stations and
 #: the coupled solve's copy (:func:`ehdfem.structure.coupling.shaft_elastic`)
 SHAFT_COPIES = 2.0
+#: the nonzeros of L + U of a housing's stiffness (quadratic tetrahedra, three dofs per
+#: node) in the nested-dissection order, ``HOUSING_FILL_CONSTANT n^1.5`` for n free dofs:
+#: measured 3.8 to 5.5 n^1.5 on the shipped rod and ring meshes of 7.7e3 to 9.2e4 free
+#: dofs, the rods graded or layered towards the bore (the running-in cases') the highest;
+#: the model takes the top of that range
+HOUSING_FILL_CONSTANT = 5.5
+HOUSING_FILL_EXPONENT = 1.5
+#: with the b loaded dofs ordered last (the compliance's trailing route) the factors gain
+#: about HOUSING_TRAILING_FILL b^2 nonzeros: the dense trailing block and the interior's
+#: separators' couplings to it (measured 3.19 to 3.36 b^2 on eight rods of 760 to 3 800
+#: loaded dofs)
+HOUSING_TRAILING_FILL = 3.3
+#: bytes per nonzero of a housing's factors at the compliance's peak: SuperLU's supernodal
+#: storage, the CSC copies of L and U the trailing route reads its block from, and the
+#: dense b x b blocks (the build's peak over the peak of the assembly before it: 11.5 to
+#: 20.5 B measured on 1.1e7 to 1.9e8 nonzeros; kept above the top)
+HOUSING_LU_BYTES_PER_NONZERO = 22.0
 
 #: set-up phases of at least this many film dofs (or right-hand sides) are logged at INFO
 #: (below, at DEBUG): on 1e5 dofs a phase takes about a second
@@ -111,6 +132,9 @@ class MemoryEstimate:
         n x n_modes modes with the coupled Newton's solves on them (two n x n_modes).
     shaft : float
         The shaft's compliance at the film's axial stations.
+    housing_factorization : float
+        The housing stiffness's sparse factors while its compliance is built (0 when the
+        compliance is read from its cache, or when there is no housing).
     """
 
     n_nodes: int
@@ -121,6 +145,7 @@ class MemoryEstimate:
     amg: float
     compliance: float
     shaft: float
+    housing_factorization: float = 0.0
 
     @property
     def parts(self) -> dict:
@@ -225,6 +250,27 @@ def compliance_memory(n_film_dofs: int, n_modes: int = 0,
         dense = COMPLIANCE_FACTORED_COPIES * 8.0 * n * b + COMPLIANCE_DENSE_COPIES * 8.0 * b * b
     return MemoryEstimate(n_nodes=n, n_modes=m, film_mesh=0.0, film_fields=0.0, factorization=0.0,
                           amg=0.0, compliance=dense + 16.0 * n * m, shaft=0.0)
+
+
+def housing_lu_nonzeros(n_free_dofs: int, n_trailing: int = 0) -> float:
+    """The fill model of a housing: nonzeros of L + U of its stiffness on ``n_free_dofs``
+    free dofs in the nested-dissection order, ``HOUSING_FILL_CONSTANT n^1.5``, and
+    ``HOUSING_TRAILING_FILL b^2`` more with ``n_trailing`` = b loaded dofs ordered last."""
+    n = count("n_free_dofs", n_free_dofs, 1)
+    b = count("n_trailing", n_trailing, 0)
+    if b > n:
+        raise ValueError(f"n_trailing: {b} loaded dofs exceed the {n} free dofs")
+    return HOUSING_FILL_CONSTANT * float(n) ** HOUSING_FILL_EXPONENT + HOUSING_TRAILING_FILL * float(b) ** 2
+
+
+def housing_memory(n_free_dofs: int, n_trailing: int = 0, *, n_columns: int = 0) -> float:
+    """The bytes a housing's factorisation holds at the peak of its compliance build:
+    :func:`housing_lu_nonzeros` times :data:`HOUSING_LU_BYTES_PER_NONZERO`, and where the
+    compliance is built by solves, their ``n_columns`` dense right-hand sides and solutions
+    in flight (two n_free_dofs-long float columns each)."""
+    cols = count("n_columns", n_columns, 0)
+    return (HOUSING_LU_BYTES_PER_NONZERO * housing_lu_nonzeros(n_free_dofs, n_trailing)
+            + 2 * 8.0 * float(n_free_dofs) * cols)
 
 
 def _meminfo(path: str = "/proc/meminfo") -> int | None:
@@ -363,11 +409,15 @@ class InsufficientMemoryError(MemoryError):
         self.fraction = float(fraction)
         self.what = what
         modes = f", {estimate.n_modes} housing modes" if estimate.n_modes else ""
+        parts = estimate.parts
+        if parts["housing_factorization"] > 0.0 and max(parts, key=parts.get) == "housing_factorization":
+            advice = "use a coarser housing mesh (its factorisation is the largest part)"
+        else:
+            advice = "use a coarser mesh, fewer housing modes or the iterative solver (linear_solver='amg')"
         super().__init__(
             f"{what} on {estimate.n_nodes} film nodes{modes} needs about "
             f"{estimate.total / _GB:.3g} GB ({estimate.describe()}), more than "
-            f"{fraction:.0%} of the {self.available / _GB:.3g} GB available: use a coarser mesh, "
-            "fewer housing modes or the iterative solver (linear_solver='amg'), or switch "
+            f"{fraction:.0%} of the {self.available / _GB:.3g} GB available: {advice}, or switch "
             "the check off (MemorySettings(check=False); a case file's [mesh] memory_check = false)")
 
     @property

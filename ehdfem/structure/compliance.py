@@ -51,7 +51,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, eigsh
 
 from .._validation import choice, finite_array, positive
-from ..linalg.memory import check_memory, compliance_memory, setup_phase
+from ..linalg.memory import check_memory, compliance_memory, housing_memory, setup_phase
 from ..linalg.ordering import OrderedLU, nested_dissection
 from ..linalg.settings import MemorySettings
 from ..linalg.threads import solve_columns, solve_threads
@@ -769,12 +769,13 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
         (:func:`ehdfem.linalg.threads.solve_threads`).
         Two threads halve the solves' time on two idle cores (the rod of the zone-resolved
         running-in by solves, 1140 of them on 51 795 dofs: 35 s on one thread; its
-        trailing block takes 0.64 times the two threads' wall time on one).
+        trailing block takes 0.56 times the two threads' wall time on one).
     memory : MemorySettings, optional
         The memory check (None: the defaults): the route's matrices and their
         eigen-decomposition (:meth:`Compliance.low_rank`) are estimated
         (:func:`ehdfem.linalg.memory.compliance_memory`) once the transfer P is built,
-        before the cache is read or the housing factorised.
+        before the cache is read, and with the housing's factors
+        (:func:`ehdfem.linalg.memory.housing_memory`) before the housing is factorised.
 
     Returns
     -------
@@ -785,8 +786,8 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     Raises
     ------
     ehdfem.linalg.memory.InsufficientMemoryError
-        When the route's matrices would not fit in ``memory.fraction`` of the available
-        memory.
+        When the route's matrices, or with them the housing's factors, would not fit in
+        ``memory.fraction`` of the available memory.
     """
     if route not in (None, "film", "bore"):
         raise ValueError(f"route must be 'film', 'bore' or None, got {route!r}")
@@ -798,8 +799,8 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     if route is None:
         route = "film" if n_film <= n_bore else "bore"
     # the route's own size: n_film^2 (film) or n_film n_bore (bore, kept factored)
-    check_memory(compliance_memory(n_film, n_bore=n_bore if route == "bore" else None), memory,
-                 what="housing compliance")
+    estimate = check_memory(compliance_memory(n_film, n_bore=n_bore if route == "bore" else None),
+                            memory, what="housing compliance")
     if use_cache and path.exists():
         c = _load(path, key)
         if c is not None:
@@ -811,6 +812,13 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     t1 = time.perf_counter()
     threads = solve_threads(n_threads)
     trailing = linear_solver is None and _trailing_applies(housing, B)
+    if linear_solver is None:  # the housing's own factors, before they are built (a
+        # custom solver's memory is its own)
+        n_free = housing.free_dofs.size
+        loaded = np.unique(sp.csr_matrix(B)[:, housing.free_dofs].indices).size if trailing else 0
+        columns = 0 if trailing else min(n_solves, block_size * threads)
+        check_memory(replace(estimate, housing_factorization=housing_memory(
+            n_free, loaded, n_columns=columns)), memory, what="housing compliance")
     if trailing:
         with setup_phase(logger, "housing factorisation (the bore's dofs last)", housing.n_dofs):
             A, t2 = _trailing_compliance(housing, B, n_blas_threads)

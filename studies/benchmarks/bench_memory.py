@@ -10,6 +10,12 @@ memory (the interpreter and the libraries are not part of the estimate; VmHWM an
 ``ru_maxrss``, which survives exec and so reports a big parent's peak in its child).
 Metrics: nodes, the estimate and the peak (MB), their ratio, and the nonzeros of the
 last LU (direct) against the fill model ``memory.lu_nonzeros`` (n (4.2 log2 n - 16.5)).
+The housing rows (``memory_housing``) build the main job's housing (its materials and
+support) on each rod mesh in a child process, assemble its stiffness, read the resident
+memory, and build the compliance on the main job's 128 x 48 film (no cache, trailing
+route, one BLAS thread): the estimate the build checks (``compliance_memory`` and
+``housing_memory``) against VmHWM less that resident memory, and the nonzeros of the
+factors against ``memory.housing_lu_nonzeros``.
 ``finalize`` adds the estimate of the 1.99e6-node
 film of issue 24 (not run: the machine is shared). Suite member
 (``run_all.py --only 'memory_*'``); standalone::
@@ -78,6 +84,61 @@ print(json.dumps(out))
 """
 
 
+#: rod meshes of the housing rows: 1.7e4 to 9.2e4 free dofs, the main job's rod_edge_060 in both
+HOUSING_MESHES = ["rod_coarse", "rod_graded_3", "rod_graded_6", "rod_edge_060", "rod_edge_030",
+                  "rod_fine", "rod_edge_015", "rod_graded_12", "rod_graded_6_fine"]
+HOUSING_MESHES_QUICK = ["rod_coarse", "rod_graded_3", "rod_edge_060"]
+
+HOUSING_CHILD = """
+import dataclasses, json, sys
+import numpy as np, scipy.sparse as sp
+from threadpoolctl import threadpool_limits
+from ehdfem.cases.build import bearing_from_case
+from ehdfem.cases.kinds import load_case
+from ehdfem.linalg import memory, ordering
+from ehdfem.structure import compliance
+root, name = sys.argv[1], sys.argv[2]
+case = load_case(root + "/studies/testrig/running_in_edge_zone_600.toml")
+geom, oil, film = bearing_from_case(case)
+housing = dataclasses.replace(case.sections["housing"], mesh="").build(f"{root}/meshes/{name}.msh")
+housing.stiffness
+free = housing.free_dofs
+loaded = np.unique(sp.csr_matrix(housing.radial_operator())[:, free].indices).size
+nnz = []
+orig = ordering.OrderedLU.__init__
+def spy(self, *a, **kw):
+    orig(self, *a, **kw)
+    nnz.append(int(self.lu.L.nnz + self.lu.U.nnz))
+def status(key):
+    with open("/proc/self/status") as fh:
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith(key + ":"))
+base = status("VmRSS")
+n_bore = housing.transfer(film).shape[1]
+est = (memory.compliance_memory(film.n_dofs, n_bore=n_bore).total
+       + memory.housing_memory(free.size, loaded))
+with threadpool_limits(1, user_api="blas"):
+    C = compliance.compliance_matrix(housing, film, use_cache=False)
+peak = status("VmHWM") - base
+ordering.OrderedLU.__init__ = spy  # the factors' size, after the peak was read
+compliance.compliance_matrix(housing, film, use_cache=False)
+print(json.dumps({"free_dofs": int(free.size), "loaded_dofs": int(loaded), "route": C.info.elimination,
+                  "estimate_MB": est / 1e6, "peak_MB": peak / 1e6, "ratio": est / peak,
+                  "lu_nnz": nnz[-1],
+                  "lu_nnz_over_model": nnz[-1] / memory.housing_lu_nonzeros(free.size, loaded),
+                  "baseline_MB": base / 1e6}))
+"""
+
+
+def measure_housing(name: str) -> dict:
+    """One housing compliance build in a child process: its metrics (module docstring)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-c", HOUSING_CHILD, str(ROOT), name],
+                          capture_output=True, text=True, env=env, timeout=1800)
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr[-2000:])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def measure(n_c: int, n_a: int, solver: str) -> dict:
     """Run one solve in a child process: its metrics (see the module docstring)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -113,6 +174,13 @@ def benchmarks(quick: bool):
                 warmup=False, repeats=1, show=("nodes", "estimate_MB", "peak_MB", "ratio"),
                 note="estimate before the solve against the peak RSS above the baseline "
                      "(child process; the time includes its start)"))
+    for name in HOUSING_MESHES_QUICK if quick else HOUSING_MESHES:
+        out.append(Benchmark(
+            "memory_housing", name, (lambda _state, name=name: measure_housing(name)),
+            warmup=False, repeats=1,
+            show=("free_dofs", "estimate_MB", "peak_MB", "ratio", "lu_nnz_over_model"),
+            note="compliance build's estimate against its peak RSS above the assembled housing "
+                 "(child process; the time includes its start)"))
     return out
 
 
@@ -121,7 +189,7 @@ def finalize(results):
     from harness import Result
 
     rows = []
-    for solver in SOLVERS:
+    for solver in (*SOLVERS, "housing"):
         r = [x.metrics["ratio"] for x in results if x.name == f"memory_{solver}" and x.status == "ok"]
         if r:
             rows.append(Result.derived(f"memory_{solver}_summary", "testrig",
@@ -145,6 +213,14 @@ def main(argv=None):
             fill = r.get("lu_nnz_over_model")
             print(f"{r['nodes']:>8d} {solver:>6s} {r['estimate_MB']:>12.1f} {r['peak_MB']:>9.1f} "
                   f"{r['ratio']:>6.2f} {'-' if fill is None else f'{fill:.2f}':>15s}", flush=True)
+    housing = []
+    print(f"\n{'housing':>14s} {'free dofs':>9s} {'loaded':>6s} {'estimate MB':>12s} {'peak MB':>9s} "
+          f"{'ratio':>6s} {'LU nnz / model':>15s}")
+    for name in HOUSING_MESHES_QUICK if args.quick else HOUSING_MESHES:
+        r = {"mesh": name, **measure_housing(name)}
+        housing.append(r)
+        print(f"{name:>14s} {r['free_dofs']:>9d} {r['loaded_dofs']:>6d} {r['estimate_MB']:>12.1f} "
+              f"{r['peak_MB']:>9.1f} {r['ratio']:>6.2f} {r['lu_nnz_over_model']:>15.2f}", flush=True)
     issue = issue_estimate()
     print(f"{ISSUE_NODES} nodes (estimate only): direct {issue['direct_MB'] / 1e3:.2f} GB, "
           f"AMG {issue['amg_MB'] / 1e3:.2f} GB")
@@ -152,7 +228,8 @@ def main(argv=None):
     from bench_reynolds import environment, write_json
 
     write_json(OUTPUT / f"bench_memory{'_quick' if args.quick else ''}.json",
-               {"environment": environment(), "rows": rows, "issue_film": issue})
+               {"environment": environment(), "rows": rows, "housing": housing,
+                "issue_film": issue})
     return rows
 
 
