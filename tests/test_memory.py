@@ -405,15 +405,15 @@ def test_housing_fill_model_against_the_factors_of_a_rod():
 
 def test_compliance_refused_for_the_housings_factors(tmp_path, monkeypatch):
     """A compliance whose matrices fit but whose housing factors do not is refused before
-    the factorisation, the factors named as the largest part; read from its cache, the
-    same compliance needs no factors and is not refused."""
+    the housing's assembly and factorisation, the factors named as the largest part; read
+    from its cache, the same compliance needs no factors and is not refused."""
     import scipy.sparse as sp
 
     from ehdfem.structure import compliance
 
-    rod = _rod_coarse()
     mesh = ef.film_mesh(GEOM, 120, 30)
-    built = compliance.compliance_matrix(rod, mesh, cache_dir=tmp_path)  # into the cache
+    built = compliance.compliance_matrix(_rod_coarse(), mesh, cache_dir=tmp_path)  # cached
+    rod = _rod_coarse()  # a new one: its stiffness not assembled yet
     n_bore = rod.transfer(mesh).shape[1]
     loaded = np.unique(sp.csr_matrix(rod.radial_operator())[:, rod.free_dofs].indices).size
     matrices = memory.compliance_memory(mesh.n_dofs, n_bore=n_bore).total
@@ -430,5 +430,6 @@ def test_compliance_refused_for_the_housings_factors(tmp_path, monkeypatch):
                        match="housing_factorization.*coarser housing mesh") as err:
         compliance.compliance_matrix(rod, mesh, use_cache=False)
     assert err.value.parts["housing_factorization"] == pytest.approx(factors)
+    assert rod._stiffness._build is not None  # refused before the assembly too
     cached = compliance.compliance_matrix(rod, mesh, cache_dir=tmp_path)
     assert np.array_equal(cached.bore, built.bore)
