@@ -192,7 +192,8 @@ def finalize(results):
     for solver in (*SOLVERS, "housing"):
         r = [x.metrics["ratio"] for x in results if x.name == f"memory_{solver}" and x.status == "ok"]
         if r:
-            rows.append(Result.derived(f"memory_{solver}_summary", "testrig",
+            rows.append(Result.derived(f"memory_{solver}_summary",
+                                       "rod meshes" if solver == "housing" else "testrig",
                                        {"ratio_min": min(r), "ratio_max": max(r)}))
     rows.append(Result.derived("memory_issue_film", f"{ISSUE_NODES} nodes", issue_estimate(),
                                show=("direct_MB", "amg_MB")))
