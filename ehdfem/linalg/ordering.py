@@ -124,9 +124,7 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
         else:
             # the separator: lower-half nodes with an upper-half neighbour (nodes of other
             # boxes are never neighbours of active ones: the separators in between are out)
-            upper_f[:] = 0.0
-            upper_f[active[up]] = 1.0
-            sep = ~up & ((g @ upper_f)[active] > 0.0)
+            sep = ~up & _touches(g, active, up, upper_f)
         final[active[sep]] = heap[b[sep]]
         keep = ~sep
         active, b, up = active[keep], b[keep], up[keep]
@@ -149,6 +147,14 @@ def nested_dissection(graph: sp.spmatrix, coords: np.ndarray, *, leaf_size: int 
     return np.lexsort((np.arange(n), _postorder_key(tree)[which.ravel()]))
 
 
+def _touches(g: sp.csr_matrix, active: np.ndarray, mask: np.ndarray, work: np.ndarray) -> np.ndarray:
+    """Which of the ``active`` nodes have a graph neighbour among ``active[mask]``
+    (``work``: a float scratch array of the graph's size)."""
+    work[:] = 0.0
+    work[active[mask]] = 1.0
+    return (g @ work)[active] > 0.0
+
+
 def _thin_separator(g: sp.csr_matrix, active: np.ndarray, up: np.ndarray, b: np.ndarray,
                     n_boxes: int, work: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The thinner of two vertex separators of every box cut into halves (``up`` and not):
@@ -163,16 +169,11 @@ def _thin_separator(g: sp.csr_matrix, active: np.ndarray, up: np.ndarray, b: np.
     quadratic tetrahedra of a housing the plain separator (the lower side's, unthinned)
     is about two node layers deep; thinned, the main job's rod factorises with a third
     less fill in half the time (docs/structures.md, "The compliance")."""
-    def touches(mask):
-        work[:] = 0.0
-        work[active[mask]] = 1.0
-        return (g @ work)[active] > 0.0
-
     sides = []
     for own in (~up, up):  # the lower side's separator, then the upper side's
-        wide = own & touches(~own)
+        wide = own & _touches(g, active, ~own, work)
         rest = own & ~wide
-        sep = wide & touches(rest)
+        sep = wide & _touches(g, active, rest, work)
         # a side that is all separator would cut nothing once thinned: not eligible
         size = np.where(np.bincount(b[rest], minlength=n_boxes) > 0,
                         np.bincount(b[sep], minlength=n_boxes), np.inf)

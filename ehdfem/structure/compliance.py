@@ -660,7 +660,15 @@ def _trailing_applies(housing: Housing, B: sp.spmatrix) -> bool:
     return 0 < loaded.size <= TRAILING_MAX_DOFS
 
 
-def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int | None):
+def _loaded_free_dofs(housing: Housing, B: sp.spmatrix) -> tuple[sp.csr_matrix, np.ndarray]:
+    """B's columns at the housing's free dofs, and the free dofs (in their numbering) that B
+    loads."""
+    Bf = sp.csr_matrix(B)[:, housing.free_dofs]
+    return Bf, np.unique(Bf.indices)
+
+
+def _trailing_compliance(housing: Housing, Bf: sp.csr_matrix, loaded: np.ndarray,
+                         n_blas_threads: int | None):
     """``B K_ff^-1 B^T`` from one factorisation, the dofs that B loads ordered last.
 
     With the free dofs ordered (interior in nested dissection, then the b loaded ones)
@@ -670,10 +678,9 @@ def _trailing_compliance(housing: Housing, B: sp.spmatrix, n_blas_threads: int |
     right-hand side is solved. Measured on the main job's rod (51 390 free dofs, 1 140
     bore nodes on 2 280 radial dofs): the ordering and factorisation 11.9 s and the
     trailing solves 3.1 s on one thread against 7.5 s and 19.1 s (two threads) for the
-    solves' route, the same S_b to 8.8e-13. Returns (B K^-1 B^T, the time after the factorisation)."""
+    solves' route, the same S_b to 8.8e-13. ``Bf``, ``loaded``: :func:`_loaded_free_dofs`.
+    Returns (B K^-1 B^T, the time after the factorisation)."""
     free = housing.free_dofs
-    Bf = sp.csr_matrix(B)[:, free]
-    loaded = np.unique(Bf.indices)
     interior = np.setdiff1d(np.arange(free.size), loaded)
     K = housing.stiffness[free][:, free].tocsr()
     coords = housing.doflocs[:, free // 3].T
@@ -812,16 +819,16 @@ def compliance_matrix(housing: Housing, film_mesh, *, cache_dir: str | PathLike 
     t1 = time.perf_counter()
     threads = solve_threads(n_threads)
     trailing = linear_solver is None and _trailing_applies(housing, B)
+    Bf, loaded = _loaded_free_dofs(housing, B) if trailing else (None, np.zeros(0, dtype=int))
     if linear_solver is None:  # the housing's own factors, before they are built (a
         # custom solver's memory is its own)
-        n_free = housing.free_dofs.size
-        loaded = np.unique(sp.csr_matrix(B)[:, housing.free_dofs].indices).size if trailing else 0
         columns = 0 if trailing else min(n_solves, block_size * threads)
         check_memory(replace(estimate, housing_factorization=housing_memory(
-            n_free, loaded, n_columns=columns)), memory, what="housing compliance")
+            housing.free_dofs.size, loaded.size, n_columns=columns)), memory,
+            what="housing compliance")
     if trailing:
         with setup_phase(logger, "housing factorisation (the bore's dofs last)", housing.n_dofs):
-            A, t2 = _trailing_compliance(housing, B, n_blas_threads)
+            A, t2 = _trailing_compliance(housing, Bf, loaded, n_blas_threads)
     else:
         with setup_phase(logger, "housing factorisation", housing.n_dofs):
             solver = housing.factorize(linear_solver, n_blas_threads=n_blas_threads)
